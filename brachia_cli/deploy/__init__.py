@@ -1,0 +1,1 @@
+"""Deploy on the real robot: CubeMars MIT-mode CAN codec, safety, control loop."""

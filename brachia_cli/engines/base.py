@@ -1,0 +1,389 @@
+"""The batched engine interface every physics engine adapter implements.
+
+An engine holds ``num_envs`` independent robots, each hanging in its own world on its
+own copy of a course. It knows physics and nothing about rewards, waypoints or phases.
+Arrays are batched ``(num_envs, ...)``; quaternions are (w, x, y, z); vectors are in
+the world frame unless a name says otherwise.
+
+What is shared by every engine lives here, so that the engines cannot drift apart:
+the PD law (``pd_torque``), how a hook counts as engaged on a bar (``_classify``), and
+the stepping loop (4 x 5 ms at 200 Hz under one target).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from brachia_cli import plugins
+from brachia_cli.course.model import Course
+from brachia_cli.errors import BrachiaError
+from brachia_cli.robot.kinematics import HangingPose, solve_hanging
+from brachia_cli.robot.model import RobotModel
+
+
+@dataclass(frozen=True)
+class ContactConfig:
+    """Hook-on-bar contact. Tuned so that both engines agree (docs/physics.md)."""
+
+    friction: float = 0.8  # Coulomb coefficient hook-bar (randomised in training)
+    mujoco_solref: tuple[float, float] = (0.01, 1.0)  # stiffer than default: ~0.5 mm sink
+    mujoco_solimp: tuple[float, ...] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    pybullet_erp: float = 0.2
+    pybullet_solver_iterations: int = 50
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    sim_dt: float = 0.005  # s, physics and PD rate (200 Hz)
+    decimation: int = 4  # physics steps per policy step (50 Hz policy)
+    contact: ContactConfig = field(default_factory=ContactConfig)
+    #: normal force (N) from a bar on a hook above which the hook may count as engaged
+    engaged_force: float = 1.0
+    #: slack (m) beyond the exact seat when testing that the bar sits inside the arc
+    engaged_slack: float = 0.008
+    floor: bool = True
+
+    @property
+    def policy_dt(self) -> float:
+        return self.sim_dt * self.decimation
+
+
+@dataclass
+class EngineState:
+    """A snapshot of all envs after the last step. Shapes in comments; N = num_envs."""
+
+    time: np.ndarray  # (N,) s since reset
+    base_pos: np.ndarray  # (N, 3) torso link origin
+    base_quat: np.ndarray  # (N, 4) w x y z
+    base_lin_vel: np.ndarray  # (N, 3) world
+    base_ang_vel: np.ndarray  # (N, 3) world
+    q: np.ndarray  # (N, 10) SPEC joint order
+    qd: np.ndarray  # (N, 10)
+    tau: np.ndarray  # (N, 10) torque applied in the last physics step (after clipping)
+    hook_pos: np.ndarray  # (N, 2, 3) arc centres, left then right
+    hook_quat: np.ndarray  # (N, 2, 4) hand link orientation
+    hook_vel: np.ndarray  # (N, 2, 3) linear velocity of the arc centres
+    hook_touch: np.ndarray  # (N, 2) bool: the hand touches any bar
+    hook_engaged: np.ndarray  # (N, 2) bool: the hook holds a bar inside its arc
+    hook_bar: np.ndarray  # (N, 2) int: bar the hook holds (or touches), -1 if none
+    hook_force: np.ndarray  # (N, 2, 3) total contact force of the bars on each hand
+    forearm_touch: np.ndarray  # (N, 2) bool: a forearm touches a bar
+
+
+@dataclass
+class Contact:
+    """One robot-bar contact reported by an adapter (already in world frame)."""
+
+    env: int
+    link: str  # robot link name
+    geom: str  # robot collision name
+    bar: int  # bar index in that env's course
+    force: np.ndarray  # (3,) force of the bar on the robot
+    normal_force: float
+
+
+def pd_torque(robot: RobotModel, q_target, q, qd, kp=None, kd=None) -> np.ndarray:
+    """The PD law both engines run at 200 Hz: clipped to the motor torque limits."""
+    kp = robot.kp if kp is None else kp
+    kd = robot.kd if kd is None else kd
+    tau = kp * (q_target - q) - kd * qd
+    return np.clip(tau, -robot.torque_limit, robot.torque_limit)
+
+
+class Engine(ABC):
+    """Base of the engine adapters. Subclasses implement the ``_``-prefixed hooks."""
+
+    name: str = "abstract"
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        courses: Course | list[Course],
+        num_envs: int = 1,
+        config: EngineConfig | None = None,
+    ):
+        if isinstance(courses, Course):
+            courses = [courses] * num_envs
+        if len(courses) != num_envs:
+            raise BrachiaError(f"{len(courses)} courses given for {num_envs} environments")
+        self.robot = robot
+        self.courses = list(courses)
+        self.num_envs = num_envs
+        self.config = config or EngineConfig()
+        n = num_envs
+        self.q_target = np.tile(robot.default_pose, (n, 1))
+        self.kp = np.tile(robot.kp, (n, 1))
+        self.kd = np.tile(robot.kd, (n, 1))
+        self._tau = np.zeros((n, 10))
+        self._time = np.zeros(n)
+        self._bar_tables()
+        self._build()
+        self._state: EngineState | None = None
+
+    # ---------------------------------------------------------------- adapter hooks
+    @abstractmethod
+    def _build(self) -> None: ...
+
+    @abstractmethod
+    def _read_joints(self) -> tuple[np.ndarray, np.ndarray]:
+        """q, qd as (N, 10) each."""
+
+    @abstractmethod
+    def _write_torques(self, tau: np.ndarray) -> None: ...
+
+    @abstractmethod
+    def _step_physics(self) -> None:
+        """Advance every env by one ``sim_dt``."""
+
+    @abstractmethod
+    def _read_bodies(self) -> dict[str, np.ndarray]:
+        """base_pos, base_quat, base_lin_vel, base_ang_vel (N, ...), and
+        hand_pos (N, 2, 3) hand link origins, hand_rot (N, 2, 3, 3),
+        hand_lin_vel (N, 2, 3) at the hand origin, hand_ang_vel (N, 2, 3)."""
+
+    @abstractmethod
+    def _read_contacts(self) -> list[Contact]: ...
+
+    @abstractmethod
+    def _write_state(self, env_ids, base_pos, base_quat, base_lin_vel, base_ang_vel, q, qd):
+        ...
+
+    @abstractmethod
+    def set_friction(self, env_ids, friction) -> None:
+        """Hook-bar friction coefficient per env: ``friction`` (len(env_ids),)."""
+
+    @abstractmethod
+    def set_link_masses(self, env_ids, masses) -> None:
+        """``masses`` (len(env_ids), num_links) kg, links in ``robot.links`` order."""
+
+    @abstractmethod
+    def set_link_coms(self, env_ids, coms) -> None:
+        """``coms`` (len(env_ids), num_links, 3) m, centre of mass in each link frame."""
+
+    def close(self) -> None:
+        """Release engine resources."""
+
+    # ------------------------------------------------------------------ interface
+    def reset(self, env_ids, base_pos, base_quat, q, qd=None, base_lin_vel=None,
+              base_ang_vel=None) -> None:
+        """Put the given envs in the given state; targets default to ``q``."""
+        env_ids = np.asarray(env_ids, dtype=int)
+        k = len(env_ids)
+        zeros3 = np.zeros((k, 3))
+        q = np.asarray(q, dtype=np.float64).reshape(k, 10)
+        qd = np.zeros((k, 10)) if qd is None else np.asarray(qd).reshape(k, 10)
+        self._write_state(
+            env_ids,
+            np.asarray(base_pos, dtype=np.float64).reshape(k, 3),
+            np.asarray(base_quat, dtype=np.float64).reshape(k, 4),
+            zeros3 if base_lin_vel is None else np.asarray(base_lin_vel).reshape(k, 3),
+            zeros3 if base_ang_vel is None else np.asarray(base_ang_vel).reshape(k, 3),
+            q,
+            qd,
+        )
+        self.q_target[env_ids] = q
+        self._tau[env_ids] = 0.0
+        self._time[env_ids] = 0.0
+        self._state = None
+
+    def hanging_pose(self, env: int, left_bar: int, right_bar: int) -> HangingPose:
+        """The solved pose with the left/right hooks seated on the given bars of ``env``."""
+        course = self.courses[env]
+        for bar in (left_bar, right_bar):
+            if not 0 <= bar < len(course.bars):
+                raise BrachiaError(
+                    f"course {course.name!r} has {len(course.bars)} bars; no bar {bar}"
+                )
+        lb, rb = course.bars[left_bar], course.bars[right_bar]
+        # Hooks sit on each bar where it crosses the robot's shoulder line.
+        heading = 0.5 * (lb.yaw + rb.yaw)
+        return solve_hanging(self.robot, _bar_point(lb), _bar_point(rb),
+                             bar_radius=lb.radius, heading=heading)
+
+    def reset_hanging(self, env_ids, left_bars, right_bars) -> None:
+        """Reset envs to the solved hanging pose on the given bars (ints or arrays)."""
+        env_ids = np.atleast_1d(np.asarray(env_ids, dtype=int))
+        lb = np.broadcast_to(left_bars, env_ids.shape)
+        rb = np.broadcast_to(right_bars, env_ids.shape)
+        poses = [self.hanging_pose(int(e), int(a), int(b)) for e, a, b in zip(env_ids, lb, rb)]
+        self.reset(
+            env_ids,
+            np.stack([p.base_pos for p in poses]),
+            np.stack([p.base_quat for p in poses]),
+            np.stack([p.q for p in poses]),
+        )
+
+    def step(self, q_target: np.ndarray | None = None) -> EngineState:
+        """One policy period: ``decimation`` physics steps of PD toward ``q_target``."""
+        if q_target is not None:
+            self.q_target[:] = q_target
+        for _ in range(self.config.decimation):
+            q, qd = self._read_joints()
+            tau = pd_torque(self.robot, self.q_target, q, qd, self.kp, self.kd)
+            self._write_torques(tau)
+            self._step_physics()
+            self._tau = tau
+        self._time += self.config.policy_dt
+        self._state = None
+        return self.state
+
+    def set_gains(self, env_ids, kp, kd) -> None:
+        """Per-env PD gains (e.g. deploy's soft start, or randomisation)."""
+        self.kp[env_ids] = kp
+        self.kd[env_ids] = kd
+
+    @property
+    def state(self) -> EngineState:
+        if self._state is None:
+            self._state = self._compute_state()
+        return self._state
+
+    # ------------------------------------------------------------------ shared logic
+    def _bar_tables(self) -> None:
+        """Padded per-env bar arrays used by the engagement test."""
+        nb = max(len(c.bars) for c in self.courses)
+        self.bar_centre = np.zeros((self.num_envs, nb, 3))
+        self.bar_axis = np.zeros((self.num_envs, nb, 3))
+        self.bar_radius = np.zeros((self.num_envs, nb))
+        self.bar_half_length = np.zeros((self.num_envs, nb))
+        for e, course in enumerate(self.courses):
+            for b, bar in enumerate(course.bars):
+                self.bar_centre[e, b] = bar.center
+                self.bar_axis[e, b] = bar.axis
+                self.bar_radius[e, b] = bar.radius
+                self.bar_half_length[e, b] = 0.5 * bar.length
+
+    def _compute_state(self) -> EngineState:
+        n = self.num_envs
+        q, qd = self._read_joints()
+        bodies = self._read_bodies()
+        hand_rot = bodies["hand_rot"]  # (N, 2, 3, 3)
+        arc = np.stack([h.arc_centre for h in self.robot.hooks])  # (2, 3)
+        offset = np.einsum("nkij,kj->nki", hand_rot, arc)
+        hook_pos = bodies["hand_pos"] + offset
+        hook_vel = bodies["hand_lin_vel"] + np.cross(bodies["hand_ang_vel"], offset)
+        hook_quat = _quat_from_rot_batch(hand_rot.reshape(-1, 3, 3)).reshape(n, 2, 4)
+
+        touch = np.zeros((n, 2), dtype=bool)
+        force = np.zeros((n, 2, 3))
+        normal = np.zeros((n, 2, 64))  # normal force per (hand, bar), capped bar count
+        forearm = np.zeros((n, 2), dtype=bool)
+        hand_of = {h.link: k for k, h in enumerate(self.robot.hooks)}
+        forearm_of = {name: k for k, name in enumerate(self.robot.forearm_links)}
+        nb = self.bar_centre.shape[1]
+        if nb > normal.shape[2]:
+            normal = np.zeros((n, 2, nb))
+        for c in self._read_contacts():
+            if c.link in hand_of:
+                k = hand_of[c.link]
+                touch[c.env, k] = True
+                force[c.env, k] += c.force
+                normal[c.env, k, c.bar] += c.normal_force
+            elif c.link in forearm_of:
+                forearm[c.env, forearm_of[c.link]] = True
+        engaged, bar = self._classify(hook_pos, hand_rot, normal[:, :, :nb])
+        return EngineState(
+            time=self._time.copy(),
+            base_pos=bodies["base_pos"],
+            base_quat=bodies["base_quat"],
+            base_lin_vel=bodies["base_lin_vel"],
+            base_ang_vel=bodies["base_ang_vel"],
+            q=q,
+            qd=qd,
+            tau=self._tau.copy(),
+            hook_pos=hook_pos,
+            hook_quat=hook_quat,
+            hook_vel=hook_vel,
+            hook_touch=touch,
+            hook_engaged=engaged,
+            hook_bar=bar,
+            hook_force=force,
+            forearm_touch=forearm,
+        )
+
+    def _classify(self, hook_pos, hand_rot, normal):
+        """Engaged = a bar pushes on the hand *and* its axis lies inside the arc.
+
+        In the hook's plane (the hand's xz plane) the bar axis must be within the seat
+        distance (inner radius - bar radius, plus slack) of the arc centre, and not below
+        the arc's open lower half. Contact alone is not engagement: the back of a hook
+        resting on a bar touches it without holding it.
+        """
+        # vector from arc centre to the closest point of each bar axis: (N, 2, B, 3)
+        rel = hook_pos[:, :, None, :] - self.bar_centre[:, None, :, :]
+        along = np.einsum("nkbi,nbi->nkb", rel, self.bar_axis)
+        along = np.clip(along, -self.bar_half_length[:, None], self.bar_half_length[:, None])
+        closest = self.bar_centre[:, None] + along[..., None] * self.bar_axis[:, None]
+        d_world = closest - hook_pos[:, :, None, :]
+        d_hand = np.einsum("nkji,nkbj->nkbi", hand_rot, d_world)  # R^T d
+        planar = np.hypot(d_hand[..., 0], d_hand[..., 2])
+        seat = self.robot.hooks[0].inner_radius - self.bar_radius[:, None, :]
+        inside = (planar <= seat + self.config.engaged_slack) & (
+            d_hand[..., 2] >= -self.bar_radius[:, None, :]
+        )
+        pushing = normal >= self.config.engaged_force
+        held = inside & pushing
+        engaged = held.any(axis=2)
+        score = np.where(held, normal, np.where(normal > 0, normal * 1e-6, -1.0))
+        bar = np.where(score.max(axis=2) >= 0, score.argmax(axis=2), -1)
+        return engaged, bar
+
+
+def _bar_point(bar) -> np.ndarray:
+    return np.asarray(bar.center, dtype=np.float64)
+
+
+def _quat_from_rot_batch(R: np.ndarray) -> np.ndarray:
+    """(M, 3, 3) -> (M, 4) w x y z (Shepperd's method, vectorised)."""
+    m = R.shape[0]
+    q = np.empty((m, 4))
+    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
+    w = np.sqrt(np.maximum(0.0, 1.0 + tr)) / 2
+    x = np.sqrt(np.maximum(0.0, 1.0 + R[:, 0, 0] - R[:, 1, 1] - R[:, 2, 2])) / 2
+    y = np.sqrt(np.maximum(0.0, 1.0 - R[:, 0, 0] + R[:, 1, 1] - R[:, 2, 2])) / 2
+    z = np.sqrt(np.maximum(0.0, 1.0 - R[:, 0, 0] - R[:, 1, 1] + R[:, 2, 2])) / 2
+    q[:, 0] = w
+    q[:, 1] = np.copysign(x, R[:, 2, 1] - R[:, 1, 2])
+    q[:, 2] = np.copysign(y, R[:, 0, 2] - R[:, 2, 0])
+    q[:, 3] = np.copysign(z, R[:, 1, 0] - R[:, 0, 1])
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def quat_to_rot(q: np.ndarray) -> np.ndarray:
+    """(..., 4) w x y z -> (..., 3, 3)."""
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def torso_energy(robot: RobotModel, state: EngineState, bar_height) -> np.ndarray:
+    """(N,) torso mechanical energy: kinetic (linear) plus potential relative to the bar.
+
+    The paper's definition (Sec. III-D): the base link's kinetic energy from its linear
+    velocity and its potential energy from its height relative to the bar.
+    """
+    m = robot.torso_mass
+    ke = 0.5 * m * np.sum(state.base_lin_vel**2, axis=1)
+    pe = m * 9.81 * (state.base_pos[:, 2] - np.asarray(bar_height))
+    return ke + pe
+
+
+def make_engine(name: str, robot: RobotModel, courses, num_envs: int = 1,
+                config: EngineConfig | None = None) -> Engine:
+    """Build an engine by its plugin name (``brachia.engines`` entry points)."""
+    cls = plugins.load("engines", name)
+    return cls(robot, courses, num_envs=num_envs, config=config)
+
+
+__all__ = ["Engine", "EngineConfig", "EngineState", "ContactConfig", "Contact", "pd_torque",
+           "torso_energy", "make_engine", "quat_to_rot", "math"]

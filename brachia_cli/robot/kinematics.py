@@ -1,0 +1,118 @@
+"""Forward kinematics of the arms and the closed-form hanging-pose solver."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from brachia_cli.errors import BrachiaError
+
+
+def axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    """(3, 3) rotation about a unit axis."""
+    x, y, z = axis / np.linalg.norm(axis)
+    c, s = math.cos(angle), math.sin(angle)
+    C = 1.0 - c
+    return np.array(
+        [
+            [c + x * x * C, x * y * C - z * s, x * z * C + y * s],
+            [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
+            [z * x * C - y * s, z * y * C + x * s, c + z * z * C],
+        ]
+    )
+
+
+def quat_from_matrix(R: np.ndarray) -> np.ndarray:
+    """(4,) unit quaternion, (w, x, y, z) order — the convention used across brachia."""
+    w = math.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
+    x = math.copysign(math.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2, R[2, 1] - R[1, 2])
+    y = math.copysign(math.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2, R[0, 2] - R[2, 0])
+    z = math.copysign(math.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2, R[1, 0] - R[0, 1])
+    q = np.array([w, x, y, z])
+    return q / np.linalg.norm(q)
+
+
+def link_frames(robot, q: np.ndarray, base: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """(4, 4) world frame of every link for joint angles ``q`` (10,) in SPEC order."""
+    frames = {robot.torso_link: np.eye(4) if base is None else base}
+    for joint, angle in zip(robot.joints, q, strict=True):
+        T = frames[joint.parent] @ joint.origin
+        R = np.eye(4)
+        R[:3, :3] = axis_angle(joint.axis, float(angle))
+        frames[joint.child] = T @ R
+    return frames
+
+
+def hook_points(robot, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+    """(2, 3) arc centres of the left and right hooks."""
+    frames = link_frames(robot, q, base)
+    return np.stack([(frames[h.link] @ np.append(h.arc_centre, 1.0))[:3] for h in robot.hooks])
+
+
+@dataclass(frozen=True)
+class HangingPose:
+    base_pos: np.ndarray  # (3,) torso origin, world
+    base_quat: np.ndarray  # (4,) w x y z
+    q: np.ndarray  # (10,)
+
+
+def solve_hanging(
+    robot,
+    left_bar_point,
+    right_bar_point,
+    bar_radius: float = 0.015,
+    heading: float = 0.0,
+    reach: float = 0.995,
+) -> HangingPose:
+    """Torso pose and joint angles that seat each hook on the given bar-axis point.
+
+    Closed form in the sagittal plane of the robot (roll and yaw joints at zero): the
+    hands stay vertical so each hook's arc rests on top of its bar, the torso is level,
+    centred between the hands, and as low as the longer arm allows at ``reach`` of full
+    extension (a slight elbow bend keeps the arm off its singularity). ``heading`` is the
+    robot's yaw (rad) about world z.
+    """
+    q0 = np.zeros(len(robot.joints))
+    frames = link_frames(robot, q0)
+    sol_q = q0.copy()
+    c, s = math.cos(heading), math.sin(heading)
+    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    seat = robot.hooks[0].inner_radius - bar_radius
+    # targets in the heading frame (x forward, z up), relative to the left bar point
+    targets = [Rz.T @ (np.asarray(p, dtype=float) - np.asarray(left_bar_point, dtype=float))
+               for p in (left_bar_point, right_bar_point)]
+    arms = []
+    for k, hook in enumerate(robot.hooks):
+        chain = robot.joints[5 * k : 5 * k + 5]
+        pitch_joint = frames[chain[1].child][:3, 3]
+        elbow = frames[chain[3].child][:3, 3]
+        wrist = frames[chain[4].child][:3, 3]
+        upper, fore = np.linalg.norm(elbow - pitch_joint), np.linalg.norm(wrist - elbow)
+        wrist_target = targets[k] - np.array([0.0, 0.0, seat]) - hook.arc_centre
+        arms.append((chain, pitch_joint, upper, fore, wrist_target))
+    base_x = 0.5 * (arms[0][4][0] + arms[1][4][0]) - 0.5 * (arms[0][1][0] + arms[1][1][0])
+    base_z = math.inf
+    for _, shoulder, upper, fore, w in arms:
+        dx = w[0] - (base_x + shoulder[0])
+        d = reach * (upper + fore)
+        if abs(dx) >= d:
+            raise BrachiaError(
+                f"cannot hang: hooks {abs(targets[1][0]):.2f} m apart exceed the arms' reach"
+            )
+        base_z = min(base_z, w[2] - shoulder[2] - math.sqrt(d * d - dx * dx))
+    for k, (chain, shoulder, upper, fore, w) in enumerate(arms):
+        dx, dz = w[0] - (base_x + shoulder[0]), w[2] - (base_z + shoulder[2])
+        d = math.hypot(dx, dz)
+        cos_el = (d * d - upper * upper - fore * fore) / (2 * upper * fore)
+        elbow = -math.acos(max(-1.0, min(1.0, cos_el)))  # elbow points forward
+        direction = math.atan2(dx, dz)  # from vertical, positive forward
+        shoulder_pitch = direction - math.atan2(fore * math.sin(elbow), upper + fore * math.cos(elbow))
+        sol_q[5 * k + 1] = shoulder_pitch
+        sol_q[5 * k + 3] = elbow
+        sol_q[5 * k + 4] = -(shoulder_pitch + elbow)  # hand vertical
+    if np.any(sol_q < robot.lower) or np.any(sol_q > robot.upper):
+        raise BrachiaError("cannot hang: the hanging pose violates joint limits")
+    base = Rz @ np.array([base_x, 0.0, base_z]) + np.asarray(left_bar_point, dtype=float)
+    return HangingPose(base, quat_from_matrix(Rz), sol_q)

@@ -1,0 +1,45 @@
+# Everything about the robot that a URDF cannot hold: actuators, gains, default pose,
+# hook geometry meaning, CAN wiring. Kinematics, inertias, collision shapes and joint
+# limits (position, effort, velocity) live in robot.urdf, the one model source.
+format: brachia-robot
+version: 1
+name: mevita_dual_arm
+urdf: robot.urdf
+torso_link: base
+
+# SPEC order: left arm first; per arm roll, pitch, yaw, elbow, wrist. This order is the
+# action and observation order everywhere (sim, logs, CAN).
+joints:
+  #  name               actuator   kp     kd    can_id  port  direction  zero_offset
+  - {name: l_shoulder_roll,  actuator: AK70-10, kp: 100.0, kd: 3.0, can_id: 1,  port: can0, direction: 1,  zero_offset: 0.0}
+  - {name: l_shoulder_pitch, actuator: AK10-9,  kp: 100.0, kd: 3.0, can_id: 2,  port: can0, direction: 1,  zero_offset: 0.0}
+  - {name: l_shoulder_yaw,   actuator: AK70-10, kp: 70.0,  kd: 2.0, can_id: 3,  port: can0, direction: 1,  zero_offset: 0.0}
+  - {name: l_elbow_pitch,    actuator: AK10-9,  kp: 100.0, kd: 3.0, can_id: 4,  port: can0, direction: 1,  zero_offset: 0.0}
+  - {name: l_wrist_pitch,    actuator: AK70-10, kp: 30.0,  kd: 0.5, can_id: 5,  port: can0, direction: 1,  zero_offset: 0.0}
+  - {name: r_shoulder_roll,  actuator: AK70-10, kp: 100.0, kd: 3.0, can_id: 6,  port: can0, direction: -1, zero_offset: 0.0}
+  - {name: r_shoulder_pitch, actuator: AK10-9,  kp: 100.0, kd: 3.0, can_id: 7,  port: can0, direction: -1, zero_offset: 0.0}
+  - {name: r_shoulder_yaw,   actuator: AK70-10, kp: 70.0,  kd: 2.0, can_id: 8,  port: can0, direction: -1, zero_offset: 0.0}
+  - {name: r_elbow_pitch,    actuator: AK10-9,  kp: 100.0, kd: 3.0, can_id: 9,  port: can0, direction: -1, zero_offset: 0.0}
+  - {name: r_wrist_pitch,    actuator: AK70-10, kp: 30.0,  kd: 0.5, can_id: 10, port: can0, direction: -1, zero_offset: 0.0}
+
+# CubeMars actuators in MIT mode. torque/velocity are the usable limits (clip in sim);
+# armature is the reflected rotor inertia in kg m^2; mit_* are the codec ranges.
+actuators:
+  AK70-10: {torque: 25.0, velocity: 24.0, armature: 4.14e-3,
+            mit: {p_max: 12.5, v_max: 50.0, kp_max: 500.0, kd_max: 5.0, t_max: 25.0}}
+  AK10-9:  {torque: 48.0, velocity: 26.0, armature: 8.12e-3,
+            mit: {p_max: 12.5, v_max: 50.0, kp_max: 500.0, kd_max: 5.0, t_max: 65.0}}
+
+# The hooks: collision capsules of the hand link whose names start with the prefix form
+# the hook; the arc centre (hand frame) is the hook's reference point for waypoints.
+hooks:
+  left:  {link: l_hand, collision_prefix: l_hook_, arc_centre: [0.038, 0.0, 0.155]}
+  right: {link: r_hand, collision_prefix: r_hook_, arc_centre: [0.038, 0.0, 0.155]}
+  inner_radius: 0.030
+  plane_normal: [0.0, 1.0, 0.0]   # hand-frame normal of the hook plane (its arc axis)
+
+forearm_links: [l_forearm, r_forearm]
+
+# Torso-only mechanical energy in stable two-hand hanging (paper's e_ref), J. Measured on
+# this model by `brachia physics` (docs/physics.md); the SPEC's -72 J is within 5 J of it.
+energy_reference: -72.0
