@@ -12,7 +12,6 @@ the stepping loop (4 x 5 ms at 200 Hz under one target).
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
@@ -163,6 +162,14 @@ class Engine(ABC):
     @abstractmethod
     def set_link_coms(self, env_ids, coms) -> None:
         """``coms`` (len(env_ids), num_links, 3) m, centre of mass in each link frame."""
+
+    @abstractmethod
+    def set_fixture(self, env_ids, enabled: bool) -> None:
+        """Hold (or let go of) the torso where it is now, like a test-bench stand.
+
+        For bench checks and for the robot's pre-flight on a stand; training never
+        uses it.
+        """
 
     def close(self) -> None:
         """Release engine resources."""
@@ -386,4 +393,4 @@ def make_engine(name: str, robot: RobotModel, courses, num_envs: int = 1,
 
 
 __all__ = ["Engine", "EngineConfig", "EngineState", "ContactConfig", "Contact", "pd_torque",
-           "torso_energy", "make_engine", "quat_to_rot", "math"]
+           "torso_energy", "make_engine", "quat_to_rot"]

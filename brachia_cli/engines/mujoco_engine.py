@@ -77,6 +77,8 @@ def build_spec(robot: RobotModel, course: Course, config: EngineConfig) -> mujoc
                            size=[0.5 * caps.diameter, 0, 0], contype=WORLD_GROUP,
                            conaffinity=ROBOT_GROUP, rgba=[0.3, 0.3, 0.35, 1])
 
+    # the test-bench stand: a mocap body the torso can be welded to (inactive by default)
+    world.add_body(name="fixture", mocap=True, pos=[0, 0, 1])
     hook_geoms = {name for h in robot.hooks for name in h.collisions}
     bodies = {}
     torso = robot.link(robot.torso_link)
@@ -103,6 +105,11 @@ def build_spec(robot: RobotModel, course: Course, config: EngineConfig) -> mujoc
         spec.add_actuator(name=joint.name, target=joint.name,
                           trntype=mujoco.mjtTrn.mjTRN_JOINT, gear=[1, 0, 0, 0, 0, 0],
                           ctrlrange=[-limit, limit], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE)
+    weld = spec.add_equality(name="fixture", type=mujoco.mjtEq.mjEQ_WELD, name1=torso.name,
+                             name2="fixture", objtype=mujoco.mjtObj.mjOBJ_BODY)
+    weld.active = False
+    weld.solref = [0.01, 1.0]
+    weld.solimp = [0.99, 0.999, 0.001, 0.5, 2.0]
     return spec
 
 
@@ -228,6 +235,15 @@ class MujocoEngine(Engine):
             d.qvel[0:3] = base_lin_vel[k]
             d.qvel[3:6] = rot.T @ base_ang_vel[k]
             d.qvel[self._vadr] = qd[k]
+            mujoco.mj_forward(m, d)
+
+    def set_fixture(self, env_ids, enabled):
+        for e in np.atleast_1d(env_ids):
+            m, d = self.models[e], self.datas[e]
+            if enabled:
+                d.mocap_pos[0] = d.xpos[self._torso]
+                d.mocap_quat[0] = d.xquat[self._torso]
+            d.eq_active[0] = 1 if enabled else 0
             mujoco.mj_forward(m, d)
 
     def set_friction(self, env_ids, friction):

@@ -221,6 +221,21 @@ class PyBulletEngine(Engine):
             for j, idx in enumerate(self._jidx):
                 c.resetJointState(body, idx, float(q[k, j]), float(qd[k, j]))
 
+    def set_fixture(self, env_ids, enabled):
+        if not hasattr(self, "_fixtures"):
+            self._fixtures = {}
+        for e in np.atleast_1d(env_ids):
+            c, body = self.clients[e], self.robots[e]
+            old = self._fixtures.pop(int(e), None)
+            if old is not None:
+                c.removeConstraint(old)
+            if enabled:
+                pos, orn = c.getBasePositionAndOrientation(body)
+                self._fixtures[int(e)] = c.createConstraint(
+                    body, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], pos,
+                    childFrameOrientation=orn)
+                c.changeConstraint(self._fixtures[int(e)], maxForce=1e5)
+
     def set_friction(self, env_ids, friction):
         for e, mu in zip(np.atleast_1d(env_ids), np.atleast_1d(friction), strict=True):
             self._friction[e] = mu

@@ -81,8 +81,10 @@ def solve_hanging(
     Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     seat = robot.hooks[0].inner_radius - bar_radius
     # targets in the heading frame (x forward, z up), relative to the left bar point
-    targets = [Rz.T @ (np.asarray(p, dtype=float) - np.asarray(left_bar_point, dtype=float))
-               for p in (left_bar_point, right_bar_point)]
+    targets = [
+        Rz.T @ (np.asarray(p, dtype=float) - np.asarray(left_bar_point, dtype=float))
+        for p in (left_bar_point, right_bar_point)
+    ]
     arms = []
     for k, hook in enumerate(robot.hooks):
         chain = robot.joints[5 * k : 5 * k + 5]
@@ -108,7 +110,9 @@ def solve_hanging(
         cos_el = (d * d - upper * upper - fore * fore) / (2 * upper * fore)
         elbow = -math.acos(max(-1.0, min(1.0, cos_el)))  # elbow points forward
         direction = math.atan2(dx, dz)  # from vertical, positive forward
-        shoulder_pitch = direction - math.atan2(fore * math.sin(elbow), upper + fore * math.cos(elbow))
+        shoulder_pitch = direction - math.atan2(
+            fore * math.sin(elbow), upper + fore * math.cos(elbow)
+        )
         sol_q[5 * k + 1] = shoulder_pitch
         sol_q[5 * k + 3] = elbow
         sol_q[5 * k + 4] = -(shoulder_pitch + elbow)  # hand vertical
@@ -116,3 +120,49 @@ def solve_hanging(
         raise BrachiaError("cannot hang: the hanging pose violates joint limits")
     base = Rz @ np.array([base_x, 0.0, base_z]) + np.asarray(left_bar_point, dtype=float)
     return HangingPose(base, quat_from_matrix(Rz), sol_q)
+
+
+def arm_ik(robot, arm: int, base_pos, base_quat, arc_target, hand_pitch: float = 0.0,
+           clamp: bool = False) -> np.ndarray:
+    """Joint angles (10,) with arm ``arm`` (0 left, 1 right) placing its arc centre at
+    ``arc_target`` (world); yaw at zero. Shoulder roll tilts the arm's plane toward the
+    target's lateral offset; in that plane the hand is pitched ``hand_pitch`` (rad) from
+    the torso's vertical. The other arm's joints are zero.
+
+    Raises BrachiaError if the target is out of reach, unless ``clamp`` (then the arm
+    stretches toward it, just short of full extension).
+    """
+    from brachia_cli.engines.base import quat_to_rot  # (w, x, y, z) -> matrix
+
+    R = quat_to_rot(np.asarray(base_quat, dtype=float))
+    local = R.T @ (np.asarray(arc_target, dtype=float) - np.asarray(base_pos, dtype=float))
+    q = np.zeros(len(robot.joints))
+    frames = link_frames(robot, q)
+    chain = robot.joints[5 * arm : 5 * arm + 5]
+    shoulder = frames[chain[1].child][:3, 3]
+    elbow_p = frames[chain[3].child][:3, 3]
+    wrist_p = frames[chain[4].child][:3, 3]
+    upper, fore = np.linalg.norm(elbow_p - shoulder), np.linalg.norm(wrist_p - elbow_p)
+    hx, _, hz = robot.hooks[arm].arc_centre
+    c, s = math.cos(hand_pitch), math.sin(hand_pitch)
+    # arc-centre offset from the wrist in the arm's plane: (forward, up)
+    off_x, off_z = c * hx + s * hz, -s * hx + c * hz
+    rel = local - shoulder
+    # roll about x by phi turns the arm's "up" into (0, -sin phi, cos phi)
+    height = math.hypot(rel[1], rel[2])
+    roll = math.atan2(-rel[1], rel[2])
+    dx, dz = rel[0] - off_x, height - off_z
+    d = math.hypot(dx, dz)
+    if d >= upper + fore:
+        if not clamp:
+            raise BrachiaError(f"arm {arm}: target {np.round(arc_target, 3)} is out of reach")
+        d = 0.999 * (upper + fore)
+    cos_el = (d * d - upper * upper - fore * fore) / (2 * upper * fore)
+    elbow = -math.acos(max(-1.0, min(1.0, cos_el)))
+    shoulder_pitch = math.atan2(dx, dz) - math.atan2(fore * math.sin(elbow),
+                                                     upper + fore * math.cos(elbow))
+    q[5 * arm] = roll
+    q[5 * arm + 1] = shoulder_pitch
+    q[5 * arm + 3] = elbow
+    q[5 * arm + 4] = hand_pitch - (shoulder_pitch + elbow)
+    return q

@@ -1,0 +1,349 @@
+"""Scripted physics checks: does hanging, releasing and hooking work in an engine?
+
+Each check builds an engine on the hardware course (``hw4``: straight bars 0.4 m
+apart), runs a scripted joint trajectory through the ordinary PD path, and returns
+measured figures with a pass/fail verdict against the bounds documented in
+``docs/physics.md``. ``brachia physics`` runs them from the command line; the tests in
+``tests/test_physics.py`` run the same functions in both engines.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from brachia_cli.course.model import Bar, Course
+from brachia_cli.engines.base import (
+    Engine,
+    EngineConfig,
+    make_engine,
+    quat_to_rot,
+    torso_energy,
+)
+from brachia_cli.robot.kinematics import arm_ik
+from brachia_cli.robot.model import RobotModel
+
+ENERGY_TOLERANCE = 5.0  # J, SPEC: e_ref reproduced within +-5 J
+SIM2SIM_TARGET = 0.05  # m, SPEC target for the torso-position difference
+SIM2SIM_BOUND = 0.05  # m, the check fails above this
+
+
+@dataclass
+class CheckResult:
+    name: str
+    engine: str
+    passed: bool
+    figures: dict = field(default_factory=dict)
+    detail: str = ""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def check_course(num_bars: int = 4) -> Course:
+    """Straight bars at 2 m, 0.4 m apart (the hardware course's geometry)."""
+    return Course("physics-check", tuple(Bar((0.4 * i, 0.0, 2.0)) for i in range(num_bars)))
+
+
+def _engine(engine: str | Engine, robot: RobotModel, config: EngineConfig | None) -> Engine:
+    if isinstance(engine, Engine):
+        return engine
+    return make_engine(engine, robot, check_course(), num_envs=1, config=config)
+
+
+def _run(eng: Engine, targets: np.ndarray) -> dict[str, np.ndarray]:
+    """Step through ``targets`` (T, 10); record the traces the checks look at."""
+    rec = {k: [] for k in ("base_pos", "engaged", "bar", "energy", "hook_pos", "q")}
+    bar_z = eng.courses[0].bars[0].center[2]
+    for target in targets:
+        s = eng.step(target[None])
+        rec["base_pos"].append(s.base_pos[0])
+        rec["engaged"].append(s.hook_engaged[0])
+        rec["bar"].append(s.hook_bar[0])
+        rec["energy"].append(torso_energy(eng.robot, s, bar_z)[0])
+        rec["hook_pos"].append(s.hook_pos[0])
+        rec["q"].append(s.q[0])
+    return {k: np.asarray(v) for k, v in rec.items()}
+
+
+def _fell(rec, start_z: float, drop: float = 0.3) -> bool:
+    return bool(np.min(rec["base_pos"][:, 2]) < start_z - drop)
+
+
+def two_hand_hang(engine="mujoco", robot=None, seconds=10.0, config=None) -> CheckResult:
+    """Both hooks on one bar, default pose held: no fall, both engaged, energy ~ e_ref."""
+    from brachia_cli.robot.model import load_robot
+
+    robot = robot or load_robot()
+    eng = _engine(engine, robot, config)
+    eng.reset_hanging([0], 0, 0)
+    steps = int(round(seconds / eng.config.policy_dt))
+    start_z = eng.state.base_pos[0, 2]
+    rec = _run(eng, np.tile(robot.default_pose, (steps, 1)))
+    settled = rec["energy"][steps // 2 :]
+    energy = float(np.mean(settled))
+    engaged_end = bool(rec["engaged"][-1].all())
+    engaged_frac = float(rec["engaged"][steps // 10 :].all(axis=1).mean())
+    err = energy - robot.energy_reference
+    fell = _fell(rec, start_z)
+    ok = (not fell) and engaged_end and abs(err) <= ENERGY_TOLERANCE
+    return CheckResult(
+        "two_hand_hang",
+        eng.name,
+        ok,
+        {
+            "seconds": seconds,
+            "fell": fell,
+            "both_engaged_at_end": engaged_end,
+            "both_engaged_fraction": engaged_frac,
+            "torso_energy_J": energy,
+            "energy_reference_J": robot.energy_reference,
+            "energy_error_J": err,
+            "energy_swing_J": float(np.ptp(settled)),
+            "torso_below_bar_m": float(2.0 - np.mean(rec["base_pos"][steps // 2 :, 2])),
+        },
+    )
+
+
+BENT_REACH = 0.7  # arms at 70 % of full extension: room to move a hand near its bar
+SOFT_GAIN = 0.05  # fraction of the PD gains left to an arm that is let go soft
+INTEGRAL_GAIN = 0.15  # per policy step; removes PD sag under load in scripted moves
+
+
+def bent_hang(eng: Engine, left_bar: int = 0, right_bar: int = 0, reach: float = BENT_REACH):
+    """Reset to a two-hand hang with bent arms; returns (pose, hook seat points (2, 3))."""
+    from brachia_cli.robot.kinematics import hook_points, solve_hanging
+
+    course = eng.courses[0]
+    lb, rb = course.bars[left_bar], course.bars[right_bar]
+    pose = solve_hanging(eng.robot, lb.center, rb.center, bar_radius=lb.radius, reach=reach)
+    eng.reset([0], pose.base_pos[None], pose.base_quat[None], pose.q[None])
+    T = np.eye(4)
+    T[:3, :3] = quat_to_rot(pose.base_quat)
+    T[:3, 3] = pose.base_pos
+    return pose, hook_points(eng.robot, pose.q, T)
+
+
+class ScriptedArms:
+    """Closed-loop scripted motion through the ordinary PD path.
+
+    Each policy step, the moving arm's joint targets are solved by IK from the torso
+    pose *measured now* (the torso hangs free and moves), and an integral term on the
+    joint error removes the PD sag under load (MEVITA's gains are soft). Records the
+    traces the checks look at.
+    """
+
+    def __init__(self, eng: Engine, hold: np.ndarray):
+        self.eng, self.robot = eng, eng.robot
+        self.hold = hold.copy()  # (10,) joint targets of arms not being moved
+        self.integral = np.zeros(10)
+        self.wanted = hold.copy()  # last targets before the integral term
+        self.rec = {k: [] for k in ("base_pos", "engaged", "bar", "energy", "hook_pos", "q")}
+        self.bar_z = eng.courses[0].bars[0].center[2]
+
+    def step(self, arm: int | None = None, point=None, pitch: float = 0.0, soft=None):
+        s = self.eng.state
+        wanted = self.hold.copy()
+        if arm is not None:
+            ik = arm_ik(self.robot, arm, s.base_pos[0], s.base_quat[0], point, pitch, clamp=True)
+            wanted[5 * arm : 5 * arm + 5] = ik[5 * arm : 5 * arm + 5]
+        if soft is not None:  # a soft arm has no preferred pose
+            wanted[5 * soft : 5 * soft + 5] = s.q[0, 5 * soft : 5 * soft + 5]
+        self.wanted = wanted
+        self.integral = np.clip(self.integral + INTEGRAL_GAIN * (wanted - s.q[0]), -0.8, 0.8)
+        if soft is not None:
+            self.integral[5 * soft : 5 * soft + 5] = 0.0
+        s = self.eng.step((wanted + self.integral)[None])
+        self.rec["base_pos"].append(s.base_pos[0])
+        self.rec["engaged"].append(s.hook_engaged[0])
+        self.rec["bar"].append(s.hook_bar[0])
+        self.rec["energy"].append(torso_energy(self.robot, s, self.bar_z)[0])
+        self.rec["hook_pos"].append(s.hook_pos[0])
+        self.rec["q"].append(s.q[0])
+
+    def path(self, arm: int, points, pitches, seconds: float, settle: float = 0.0):
+        """Move ``arm``'s hook along straight segments through ``points`` in ``seconds``."""
+        points = np.asarray(points, dtype=float)
+        pitches = np.asarray(pitches, dtype=float)
+        n = int(round(seconds / self.eng.config.policy_dt))
+        u = np.linspace(0.0, len(points) - 1, n)
+        k = np.minimum(u.astype(int), len(points) - 2)
+        f = u - k
+        for i in range(n + int(round(settle / self.eng.config.policy_dt))):
+            j = min(i, n - 1)
+            self.step(arm, points[k[j]] * (1 - f[j]) + points[k[j] + 1] * f[j],
+                      pitches[k[j]] * (1 - f[j]) + pitches[k[j] + 1] * f[j])
+
+    def traces(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self.rec.items()}
+
+
+def _release_on_stand(eng: Engine, pose, seats, arm: int) -> ScriptedArms:
+    """With the torso held by the stand, rotate ``arm``'s hand backward about its arc
+    centre (the paper's w1: the hook's open side turns forward), slide it back so the
+    bar leaves through the opening, and lower the arm behind the bar."""
+    eng.set_fixture([0], True)
+    script = ScriptedArms(eng, pose.q)
+    seat = seats[arm]
+    script.path(
+        arm,
+        [seat, seat, seat + [-0.09, 0.0, 0.02], seat + [-0.12, 0.0, -0.15]],
+        [0.0, -1.3, -1.3, -0.6],
+        seconds=1.5,
+        settle=0.5,
+    )
+    return script
+
+
+def release(engine="mujoco", robot=None, config=None) -> CheckResult:
+    """A scripted backward hand rotation disengages a hook (release is possible).
+
+    The robot hangs from both hooks (bent arms), a test-bench stand takes the torso's
+    weight, and the right hand rotates backward and leaves the bar. Unloading a hook in
+    free hanging is a whole-body skill the policy learns (swinging the torso under the
+    other hand); this check pins down that the hook's geometry and contact let go.
+    """
+    from brachia_cli.robot.model import load_robot
+
+    robot = robot or load_robot()
+    eng = _engine(engine, robot, config)
+    pose, seats = bent_hang(eng, 0, 0)
+    settle = _run(eng, np.tile(pose.q, (25, 1)))
+    rec = _release_on_stand(eng, pose, seats, arm=1).traces()
+    bar = np.asarray(eng.courses[0].bars[0].center)
+    clearance = float(np.linalg.norm((rec["hook_pos"][-1, 1] - bar)[[0, 2]]))
+    engaged_start = bool(settle["engaged"][-1, 1])
+    released = engaged_start and (not bool(rec["engaged"][-1, 1])) and clearance > 0.06
+    ok = released and bool(rec["engaged"][-1, 0])
+    return CheckResult(
+        "release", eng.name, ok,
+        {"right_engaged_before": engaged_start,
+         "right_engaged_after": bool(rec["engaged"][-1, 1]),
+         "right_hook_clearance_m": clearance,
+         "left_engaged_after": bool(rec["engaged"][-1, 0])},
+    )
+
+
+def one_hand_hang(engine="mujoco", robot=None, seconds=10.0, config=None) -> CheckResult:
+    """One hook on a bar for ``seconds``: after the right hand's release on the stand,
+    the stand lets go and the left hook alone holds the robot, targets held fixed."""
+    from brachia_cli.robot.model import load_robot
+
+    robot = robot or load_robot()
+    eng = _engine(engine, robot, config)
+    pose, seats = bent_hang(eng, 0, 0)
+    _run(eng, np.tile(pose.q, (25, 1)))
+    script = _release_on_stand(eng, pose, seats, arm=1)
+    # Off the stand, hold the script's targets without its integral term: the integral
+    # pre-loads the arms against the stand and would fling the torso when it lets go.
+    eng.set_fixture([0], False)
+    start_z = eng.state.base_pos[0, 2]
+    steps = int(round(seconds / eng.config.policy_dt))
+    rec = _run(eng, np.tile(script.wanted, (steps, 1)))
+    held = bool(rec["engaged"][:, 0].all())
+    free = not bool(rec["engaged"][:, 1].any())
+    fell = _fell(rec, start_z, drop=0.5)
+    ok = held and free and not fell
+    return CheckResult(
+        "one_hand_hang", eng.name, ok,
+        {"seconds": seconds, "fell": fell, "left_engaged_throughout": held,
+         "right_free_throughout": free,
+         "torso_drop_m": float(start_z - rec["base_pos"][:, 2].min()),
+         "torso_swing_x_m": float(np.ptp(rec["base_pos"][:, 0])),
+         "torso_swing_y_m": float(np.ptp(rec["base_pos"][:, 1]))},
+    )
+
+
+def hooking(engine="mujoco", robot=None, config=None) -> CheckResult:
+    """A hook lowered onto a bar from above and the far side engages it (hooking is
+    possible), and then holds: the paper's w4-w5 wrap. The torso on the stand, the
+    right hook starts 20 cm above its seat and 6 cm behind (w4: high enough for the
+    shank below the arc to clear the bar, the forearm behind it), moves forward until
+    its tip is over the far side, and descends so the arc wraps the bar from above
+    (w5); then the stand lets go and both hooks must carry the robot."""
+    from brachia_cli.robot.model import load_robot
+
+    robot = robot or load_robot()
+    eng = _engine(engine, robot, config)
+    pose, seats = bent_hang(eng, 0, 0, reach=0.55)  # torso high: the hand rises above the bar
+    start = seats[1] + np.array([-0.06, 0.0, 0.20])
+    q = pose.q.copy()
+    q[5:10] = arm_ik(robot, 1, pose.base_pos, pose.base_quat, start)[5:10]
+    eng.reset([0], pose.base_pos[None], pose.base_quat[None], q[None])
+    eng.set_fixture([0], True)
+    script = ScriptedArms(eng, q)
+    script.path(1, [start, seats[1] + [0.0, 0.0, 0.20], seats[1] + [0.0, 0.0, -0.01]],
+                [0.0, 0.0, 0.0], seconds=1.2, settle=0.3)
+    on_stand = script.traces()
+    eng.set_fixture([0], False)
+    start_z = eng.state.base_pos[0, 2]
+    rec = _run(eng, np.tile(script.wanted, (100, 1)))
+    bar = np.asarray(eng.courses[0].bars[0].center)
+    engaged_start = bool(on_stand["engaged"][0, 1])
+    engaged_end = bool(rec["engaged"][-1].all())
+    on_bar = int(rec["bar"][-1, 1])
+    fell = _fell(rec, start_z, drop=0.3)
+    ok = (not engaged_start) and bool(on_stand["engaged"][-1, 1]) and engaged_end \
+        and on_bar == 0 and not fell
+    return CheckResult(
+        "hooking", eng.name, ok,
+        {"right_engaged_at_start": engaged_start,
+         "right_engaged_on_stand": bool(on_stand["engaged"][-1, 1]),
+         "both_engaged_after_2s_free": engaged_end, "right_bar": on_bar, "fell": fell,
+         "bar_to_arc_centre_m": float(np.linalg.norm((rec["hook_pos"][-1, 1] - bar)[[0, 2]]))},
+    )
+
+
+def scripted_trajectory(robot, policy_dt: float, seconds: float = 2.0) -> np.ndarray:
+    """The sim-to-sim trajectory: both arms pump a swing near the hanging pendulum's
+    frequency (0.5 Hz, shoulder pitch +-0.6 rad, elbow flexing 0-0.6 rad), which moves
+    the torso about 12 cm fore-aft in 2 s."""
+    t = np.arange(int(round(seconds / policy_dt))) * policy_dt
+    q = np.tile(robot.default_pose, (len(t), 1))
+    for arm in (0, 1):
+        q[:, 5 * arm + 1] += 0.6 * np.sin(2 * np.pi * 0.5 * t)
+        q[:, 5 * arm + 3] -= 0.3 * (1 - np.cos(2 * np.pi * 0.5 * t))
+    return q
+
+
+def sim_to_sim(robot=None, seconds: float = 2.0, config=None) -> CheckResult:
+    """The same scripted 2 s trajectory from the two-hand hang in both engines."""
+    from brachia_cli.robot.model import load_robot
+
+    robot = robot or load_robot()
+    recs = {}
+    for name in ("pybullet", "mujoco"):
+        eng = _engine(name, robot, config)
+        eng.reset_hanging([0], 0, 0)
+        recs[name] = _run(eng, scripted_trajectory(robot, eng.config.policy_dt, seconds))
+        eng.close()
+    diff = np.linalg.norm(recs["pybullet"]["base_pos"] - recs["mujoco"]["base_pos"], axis=1)
+    hook_diff = np.linalg.norm(recs["pybullet"]["hook_pos"] - recs["mujoco"]["hook_pos"], axis=2)
+    q_diff = np.abs(recs["pybullet"]["q"] - recs["mujoco"]["q"])
+    swing = float(np.ptp(recs["mujoco"]["base_pos"][:, 0]))
+    ok = float(diff.max()) <= SIM2SIM_BOUND
+    return CheckResult(
+        "sim_to_sim",
+        "pybullet-vs-mujoco",
+        ok,
+        {
+            "seconds": seconds,
+            "torso_diff_max_m": float(diff.max()),
+            "torso_diff_mean_m": float(diff.mean()),
+            "torso_diff_final_m": float(diff[-1]),
+            "hook_diff_max_m": float(hook_diff.max()),
+            "joint_diff_max_rad": float(q_diff.max()),
+            "torso_swing_x_m": swing,
+            "target_m": SIM2SIM_TARGET,
+            "bound_m": SIM2SIM_BOUND,
+        },
+    )
+
+
+CHECKS = {
+    "two_hand_hang": two_hand_hang,
+    "one_hand_hang": one_hand_hang,
+    "release": release,
+    "hooking": hooking,
+}
