@@ -41,15 +41,24 @@ class CheckResult:
         return asdict(self)
 
 
-def check_course(num_bars: int = 4) -> Course:
-    """Straight bars at 2 m, 0.4 m apart (the hardware course's geometry)."""
-    return Course("physics-check", tuple(Bar((0.4 * i, 0.0, 2.0)) for i in range(num_bars)))
+DEFAULT_COURSE = "hw4"
 
 
-def _engine(engine: str | Engine, robot: RobotModel, config: EngineConfig | None) -> Engine:
+def check_course(course: str | Course = DEFAULT_COURSE) -> Course:
+    """The course the checks run on (a name or path; default the hardware course).
+
+    The checks hang from bar 0 and use bar 1 where they need a second bar.
+    """
+    from brachia_cli.course.resolve import resolve_course
+
+    return course if isinstance(course, Course) else resolve_course(course)
+
+
+def _engine(engine: str | Engine, robot: RobotModel, config: EngineConfig | None,
+            course: str | Course = DEFAULT_COURSE) -> Engine:
     if isinstance(engine, Engine):
         return engine
-    return make_engine(engine, robot, check_course(), num_envs=1, config=config)
+    return make_engine(engine, robot, check_course(course), num_envs=1, config=config)
 
 
 def _run(eng: Engine, targets: np.ndarray) -> dict[str, np.ndarray]:
@@ -295,6 +304,47 @@ def hooking(engine="mujoco", robot=None, config=None) -> CheckResult:
     )
 
 
+THROW_SPEED = 0.8  # m/s, sideways toward the bar end in the end-cap check
+
+
+def end_caps(engine="mujoco", robot=None, config=None, caps: bool = True) -> CheckResult:
+    """A hook sliding along its bar stops at the end cap instead of dropping off.
+
+    The robot hangs from both hooks with the left hook 6 cm from the bar's end and the
+    whole body thrown sideways toward that end at 0.8 m/s. With ``caps=False`` the same
+    throw on a capless bar is expected to drop the hook (the control experiment).
+    """
+    from brachia_cli.course.model import EndCaps
+    from brachia_cli.robot.model import load_robot
+
+    robot = robot or load_robot()
+    from brachia_cli.robot.kinematics import solve_hanging
+
+    bar = Bar((0.0, -0.35, 2.0), end_caps=EndCaps() if caps else EndCaps(diameter=0.031,
+                                                                        thickness=0.001))
+    course = Course("end-caps", (bar,))
+    eng = make_engine(engine, robot, course, num_envs=1, config=config) if isinstance(
+        engine, str) else engine
+    # robot centred at y = 0: the left hook sits 6 cm from the bar's +y end
+    pose = solve_hanging(robot, (0.0, 0.0, 2.0), (0.0, 0.0, 2.0))
+    eng.reset([0], pose.base_pos[None], pose.base_quat[None], pose.q[None],
+              base_lin_vel=np.array([[0.0, THROW_SPEED, 0.0]]))
+    start_z = pose.base_pos[2]
+    rec = _run(eng, np.tile(pose.q, (150, 1)))
+    end_y = bar.center[1] + 0.5 * bar.length
+    on_bar = bool(rec["engaged"][-1, 0])
+    fell = _fell(rec, start_z, drop=0.3)
+    max_y = float(rec["hook_pos"][:, 0, 1].max())
+    slid_off = max_y > end_y + 0.05
+    ok = (on_bar and not slid_off and not fell) if caps else slid_off
+    return CheckResult(
+        "end_caps" if caps else "end_caps_control", eng.name, ok,
+        {"caps": caps, "left_hook_start_gap_to_end_m": float(end_y - rec["hook_pos"][0, 0, 1]),
+         "left_hook_max_y_m": max_y, "bar_end_y_m": end_y, "left_slid_off": slid_off,
+         "left_hooked_after_3s": on_bar, "fell": fell, "throw_speed_m_s": THROW_SPEED},
+    )
+
+
 def scripted_trajectory(robot, policy_dt: float, seconds: float = 2.0) -> np.ndarray:
     """The sim-to-sim trajectory: both arms pump a swing near the hanging pendulum's
     frequency (0.5 Hz, shoulder pitch +-0.6 rad, elbow flexing 0-0.6 rad), which moves
@@ -346,4 +396,27 @@ CHECKS = {
     "one_hand_hang": one_hand_hang,
     "release": release,
     "hooking": hooking,
+    "end_caps": end_caps,
+    "end_caps_control": lambda engine="mujoco", robot=None, config=None: end_caps(
+        engine, robot, config, caps=False),
 }
+
+
+def run_checks(engines=("pybullet", "mujoco"), names=None, sim2sim: bool = True,
+               progress=None) -> list[CheckResult]:
+    """Run the named checks (all by default) in each engine, then the sim-to-sim check."""
+    from brachia_cli.robot.model import load_robot
+
+    robot = load_robot()
+    names = list(CHECKS) if names is None else list(names)
+    results = []
+    for engine in engines:
+        for name in names:
+            if progress:
+                progress(f"{name} in {engine}")
+            results.append(CHECKS[name](engine, robot))
+    if sim2sim:
+        if progress:
+            progress("sim_to_sim")
+        results.append(sim_to_sim(robot))
+    return results

@@ -171,7 +171,7 @@ class Engine(ABC):
         uses it.
         """
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional hook, most adapters need nothing
         """Release engine resources."""
 
     # ------------------------------------------------------------------ interface
@@ -216,7 +216,8 @@ class Engine(ABC):
         env_ids = np.atleast_1d(np.asarray(env_ids, dtype=int))
         lb = np.broadcast_to(left_bars, env_ids.shape)
         rb = np.broadcast_to(right_bars, env_ids.shape)
-        poses = [self.hanging_pose(int(e), int(a), int(b)) for e, a, b in zip(env_ids, lb, rb)]
+        poses = [self.hanging_pose(int(e), int(a), int(b))
+                 for e, a, b in zip(env_ids, lb, rb, strict=True)]
         self.reset(
             env_ids,
             np.stack([p.base_pos for p in poses]),

@@ -117,8 +117,9 @@ def _set_inertial(body, link) -> None:
     body.explicitinertial = True
     body.mass = link.mass
     body.ipos = list(link.com)
-    I = link.inertia
-    body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+    inertia = link.inertia
+    body.fullinertia = [inertia[0, 0], inertia[1, 1], inertia[2, 2],
+                        inertia[0, 1], inertia[0, 2], inertia[1, 2]]
 
 
 class MujocoEngine(Engine):
@@ -257,11 +258,13 @@ class MujocoEngine(Engine):
             m = self.models[e]
             scale = row / self._nominal_mass[self._link_body]
             m.body_mass[self._link_body] = row
-            m.body_inertia[self._link_body] = self._nominal_inertia[self._link_body] * scale[:, None]
+            nominal = self._nominal_inertia[self._link_body]
+            m.body_inertia[self._link_body] = nominal * scale[:, None]
             mujoco.mj_setConst(m, self.datas[e])
 
     def set_link_coms(self, env_ids, coms):
-        for e, rows in zip(np.atleast_1d(env_ids), np.asarray(coms).reshape(-1, len(self.robot.links), 3), strict=True):
+        rows_all = np.asarray(coms).reshape(-1, len(self.robot.links), 3)
+        for e, rows in zip(np.atleast_1d(env_ids), rows_all, strict=True):
             m = self.models[e]
             m.body_ipos[self._link_body] = rows
             mujoco.mj_setConst(m, self.datas[e])

@@ -12,17 +12,46 @@ PyBullet's default link damping (0.04) is removed so both engines dissipate alik
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 from lxml import etree
-from pybullet_utils.bullet_client import BulletClient
 
-from brachia_cli.engines.base import Contact, Engine
-from brachia_cli.robot.model import RobotModel
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """PyBullet's C core prints its build time and argv on import and connect; keep the
+    CLI's output clean (only around those two calls)."""
+    import ctypes
+
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        libc.fflush(None)  # C stdio buffers what PyBullet printed; drop it into devnull
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in saved:
+            os.close(fd)
+
+
+with _quiet_stdout():
+    import pybullet as pb  # noqa: E402
+    from pybullet_utils.bullet_client import BulletClient  # noqa: E402
+
+from brachia_cli.engines.base import Contact, Engine  # noqa: E402
+from brachia_cli.robot.model import RobotModel  # noqa: E402
 
 
 def _xyzw_to_wxyz(q) -> np.ndarray:
@@ -77,7 +106,8 @@ class PyBulletEngine(Engine):
                              (self.num_envs, 1, 1))
         self._friction = np.full(self.num_envs, self.config.contact.friction)
         for e, course in enumerate(self.courses):
-            c = BulletClient(connection_mode=pb.DIRECT)
+            with _quiet_stdout():
+                c = BulletClient(connection_mode=pb.DIRECT)
             c.setGravity(0, 0, -9.81)
             c.setPhysicsEngineParameter(
                 fixedTimeStep=self.config.sim_dt,

@@ -104,7 +104,7 @@ def solve_hanging(
                 f"cannot hang: hooks {abs(targets[1][0]):.2f} m apart exceed the arms' reach"
             )
         base_z = min(base_z, w[2] - shoulder[2] - math.sqrt(d * d - dx * dx))
-    for k, (chain, shoulder, upper, fore, w) in enumerate(arms):
+    for k, (_chain, shoulder, upper, fore, w) in enumerate(arms):
         dx, dz = w[0] - (base_x + shoulder[0]), w[2] - (base_z + shoulder[2])
         d = math.hypot(dx, dz)
         cos_el = (d * d - upper * upper - fore * fore) / (2 * upper * fore)

@@ -1,0 +1,89 @@
+"""``brachia info``: what the robot, courses and installed plugins are."""
+
+from __future__ import annotations
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from brachia_cli import plugins
+from brachia_cli.robot.model import DEFAULT_ROBOT, load_robot
+
+console = Console()
+
+
+@click.group("info")
+def info() -> None:
+    """Show the robot model, the named courses or the installed plugins."""
+
+
+@info.command("robot")
+@click.option("--robot", "robot_path", default=str(DEFAULT_ROBOT), show_default=True,
+              help="robot.yaml to read")
+def info_robot(robot_path: str) -> None:
+    """Joints (SPEC order), limits, gains, actuators and link masses."""
+    from brachia_cli.robot.kinematics import link_frames
+
+    robot = load_robot(robot_path)
+    joints = Table(title=f"{robot.name}: joints (action/observation order)")
+    for col in ("#", "joint", "actuator", "lower", "upper", "torque N·m", "vel rad/s",
+                "armature", "kp", "kd", "default", "CAN"):
+        joints.add_column(col, justify="right" if col not in ("joint", "actuator") else "left")
+    for i, (j, q0) in enumerate(zip(robot.joints, robot.default_pose, strict=True)):
+        joints.add_row(str(i), j.name, j.actuator.name, f"{j.lower:+.2f}", f"{j.upper:+.2f}",
+                       f"{robot.torque_limit[i]:g}", f"{robot.velocity_limit[i]:g}",
+                       f"{j.actuator.armature:.2e}", f"{j.kp:g}", f"{j.kd:g}", f"{q0:+.3f}",
+                       f"{j.port}:{j.can_id}")
+    console.print(joints)
+    links = Table(title="links")
+    for col in ("link", "mass kg", "com (m)", "collision shapes"):
+        links.add_column(col)
+    for link in robot.links:
+        links.add_row(link.name, f"{link.mass:.3f}", " ".join(f"{c:+.3f}" for c in link.com),
+                      ", ".join(sorted({c.kind for c in link.collisions})) or "-")
+    console.print(links)
+    frames = link_frames(robot, robot.default_pose)
+    hook_top = max(
+        (frames[h.link] @ [h.arc_centre[0], 0, h.arc_centre[2], 1])[2]
+        + h.inner_radius + 0.016 for h in robot.hooks
+    )
+    torso = robot.link(robot.torso_link)
+    bottom = -0.5 * max(c.size[2] for c in torso.collisions if c.kind == "box")
+    console.print(
+        f"total mass [bold]{robot.total_mass:.2f} kg[/] (torso {robot.torso_mass:.2f} kg); "
+        f"height in the hanging pose {hook_top - bottom:.3f} m; hooks: "
+        f"{2 * robot.hooks[0].inner_radius * 1000:.0f} mm inner diameter, "
+        f"{len(robot.hooks[0].collisions)} capsules each; e_ref {robot.energy_reference:g} J"
+    )
+
+
+@info.command("courses")
+def info_courses() -> None:
+    """Named courses and course generators."""
+    from brachia_cli.course.resolve import named_courses, resolve_course
+
+    table = Table(title="named courses (--course NAME; a path works too)")
+    for col in ("name", "bars", "description"):
+        table.add_column(col)
+    for name in named_courses():
+        course = resolve_course(name)
+        table.add_row(name, str(len(course.bars)), course.description)
+    console.print(table)
+    console.print("generators: " + ", ".join(plugins.available("courses")))
+
+
+@info.command("plugins")
+def info_plugins() -> None:
+    """Every entry-point plugin group and what is installed in it."""
+    from importlib.metadata import entry_points
+
+    table = Table(title="plugins (entry points)")
+    for col in ("group", "name", "target"):
+        table.add_column(col)
+    for kind, group in plugins.GROUPS.items():
+        eps = sorted(entry_points(group=group), key=lambda ep: ep.name)
+        if not eps:
+            table.add_row(group, "-", f"(no {kind} installed)")
+        for ep in eps:
+            table.add_row(group, ep.name, ep.value)
+    console.print(table)

@@ -1,0 +1,89 @@
+"""``brachia physics``: run the physics checks (hang, release, hooking, end caps, sim2sim)."""
+
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import sys
+from datetime import datetime, timezone
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from brachia_cli import PROJECT_ROOT, plugins
+from brachia_cli.errors import BrachiaError
+
+console = Console()
+
+
+def _commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=PROJECT_ROOT,
+                             capture_output=True, text=True, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=PROJECT_ROOT, capture_output=True, text=True).stdout.strip()
+        return out.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+@click.command("physics")
+@click.option("--engine", "engines", multiple=True, default=("pybullet", "mujoco"),
+              show_default=True, help="engine plugin(s) to check (repeatable)")
+@click.option("--check", "names", multiple=True,
+              help="check(s) to run (repeatable); default: all")
+@click.option("--no-sim2sim", is_flag=True, help="skip the PyBullet-vs-MuJoCo trajectory check")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False),
+              help="write the figures as JSON here")
+def physics(engines, names, no_sim2sim, json_path) -> None:
+    """Run the scripted physics checks in each engine and report measured figures.
+
+    Exit code 0 when every check passes, 1 when one fails.
+    """
+    from brachia_cli import physics_checks
+
+    available = plugins.available("engines")
+    for engine in engines:
+        if engine not in available:
+            raise BrachiaError(f"unknown engine {engine!r}; available: {', '.join(available)}")
+    for name in names:
+        if name not in physics_checks.CHECKS:
+            raise BrachiaError(
+                f"unknown check {name!r}; available: {', '.join(physics_checks.CHECKS)}"
+            )
+    with console.status("running physics checks") as status:
+        results = physics_checks.run_checks(
+            engines, names or None, sim2sim=not no_sim2sim and not names,
+            progress=lambda what: status.update(f"running {what}"),
+        )
+    table = Table(title="physics checks")
+    for col in ("check", "engine", "result", "figures"):
+        table.add_column(col)
+    for r in results:
+        verdict = "[green]pass[/]" if r.passed else "[bold red]FAIL[/]"
+        figures = ", ".join(f"{k}={_fmt(v)}" for k, v in r.figures.items())
+        table.add_row(r.name, r.engine, verdict, figures)
+    console.print(table)
+    if json_path:
+        record = {
+            "command": "brachia " + " ".join(sys.argv[1:]) if sys.argv else "brachia physics",
+            "commit": _commit(),
+            "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "machine": f"{platform.node()} {platform.machine()} {platform.processor()}".strip(),
+            "python": platform.python_version(),
+            "results": [r.to_dict() for r in results],
+        }
+        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(json_path).write_text(json.dumps(record, indent=2) + "\n")
+        console.print(f"wrote {json_path}")
+    if not all(r.passed for r in results):
+        sys.exit(1)
