@@ -117,6 +117,7 @@ class PyBulletEngine(Engine):
                 contactERP=self.config.contact.pybullet_erp,
                 frictionERP=self.config.contact.pybullet_erp,
                 deterministicOverlappingPairs=1,
+                enableFileCaching=0,
             )
             self.clients.append(c)
             self._bar_of_body.append({})
@@ -164,7 +165,9 @@ class PyBulletEngine(Engine):
         c = self.clients[e]
         if self.robots[e] >= 0:
             c.removeBody(self.robots[e])
-        path = Path(self._tmp.name) / f"robot_{e}.urdf"
+        # a fresh name per load: PyBullet caches files it has read by path
+        self._loads = getattr(self, "_loads", 0) + 1
+        path = Path(self._tmp.name) / f"robot_{e}_{self._loads}.urdf"
         path.write_text(render_urdf(self.robot, self._masses[e], self._coms[e]))
         body = c.loadURDF(str(path), basePosition=[0, 0, 1],
                           flags=pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_MAINTAIN_LINK_ORDER)

@@ -88,13 +88,12 @@ def _hook_collisions(side):
     # Vertices pushed out so that each chord's midpoint (not only its ends) keeps the
     # full inner radius: the bar always fits the 60 mm opening.
     r_vertex = centreline / math.cos(math.pi / (2 * n))
-    cx, cz = centreline, HOOK["shank"]  # arc centre; the shank joins it at angle pi
+    cx, cz = r_vertex, HOOK["shank"]  # arc centre; the shank joins the arc at angle pi
     out = _capsule(f"{side}_hook_shank", (0.0, 0.0, 0.03), (0.0, 0.0, cz), r_c)
     pts = []
     for k in range(n + 1):
         a = math.pi - math.pi * k / n
-        r = centreline if k in (0, n) else r_vertex
-        pts.append((cx + r * math.cos(a), 0.0, cz + r * math.sin(a)))
+        pts.append((cx + r_vertex * math.cos(a), 0.0, cz + r_vertex * math.sin(a)))
     for k in range(n):
         out += _capsule(f"{side}_hook_arc{k}", pts[k], pts[k + 1], r_c)
     return out
@@ -159,6 +158,13 @@ def build_urdf() -> str:
     return "".join(parts)
 
 
+def arc_centre() -> tuple[float, float, float]:
+    """The hook's reference point in the hand frame (robot.yaml's ``arc_centre``)."""
+    r_vertex = (HOOK["inner_radius"] + HOOK["capsule_radius"]) / math.cos(
+        math.pi / (2 * HOOK["arc_segments"]))
+    return (round(r_vertex, 6), 0.0, HOOK["shank"])
+
+
 if __name__ == "__main__":
     (HERE / "robot.urdf").write_text(build_urdf())
-    print(f"wrote {HERE / 'robot.urdf'}")
+    print(f"wrote {HERE / 'robot.urdf'}; hook arc_centre for robot.yaml: {arc_centre()}")

@@ -56,18 +56,18 @@
       <inertia ixx="0.000474" iyy="0.000474" izz="0.0001" ixy="0" ixz="0" iyz="0"/></inertial>
     <collision name="l_hook_shank"><origin xyz="0.000000 0.000000 0.092500" rpy="0 0.000000 0"/>
       <geometry><capsule radius="0.008" length="0.125000"/></geometry></collision>
-    <collision name="l_hook_arc0"><origin xyz="0.001965 0.000000 0.164835" rpy="0 0.197204 0"/>
-      <geometry><capsule radius="0.008" length="0.020059"/></geometry></collision>
-    <collision name="l_hook_arc1"><origin xyz="0.011130 0.000000 0.181870" rpy="0 0.785398 0"/>
+    <collision name="l_hook_arc0"><origin xyz="0.002635 0.000000 0.164835" rpy="0 0.261799 0"/>
       <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
-    <collision name="l_hook_arc2"><origin xyz="0.028165 0.000000 0.191705" rpy="0 1.308997 0"/>
+    <collision name="l_hook_arc1"><origin xyz="0.012470 0.000000 0.181870" rpy="0 0.785398 0"/>
       <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
-    <collision name="l_hook_arc3"><origin xyz="0.047835 0.000000 0.191705" rpy="0 1.832596 0"/>
+    <collision name="l_hook_arc2"><origin xyz="0.029505 0.000000 0.191705" rpy="0 1.308997 0"/>
       <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
-    <collision name="l_hook_arc4"><origin xyz="0.064870 0.000000 0.181870" rpy="0 2.356194 0"/>
+    <collision name="l_hook_arc3"><origin xyz="0.049176 0.000000 0.191705" rpy="0 1.832596 0"/>
       <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
-    <collision name="l_hook_arc5"><origin xyz="0.074035 0.000000 0.164835" rpy="0 2.944389 0"/>
-      <geometry><capsule radius="0.008" length="0.020059"/></geometry></collision>
+    <collision name="l_hook_arc4"><origin xyz="0.066211 0.000000 0.181870" rpy="0 2.356194 0"/>
+      <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
+    <collision name="l_hook_arc5"><origin xyz="0.076046 0.000000 0.164835" rpy="0 2.879793 0"/>
+      <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
   </link>
   <joint name="r_shoulder_roll" type="revolute"><parent link="base"/><child link="r_shoulder_roll_link"/>
     <origin xyz="0 -0.19 0.12" rpy="0 0 0"/><axis xyz="1 0 0"/>
@@ -119,17 +119,17 @@
       <inertia ixx="0.000474" iyy="0.000474" izz="0.0001" ixy="0" ixz="0" iyz="0"/></inertial>
     <collision name="r_hook_shank"><origin xyz="0.000000 0.000000 0.092500" rpy="0 0.000000 0"/>
       <geometry><capsule radius="0.008" length="0.125000"/></geometry></collision>
-    <collision name="r_hook_arc0"><origin xyz="0.001965 0.000000 0.164835" rpy="0 0.197204 0"/>
-      <geometry><capsule radius="0.008" length="0.020059"/></geometry></collision>
-    <collision name="r_hook_arc1"><origin xyz="0.011130 0.000000 0.181870" rpy="0 0.785398 0"/>
+    <collision name="r_hook_arc0"><origin xyz="0.002635 0.000000 0.164835" rpy="0 0.261799 0"/>
       <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
-    <collision name="r_hook_arc2"><origin xyz="0.028165 0.000000 0.191705" rpy="0 1.308997 0"/>
+    <collision name="r_hook_arc1"><origin xyz="0.012470 0.000000 0.181870" rpy="0 0.785398 0"/>
       <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
-    <collision name="r_hook_arc3"><origin xyz="0.047835 0.000000 0.191705" rpy="0 1.832596 0"/>
+    <collision name="r_hook_arc2"><origin xyz="0.029505 0.000000 0.191705" rpy="0 1.308997 0"/>
       <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
-    <collision name="r_hook_arc4"><origin xyz="0.064870 0.000000 0.181870" rpy="0 2.356194 0"/>
+    <collision name="r_hook_arc3"><origin xyz="0.049176 0.000000 0.191705" rpy="0 1.832596 0"/>
       <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
-    <collision name="r_hook_arc5"><origin xyz="0.074035 0.000000 0.164835" rpy="0 2.944389 0"/>
-      <geometry><capsule radius="0.008" length="0.020059"/></geometry></collision>
+    <collision name="r_hook_arc4"><origin xyz="0.066211 0.000000 0.181870" rpy="0 2.356194 0"/>
+      <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
+    <collision name="r_hook_arc5"><origin xyz="0.076046 0.000000 0.164835" rpy="0 2.879793 0"/>
+      <geometry><capsule radius="0.008" length="0.020364"/></geometry></collision>
   </link>
 </robot>

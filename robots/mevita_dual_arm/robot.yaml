@@ -33,8 +33,8 @@ actuators:
 # The hooks: collision capsules of the hand link whose names start with the prefix form
 # the hook; the arc centre (hand frame) is the hook's reference point for waypoints.
 hooks:
-  left:  {link: l_hand, collision_prefix: l_hook_, arc_centre: [0.038, 0.0, 0.155]}
-  right: {link: r_hand, collision_prefix: r_hook_, arc_centre: [0.038, 0.0, 0.155]}
+  left:  {link: l_hand, collision_prefix: l_hook_, arc_centre: [0.03934, 0.0, 0.155]}
+  right: {link: r_hand, collision_prefix: r_hook_, arc_centre: [0.03934, 0.0, 0.155]}
   inner_radius: 0.030
   plane_normal: [0.0, 1.0, 0.0]   # hand-frame normal of the hook plane (its arc axis)
 
