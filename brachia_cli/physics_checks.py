@@ -345,6 +345,45 @@ def end_caps(engine="mujoco", robot=None, config=None, caps: bool = True) -> Che
     )
 
 
+STABLE_JOINT_SPEED = 0.5  # rad/s: the largest joint speed a held hang may show
+
+
+def without_armature(robot: RobotModel) -> RobotModel:
+    """The same robot with every motor's rotor inertia removed (the control experiment)."""
+    import dataclasses
+
+    joints = tuple(
+        dataclasses.replace(j, actuator=dataclasses.replace(j.actuator, armature=0.0))
+        for j in robot.joints
+    )
+    return dataclasses.replace(robot, joints=joints)
+
+
+def pd_stability(engine="mujoco", robot=None, config=None, armature: bool = True) -> CheckResult:
+    """The explicit 200 Hz PD holding the two-hand hang is stable (5 s, joint speeds stay
+    below 0.5 rad/s) because the model carries the motors' rotor inertia. With
+    ``armature=False`` (the control) the light wrist's PD is expected to go unstable."""
+    from brachia_cli.robot.model import load_robot
+
+    robot = robot or load_robot()
+    model = robot if armature else without_armature(robot)
+    eng = _engine(engine, model, config)
+    eng.reset_hanging([0], 0, 0)
+    speeds, engaged = [], []
+    for _ in range(int(round(5.0 / eng.config.policy_dt))):
+        s = eng.step()
+        speeds.append(np.abs(s.qd[0]).max())
+        engaged.append(s.hook_engaged[0].all())
+    late = float(np.max(speeds[len(speeds) * 3 // 5 :]))
+    stable = late < STABLE_JOINT_SPEED and bool(engaged[-1])
+    return CheckResult(
+        "pd_stability" if armature else "pd_stability_control", eng.name,
+        stable if armature else not stable,
+        {"armature": armature, "max_joint_speed_last_2s_rad_s": late,
+         "both_engaged_at_end": bool(engaged[-1]), "stable": stable},
+    )
+
+
 def scripted_trajectory(robot, policy_dt: float, seconds: float = 2.0) -> np.ndarray:
     """The sim-to-sim trajectory: both arms pump a swing near the hanging pendulum's
     frequency (0.5 Hz, shoulder pitch +-0.6 rad, elbow flexing 0-0.6 rad), which moves
@@ -397,6 +436,9 @@ CHECKS = {
     "release": release,
     "hooking": hooking,
     "end_caps": end_caps,
+    "pd_stability": pd_stability,
+    "pd_stability_control": lambda engine="mujoco", robot=None, config=None: pd_stability(
+        engine, robot, config, armature=False),
     "end_caps_control": lambda engine="mujoco", robot=None, config=None: end_caps(
         engine, robot, config, caps=False),
 }

@@ -55,3 +55,12 @@ def test_same_scripted_trajectory_agrees_between_engines(robot):
     assert r.figures["torso_swing_x_m"] > 0.08  # the trajectory really moves the robot
     assert r.figures["torso_diff_max_m"] <= pc.SIM2SIM_BOUND, r.figures
     assert r.passed
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_pd_is_stable_with_rotor_inertia_and_unstable_without(engine, robot):
+    with_rotor = pc.pd_stability(engine, robot)
+    control = pc.pd_stability(engine, robot, armature=False)
+    assert with_rotor.figures["stable"], with_rotor.figures
+    # the control shows why the armature is modelled: the explicit 200 Hz PD diverges
+    assert not control.figures["stable"], control.figures
