@@ -7,6 +7,7 @@ from brachia_cli.course.resolve import resolve_course
 from brachia_cli.engines import EngineConfig, make_engine
 from brachia_cli.engines.base import pd_torque, quat_to_rot, torso_energy
 from brachia_cli.errors import BrachiaError
+
 ENGINES = ["pybullet", "mujoco"]
 
 

@@ -3,6 +3,7 @@
 import pytest
 
 from brachia_cli import physics_checks as pc
+
 ENGINES = ["pybullet", "mujoco"]
 
 
