@@ -2,7 +2,9 @@
 
 from brachia_cli.commands.design_course import design_course
 from brachia_cli.commands.info import info
-from brachia_cli.commands.pending import deploy, eval_, sim2sim, train
+from brachia_cli.commands.pending import deploy, eval_, sim2sim
 from brachia_cli.commands.physics import physics
+from brachia_cli.commands.plot import plot
+from brachia_cli.commands.train import ablate, train
 
-COMMANDS = [design_course, train, eval_, sim2sim, deploy, info, physics]
+COMMANDS = [design_course, train, eval_, sim2sim, deploy, info, physics, plot, ablate]

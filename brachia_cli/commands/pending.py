@@ -23,7 +23,6 @@ def _pending(name: str, issue: int, what: str) -> click.Command:
     return command
 
 
-train = _pending("train", 3, "Train a brachiation policy with WGRL and PPO.")
 eval_ = _pending("eval", 4, "Evaluate a policy on a course and report metrics.")
 sim2sim = _pending("sim2sim", 4, "Run a policy in the other engine and measure the gap.")
 deploy = _pending("deploy", 5, "Run a policy on the robot over CAN with safety checks.")

@@ -119,6 +119,10 @@ class Engine(ABC):
         self.kd = np.tile(robot.kd, (n, 1))
         self._tau = np.zeros((n, 10))
         self._time = np.zeros(n)
+        from brachia_cli.robot.kinematics import link_frames
+
+        zero = link_frames(robot, np.zeros(len(robot.joints)))
+        self._hook_lateral = {h.side: float(zero[h.link][1, 3]) for h in robot.hooks}
         self._bar_tables()
         self._build()
         self._state: EngineState | None = None
@@ -171,6 +175,13 @@ class Engine(ABC):
         uses it.
         """
 
+    def set_link_inertials(self, env_ids, masses=None, coms=None) -> None:
+        """Masses and centres of mass together (one rebuild where an engine needs one)."""
+        if masses is not None:
+            self.set_link_masses(env_ids, masses)
+        if coms is not None:
+            self.set_link_coms(env_ids, coms)
+
     def close(self) -> None:  # noqa: B027 - optional hook, most adapters need nothing
         """Release engine resources."""
 
@@ -206,10 +217,19 @@ class Engine(ABC):
                     f"course {course.name!r} has {len(course.bars)} bars; no bar {bar}"
                 )
         lb, rb = course.bars[left_bar], course.bars[right_bar]
-        # Hooks sit on each bar where it crosses the robot's shoulder line.
+        # Heading between the two bars' normals; each hook sits where its bar crosses
+        # that hand's line (the hands are +-y_hook beside the robot's centre line).
         heading = 0.5 * (lb.yaw + rb.yaw)
-        return solve_hanging(self.robot, _bar_point(lb), _bar_point(rb),
-                             bar_radius=lb.radius, heading=heading)
+        centre = 0.5 * (_bar_point(lb) + _bar_point(rb))
+        left_dir = np.array([-np.sin(heading), np.cos(heading), 0.0])
+        points = []
+        for bar, hook in zip((lb, rb), self.robot.hooks, strict=True):
+            offset = self._hook_lateral[hook.side]
+            c, a = _bar_point(bar), np.asarray(bar.axis)
+            t = (offset - np.dot(c - centre, left_dir)) / np.dot(a, left_dir)
+            points.append(c + t * a)
+        return solve_hanging(self.robot, points[0], points[1], bar_radius=lb.radius,
+                             heading=heading)
 
     def reset_hanging(self, env_ids, left_bars, right_bars) -> None:
         """Reset envs to the solved hanging pose on the given bars (ints or arrays)."""

@@ -277,23 +277,26 @@ class PyBulletEngine(Engine):
                 c.changeDynamics(body, link, lateralFriction=float(mu))
 
     def set_link_masses(self, env_ids, masses):
-        for e, row in zip(np.atleast_1d(env_ids), np.atleast_2d(masses), strict=True):
-            self._masses[e] = row
-            self._reload_keep_state(e)
+        self.set_link_inertials(env_ids, masses=masses)
 
     def set_link_coms(self, env_ids, coms):
-        rows = np.asarray(coms).reshape(-1, len(self.robot.links), 3)
-        for e, row in zip(np.atleast_1d(env_ids), rows, strict=True):
-            self._coms[e] = row
-            self._reload_keep_state(e)
+        self.set_link_inertials(env_ids, coms=coms)
 
-    def _reload_keep_state(self, e: int) -> None:
-        """PyBullet cannot move a link's inertial frame in place: reload that env's robot."""
+    def set_link_inertials(self, env_ids, masses=None, coms=None):
+        """PyBullet cannot move a link's inertial frame in place: each env's robot is
+        reloaded once with its new masses and centres of mass, keeping its state."""
+        env_ids = [int(e) for e in np.atleast_1d(env_ids)]
+        if masses is not None:
+            self._masses[env_ids] = np.asarray(masses).reshape(len(env_ids), -1)
+        if coms is not None:
+            self._coms[env_ids] = np.asarray(coms).reshape(len(env_ids), -1, 3)
         q, qd = self._read_joints()
         bodies = self._read_bodies()
-        self._load_robot(e)
-        self._write_state([e], bodies["base_pos"][[e]], bodies["base_quat"][[e]],
-                          bodies["base_lin_vel"][[e]], bodies["base_ang_vel"][[e]], q[[e]], qd[[e]])
+        for e in env_ids:
+            self._load_robot(e)
+        self._write_state(env_ids, bodies["base_pos"][env_ids], bodies["base_quat"][env_ids],
+                          bodies["base_lin_vel"][env_ids], bodies["base_ang_vel"][env_ids],
+                          q[env_ids], qd[env_ids])
         self._state = None
 
     def close(self) -> None:

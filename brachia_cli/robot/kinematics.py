@@ -118,7 +118,10 @@ def solve_hanging(
         sol_q[5 * k + 4] = -(shoulder_pitch + elbow)  # hand vertical
     if np.any(sol_q < robot.lower) or np.any(sol_q > robot.upper):
         raise BrachiaError("cannot hang: the hanging pose violates joint limits")
-    base = Rz @ np.array([base_x, 0.0, base_z]) + np.asarray(left_bar_point, dtype=float)
+    # laterally, centre the torso between where the hooks must be and where they are
+    hook_y = [frames[h.link][1, 3] for h in robot.hooks]
+    base_y = 0.5 * sum(t[1] - y for t, y in zip(targets, hook_y, strict=True))
+    base = Rz @ np.array([base_x, base_y, base_z]) + np.asarray(left_bar_point, dtype=float)
     return HangingPose(base, quat_from_matrix(Rz), sol_q)
 
 

@@ -1,0 +1,99 @@
+"""``brachia plot``: learning curves over seeds and the waypoint curriculum of training runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from brachia_cli.analysis.curves import plot_curriculum, plot_learning_curves, resolve_run
+
+console = Console()
+
+_OUTPUT = click.Path(dir_okay=False, path_type=Path)
+_OUTPUT_HELP = "Figure to write (.png; .pdf and .svg work too)."
+
+
+@click.group("plot")
+def plot() -> None:
+    """Draw figures from training runs (runs/<run-name>/ with config.yaml and metrics.jsonl).
+
+    RUN is a run directory, or a run name looked up under ./runs/.
+    """
+
+
+@plot.command("curves")
+@click.argument("runs", nargs=-1, required=True, metavar="RUN...")
+@click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)
+@click.option(
+    "--metric",
+    default="bars_reached",
+    show_default=True,
+    help="Numeric key of metrics.jsonl to plot.",
+)
+@click.option(
+    "--smooth",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="Trailing moving average over this many logged iterations, per seed (1: raw).",
+)
+@click.option(
+    "--at",
+    "bars_at",
+    type=int,
+    help="Iteration of the right panel (the paper uses 8000); default: the last one all runs have.",
+)
+@click.option("--no-bars", is_flag=True, help="Leave out the right panel (mean ± std bars).")
+def curves(
+    runs: tuple[str, ...],
+    output: Path,
+    metric: str,
+    smooth: int,
+    bars_at: int | None,
+    no_bars: bool,
+) -> None:
+    """Learning curves: mean ± std over seeds vs iteration, one curve per group.
+
+    Runs are grouped by the config's `ablation` if set, else by its `reward`; the seeds are
+    the members of a group.
+
+    \b
+      brachia plot curves runs/wgrl-a-s* runs/wgrl-d-s* -o comp2.png --at 8000
+      brachia plot curves wgrl-d-s0 wgrl-d-s1 --metric mean_reward -o reward.png
+    """
+    if no_bars and bars_at is not None:
+        raise click.UsageError("--at picks the right panel's iteration; drop it or --no-bars")
+    result = plot_learning_curves(
+        [resolve_run(run) for run in runs],
+        output,
+        metric=metric,
+        smooth=smooth,
+        bars=not no_bars,
+        bars_at=bars_at,
+    )
+    table = Table(title=f"{metric} (mean ± std over seeds)", title_justify="left")
+    table.add_column("group", style="bold")
+    table.add_column("seeds")
+    table.add_column("iteration", justify="right")
+    table.add_column("mean ± std", justify="right")
+    for group in result.groups:
+        at = result.bars_iteration
+        if at is None:
+            at = int(group.iterations[-1])
+        mean, std = group.stats_at(at)
+        seeds = ", ".join("?" if run.seed is None else str(run.seed) for run in group.runs)
+        table.add_row(group.label, seeds, str(at), f"{mean:.3f} ± {std:.3f}")
+    console.print(table)
+    console.print(f"[green]wrote[/] {result.path}", soft_wrap=True, highlight=False)
+
+
+@plot.command("curriculum")
+@click.argument("run", metavar="RUN")
+@click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)
+def curriculum(run: str, output: Path) -> None:
+    """Waypoint pass rates and thresholds vs iteration for one run (the WGRL curriculum)."""
+    path = plot_curriculum(resolve_run(run), output)
+    console.print(f"[green]wrote[/] {path}", soft_wrap=True, highlight=False)

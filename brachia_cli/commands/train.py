@@ -1,0 +1,125 @@
+"""``brachia train`` and ``brachia ablate``: parsing only; the work is in brachia_cli.train."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import replace
+from pathlib import Path
+
+import click
+import yaml
+from rich.console import Console
+
+from brachia_cli import plugins
+from brachia_cli.errors import BrachiaError
+from brachia_cli.task.rewards import R_POS_VARIANTS
+
+console = Console()
+
+
+def _check_choices(reward: str, engine: str) -> None:
+    if reward not in R_POS_VARIANTS:
+        raise BrachiaError(f"unknown --reward {reward!r}; choices: {', '.join(R_POS_VARIANTS)}")
+    engines = plugins.available("engines")
+    if engine not in engines:
+        raise BrachiaError(f"unknown --engine {engine!r}; choices: {', '.join(engines)}")
+
+
+def _report(summary: dict) -> None:
+    state = "interrupted, saved" if summary["interrupted"] else "finished"
+    console.print(
+        f"{state}: {summary['completed_iterations']}/{summary['total_iterations']} iterations; "
+        f"checkpoint {summary['checkpoint']}; resume with "
+        f"[bold]brachia train --resume {Path(summary['run_dir']).name}[/]"
+    )
+
+
+@click.command("train")
+@click.option("--reward", default="wgrl-d", show_default=True,
+              help=f"r_pos variant: {', '.join(R_POS_VARIANTS)}")
+@click.option("--reward-config", type=click.Path(dir_okay=False),
+              help="reward YAML (default: the bundled Table III weights)")
+@click.option("--ablation", default=None,
+              help="keep only these WGRL terms: '+'-joined subset of pos, prog, succ; or none")
+@click.option("--engine", default="pybullet", show_default=True)
+@click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True)
+@click.option("--iterations", type=click.IntRange(1), default=None,
+              help="total iterations (default: stage 1 + stage 2 = 4000 + 9000)")
+@click.option("--stage1-iterations", type=click.IntRange(0), default=None,
+              help="iterations of stage 1 (default from the reward config: 4000)")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--run-name", default=None, help="run directory name under --runs-dir")
+@click.option("--runs-dir", default="runs", show_default=True)
+@click.option("--resume", "resume", default=None, metavar="RUN",
+              help="continue RUN (a name under --runs-dir) where it stopped")
+@click.option("--symmetry", is_flag=True, help="left/right mirror data augmentation")
+@click.option("--save-interval", type=click.IntRange(1), default=50, show_default=True)
+def train(reward, reward_config, ablation, engine, num_envs, iterations, stage1_iterations,
+          seed, run_name, runs_dir, resume, symmetry, save_interval) -> None:
+    """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E)."""
+    from brachia_cli.train.run import TrainConfig
+    from brachia_cli.train.run import train as run_training
+
+    if resume:
+        config_file = Path(runs_dir) / resume / "config.yaml"
+        if not config_file.exists():
+            raise BrachiaError(f"--resume {resume}: no run at {config_file.parent}")
+        try:
+            data = yaml.safe_load(config_file.read_text())
+            cfg = TrainConfig.from_dict({k: v for k, v in data.items() if k != "resolved"})
+        except (yaml.YAMLError, TypeError) as exc:
+            raise BrachiaError(f"{config_file}: not a brachia training config: {exc}") from exc
+        cfg = replace(cfg, runs_dir=runs_dir)
+        if iterations is not None:
+            cfg = replace(cfg, iterations=iterations)
+        _report(run_training(cfg, resume=True, console=console))
+        return
+    _check_choices(reward, engine)
+    cfg = TrainConfig(
+        reward=reward, reward_config=reward_config, ablation=ablation, engine=engine,
+        num_envs=num_envs, iterations=iterations, stage1_iterations=stage1_iterations,
+        seed=seed, run_name=run_name or f"{reward}-s{seed}", runs_dir=runs_dir,
+        symmetry=symmetry, save_interval=save_interval,
+    )
+    _report(run_training(cfg, console=console))
+
+
+ABLATIONS = {
+    "rpos": [{"reward": v} for v in R_POS_VARIANTS],
+    "wgrl-terms": [
+        {"ablation": "+".join(c) if c else "none"}
+        for k in (3, 2, 1, 0) for c in itertools.combinations(("pos", "prog", "succ"), k)
+    ],
+}
+
+
+@click.command("ablate")
+@click.argument("study", type=click.Choice(sorted(ABLATIONS)))
+@click.option("--seeds", type=click.IntRange(1), default=3, show_default=True)
+@click.option("--iterations", type=click.IntRange(1), default=8000, show_default=True)
+@click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True)
+@click.option("--engine", default="pybullet", show_default=True)
+@click.option("--runs-dir", default="runs", show_default=True)
+def ablate(study, seeds, iterations, num_envs, engine, runs_dir) -> None:
+    """The paper's ablations, one command each: `rpos` (the four r_pos variants) or
+    `wgrl-terms` (the eight on/off combinations of r_pos, r_prog, r_succ), over seeds.
+    Then draw them with `brachia plot curves`."""
+    from brachia_cli.train.run import TrainConfig
+    from brachia_cli.train.run import train as run_training
+
+    _check_choices("wgrl-d", engine)
+    names = []
+    for variant in ABLATIONS[study]:
+        for seed in range(seeds):
+            label = variant.get("reward") or variant["ablation"]
+            name = f"ablate-{study}-{label}-s{seed}"
+            cfg = TrainConfig(engine=engine, num_envs=num_envs, iterations=iterations,
+                              seed=seed, run_name=name, runs_dir=runs_dir, **variant)
+            console.print(f"[bold]{name}[/]")
+            _report(run_training(cfg, console=console))
+            names.append(name)
+    console.print(
+        "draw: brachia plot curves "
+        + " ".join(str(Path(runs_dir) / n) for n in names)
+        + f" -o {study}.png"
+    )

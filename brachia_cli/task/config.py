@@ -1,0 +1,81 @@
+"""Every number of the task in one place (Playground-style ``default_config``)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+
+@dataclass(frozen=True)
+class WaypointConfig:
+    """Waypoints of one reaching phase, in the sagittal plane (along-travel, up) in m,
+    relative to a bar axis, for the hook's arc centre (docs/wgrl.md has the picture).
+
+    w1 detaches backwards from the reaching hand's bar; w2-w3 pass beneath the support
+    bar; w4 lifts behind-above the target bar (the tip clears it); w5 is centred just
+    above it, from where the arc wraps the bar from above, tip on the far side.
+    """
+
+    w1: tuple[float, float] = (-0.10, -0.08)  # relative to the reaching hand's bar
+    w2: tuple[float, float] = (-0.08, -0.20)  # relative to the support bar
+    w3: tuple[float, float] = (0.10, -0.20)  # relative to the support bar
+    w4: tuple[float, float] = (-0.07, 0.05)  # relative to the target bar
+    w5: tuple[float, float] = (0.0, 0.03)  # relative to the target bar
+    threshold_start: float = 0.03  # initial normalised threshold (paper: 0.03)
+    threshold_step: float = 0.01  # growth per curriculum update
+    threshold_max: float = 0.6
+    min_segment: float = 0.05  # m: floor for a segment length when normalising
+    curriculum_interval: int = 24  # policy steps between curriculum updates (one rollout)
+
+
+@dataclass(frozen=True)
+class RandomizationConfig:
+    friction: tuple[float, float] = (0.5, 1.2)
+    mass_scale: tuple[float, float] = (0.9, 1.1)  # per link
+    com_offset: float = 0.02  # m, uniform per axis, torso; a quarter of it on arm links
+    course_interval: float = 0.02  # m (SPEC)
+    course_height: float = 0.04  # m (SPEC)
+    course_yaw: float = 0.2  # rad (SPEC)
+    joint_noise: float = 0.02  # rad: more moves a hook off its bar (the arc has ~2 cm slack)
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Uniform noise added to the actor's observation in training."""
+
+    ang_vel: float = 0.2
+    gravity: float = 0.05
+    q: float = 0.01
+    qd: float = 1.5
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    episode_s: float = 20.0
+    action_scale: float = 0.5  # rad per unit action around the default pose
+    action_clip: float = 5.0
+    num_bars: int = 12  # bars of each env's training course
+    bar_spacing: float = 0.4
+    max_start_bar: int = 2
+    same_bar_start_prob: float = 0.5
+    reach_hold_steps: int = 10  # the reaching hook must hold the target bar 0.2 s
+    fall_drop: float = 1.3  # m below the support bar: fallen
+    no_contact_steps: int = 25  # 0.5 s with neither hook on a bar: fallen
+    observation_noise: bool = True
+    domain_randomization: bool = True
+    seed: int = 0
+    waypoints: WaypointConfig = field(default_factory=WaypointConfig)
+    randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TaskConfig:
+        data = dict(data)
+        wp = WaypointConfig(**{k: tuple(v) if isinstance(v, list) else v
+                               for k, v in data.pop("waypoints", {}).items()})
+        rnd = RandomizationConfig(**{k: tuple(v) if isinstance(v, list) else v
+                                     for k, v in data.pop("randomization", {}).items()})
+        noise = NoiseConfig(**data.pop("noise", {}))
+        return cls(waypoints=wp, randomization=rnd, noise=noise, **data)

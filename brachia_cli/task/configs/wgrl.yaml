@@ -1,0 +1,31 @@
+# WGRL reward configuration: every term of the paper's Table III, both weight stages.
+# weight: [1st stage, 2nd stage]. The manager multiplies each term by weight and by the
+# policy period dt (0.02 s), as Legged Gym does, and skips zero weights. Penalties return
+# positive magnitudes; their sign is in the weight. `plugin` names the entry point in the
+# `brachia.rewards` group (default: the term's own name); "{reward}" is replaced by the
+# r_pos variant chosen with `brachia train --reward` (wgrl-a ... wgrl-d).
+format: brachia-rewards
+version: 1
+stage_iterations: [4000, 9000]
+terms:
+  wgrl_position:           {weight: [0.64, 0.8], plugin: "{reward}"}
+  wgrl_progress:           {weight: [4.0, 5.0]}
+  wgrl_success:            {weight: [10.0, 0.0]}
+  support_grasp:           {weight: [0.5, 0.5]}
+  bars_reached:            {weight: [2.0, 0.3]}
+  mechanical_energy:       {weight: [0.0, 0.8]}
+  hook_orientation:        {weight: [-0.2, -0.2]}
+  hook_lin_vel:            {weight: [-0.1, -1.0]}
+  base_position:           {weight: [-0.05, -0.1]}
+  base_orientation:        {weight: [-0.05, -0.1]}
+  base_lin_vel:            {weight: [-0.03, -0.05]}
+  base_ang_vel:            {weight: [-0.001, -0.01]}
+  joint_torques:           {weight: [-0.000001, -0.0001]}
+  joint_acc:               {weight: [-0.0000003, -0.0000003]}
+  joint_pos_limit:         {weight: [-100.0, -100.0]}
+  joint_vel_limit:         {weight: [-0.01, -0.05]}
+  joint_torque_limit:      {weight: [-0.01, -0.05]}
+  action_rate:             {weight: [-0.01, -0.03]}
+  forearm_collision:       {weight: [-20.0, -20.0]}
+  reaching_hand_collision: {weight: [-0.5, -0.5]}
+  termination:             {weight: [-70.0, -70.0]}

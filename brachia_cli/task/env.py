@@ -1,0 +1,409 @@
+"""The brachiation task as an rsl-rl ``VecEnv`` over any batched engine.
+
+One step = one policy period (50 Hz): targets = default pose + scale * action, PD at
+200 Hz in the engine. The task owns phases (which hand reaches), waypoints, rewards,
+terminations and resets; the engine owns physics. Everything on the step path is
+batched torch over envs; only resets touch envs one by one (through the engine).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from brachia_cli.course.model import Course
+from brachia_cli.engines.base import EngineConfig, make_engine, torso_energy
+from brachia_cli.robot.model import RobotModel
+from brachia_cli.task.config import TaskConfig
+from brachia_cli.task.observations import (
+    IMU_HISTORY,
+    NEAREST_BARS,
+    Q_HISTORY,
+    actor_observation,
+    imu_signals,
+    quat_to_rot,
+)
+from brachia_cli.task.rewards import RewardConfig, RewardManager
+from brachia_cli.task.waypoints import WaypointTracker, phase_waypoints
+
+try:  # rsl-rl's abstract base; the task works without it for evaluation
+    from rsl_rl.env import VecEnv
+except ImportError:  # pragma: no cover
+    VecEnv = object  # type: ignore[misc,assignment]
+
+LEFT, RIGHT = 0, 1
+
+
+def training_courses(cfg: TaskConfig, num_envs: int) -> list[Course]:
+    """One randomised course per env (SPEC: interval, height and yaw perturbations)."""
+    from brachia_cli import plugins
+
+    perturbed = plugins.load("courses", "perturbed")
+    r = cfg.randomization
+    return [
+        perturbed(num_bars=cfg.num_bars, spacing=cfg.bar_spacing, seed=cfg.seed * 100003 + e,
+                  interval_noise=r.course_interval, height_noise=r.course_height,
+                  yaw_noise=r.course_yaw, name=f"train{e}")
+        for e in range(num_envs)
+    ]
+
+
+class BrachiationEnv(VecEnv):
+    """WGRL brachiation (paper Sec. III) for ``num_envs`` robots in one engine."""
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        rewards: RewardConfig,
+        cfg: TaskConfig | None = None,
+        num_envs: int = 64,
+        engine: str = "pybullet",
+        courses: list[Course] | Course | None = None,
+        engine_config: EngineConfig | None = None,
+        device: str = "cpu",
+    ):
+        self.task_cfg = cfg = cfg or TaskConfig()
+        self.robot = robot
+        self.num_envs = num_envs
+        self.num_actions = len(robot.joints)
+        self.device = device
+        self.training = True
+        self.rng = np.random.default_rng(cfg.seed)
+        if courses is None:
+            courses = training_courses(cfg, num_envs)
+        elif isinstance(courses, Course):
+            courses = [courses] * num_envs
+        self.engine = make_engine(engine, robot, courses, num_envs, engine_config)
+        self.dt = self.engine.config.policy_dt
+        self.max_episode_length = int(round(cfg.episode_s / self.dt))
+        self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long)
+        self.cfg = {"task": cfg.to_dict(), "rewards": rewards.to_dict(), "engine": engine}
+        self.energy_reference = robot.energy_reference
+        self.reward_manager = RewardManager(rewards, self.dt, num_envs, device)
+        self.waypoints = WaypointTracker(num_envs, cfg.waypoints, device)
+
+        f32 = torch.float32
+        t = lambda a: torch.as_tensor(np.asarray(a), dtype=f32)  # noqa: E731
+        self.default_pose = t(robot.default_pose)
+        self.q_lower, self.q_upper = t(robot.lower), t(robot.upper)
+        self.qd_limit, self.tau_limit = t(robot.velocity_limit), t(robot.torque_limit)
+        # padded per-env course tables (N, B, ...); padded bars are marked invalid
+        e = self.engine
+        self.bar_centre = t(e.bar_centre)
+        self.bar_axis = t(e.bar_axis)
+        self.bar_forward = torch.stack([self.bar_axis[..., 1], -self.bar_axis[..., 0],
+                                        torch.zeros_like(self.bar_axis[..., 0])], -1)
+        self.bar_yaw = torch.atan2(self.bar_forward[..., 1], self.bar_forward[..., 0])
+        self.bar_length = t(2 * e.bar_half_length)
+        self.bar_diameter = t(2 * e.bar_radius)
+        self.num_bars = torch.tensor([len(c.bars) for c in courses])
+        nb = self.bar_centre.shape[1]
+        self.bar_valid = torch.arange(nb)[None, :] < self.num_bars[:, None]
+
+        n = num_envs
+        self.actions = torch.zeros(n, 10)
+        self.last_actions = torch.zeros(n, 10)
+        self.q_target = self.default_pose.repeat(n, 1)
+        self.phase = torch.zeros(n, dtype=torch.long)
+        self.support_bar = torch.zeros(n, dtype=torch.long)
+        self.target_bar = torch.ones(n, dtype=torch.long)
+        self.reach_bar = torch.zeros(n, dtype=torch.long)
+        self.hold_steps = torch.zeros(n, dtype=torch.long)
+        self.no_contact_steps = torch.zeros(n, dtype=torch.long)
+        self.bars_reached = torch.zeros(n)
+        self.reach_attempts = torch.zeros(n)
+        self.terminated = torch.zeros(n, dtype=torch.bool)
+        self.time_out = torch.zeros(n, dtype=torch.bool)
+        self.friction = torch.full((n,), self.engine.config.contact.friction)
+        self.q_history = torch.zeros(n, Q_HISTORY, 10)
+        self.qd_history = torch.zeros(n, Q_HISTORY, 10)
+        self.err_history = torch.zeros(n, Q_HISTORY, 10)
+        self.imu_history = torch.zeros(n, IMU_HISTORY, 6)
+        self.last_qd = torch.zeros(n, 10)
+        self.qdd = torch.zeros(n, 10)
+        self.common_step_counter = 0
+        if cfg.domain_randomization:
+            self._randomize_bodies()
+        self.reset_idx(torch.arange(n))
+
+    # ---------------------------------------------------------------- VecEnv API
+    @property
+    def reaching_hand(self) -> torch.Tensor:
+        return self.phase
+
+    @property
+    def support_hand(self) -> torch.Tensor:
+        return 1 - self.phase
+
+    def set_stage(self, stage: int) -> None:
+        """Reward weight stage: 1 (WGRL-dominated) or 2 (success and energy)."""
+        self.reward_manager.stage = stage
+
+    def get_observations(self) -> TensorDict:
+        noise = self.task_cfg.observation_noise and self.training
+        nc = self.task_cfg.noise
+
+        def jitter(x, scale):
+            if not noise:
+                return x
+            return x + (2 * torch.rand_like(x) - 1) * scale
+
+        policy = actor_observation(
+            jitter(self.ang_vel_b, nc.ang_vel), jitter(self.gravity_b, nc.gravity),
+            jitter(self.q, nc.q), jitter(self.qd, nc.qd), self.phase.float(),
+        )
+        return TensorDict(
+            {"policy": policy, "critic": self._critic_observation()},
+            batch_size=[self.num_envs],
+        )
+
+    def step(self, actions: torch.Tensor):
+        cfg = self.task_cfg
+        actions = actions.detach().to(torch.float32).clamp(-cfg.action_clip, cfg.action_clip)
+        self.last_actions = self.actions
+        self.actions = actions
+        target = self.default_pose + cfg.action_scale * actions
+        self.q_target = torch.max(torch.min(target, self.q_upper), self.q_lower)
+        state = self.engine.step(self.q_target.numpy().astype(np.float64))
+        self._ingest(state)
+        self.episode_length_buf += 1
+        self.common_step_counter += 1
+        self._update_phase()
+        self._check_termination()
+        rewards = self.reward_manager.compute(self)
+        dones = self.terminated | self.time_out
+        extras = {"time_outs": self.time_out.clone(), "log": self._step_log()}
+        done_ids = dones.nonzero(as_tuple=True)[0]
+        if len(done_ids):
+            extras["log"].update(self._episode_log(done_ids))
+            self.reset_idx(done_ids)
+        return self.get_observations(), rewards, dones, extras
+
+    # ------------------------------------------------------------------ resets
+    def reset_idx(self, env_ids: torch.Tensor) -> None:
+        """Random hanging posture (both hooks on one bar, or on adjacent bars) and a
+        random phase; friction resampled."""
+        cfg = self.task_cfg
+        ids = env_ids.tolist()
+        if not ids:
+            return
+        k = len(ids)
+        max_start = np.minimum(cfg.max_start_bar, self.num_bars[ids].numpy() - 3).clip(0)
+        start = np.floor(self.rng.random(k) * (max_start + 1)).astype(int)
+        same = self.rng.random(k) < cfg.same_bar_start_prob
+        left_rear = self.rng.random(k) < 0.5
+        left_bar = np.where(same | left_rear, start, start + 1)
+        right_bar = np.where(same | ~left_rear, start, start + 1)
+        poses = [self.engine.hanging_pose(e, int(a), int(b))
+                 for e, a, b in zip(ids, left_bar, right_bar, strict=True)]
+        q = np.stack([p.q for p in poses])
+        if cfg.domain_randomization:
+            q = q + self.rng.uniform(-1, 1, q.shape) * cfg.randomization.joint_noise
+            q = np.clip(q, self.robot.lower, self.robot.upper)
+        self.engine.reset(ids, np.stack([p.base_pos for p in poses]),
+                          np.stack([p.base_quat for p in poses]), q)
+        if cfg.domain_randomization:
+            mu = self.rng.uniform(*cfg.randomization.friction, k)
+            self.engine.set_friction(ids, mu)
+            self.friction[env_ids] = torch.as_tensor(mu, dtype=torch.float32)
+        # phase: on one bar either hand may reach; on two bars the rear one reaches
+        random_phase = torch.as_tensor(self.rng.random(k) < 0.5).long()
+        rear_phase = torch.as_tensor(np.where(left_bar < right_bar, LEFT, RIGHT)).long()
+        phase = torch.where(torch.as_tensor(same), random_phase, rear_phase)
+        self.phase[env_ids] = phase
+        bars = torch.as_tensor(np.stack([left_bar, right_bar], 1)).long()  # (k, 2)
+        rows = torch.arange(k)
+        self.support_bar[env_ids] = bars[rows, 1 - phase]
+        self.reach_bar[env_ids] = bars[rows, phase]
+        self.target_bar[env_ids] = self.support_bar[env_ids] + 1
+        self.episode_length_buf[env_ids] = 0
+        self.bars_reached[env_ids] = 0.0
+        self.reach_attempts[env_ids] = 0.0
+        self.hold_steps[env_ids] = 0
+        self.no_contact_steps[env_ids] = 0
+        self.actions[env_ids] = 0.0
+        self.last_actions[env_ids] = 0.0
+        self.q_target[env_ids] = torch.as_tensor(q, dtype=torch.float32)
+        self._ingest(self.engine.state)
+        self.last_qd[env_ids] = self.qd[env_ids]
+        self.qdd[env_ids] = 0.0
+        for hist, now in ((self.q_history, self.q), (self.qd_history, self.qd),
+                          (self.err_history, self.q_target - self.q),
+                          (self.imu_history, torch.cat([self.ang_vel_b, self.gravity_b], -1))):
+            hist[env_ids] = now[env_ids, None, :].expand(-1, hist.shape[1], -1)
+        self._start_phase(env_ids)
+
+    # ------------------------------------------------------------- state intake
+    def _ingest(self, s) -> None:
+        f = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
+        self.base_pos, self.base_quat = f(s.base_pos), f(s.base_quat)
+        self.base_lin_vel, self.base_ang_vel = f(s.base_lin_vel), f(s.base_ang_vel)
+        self.q, self.qd, self.tau = f(s.q), f(s.qd), f(s.tau)
+        self.hook_pos, self.hook_vel = f(s.hook_pos), f(s.hook_vel)
+        self.hook_quat, self.hook_force = f(s.hook_quat), f(s.hook_force)
+        self.hook_touch = torch.as_tensor(s.hook_touch)
+        self.hook_engaged = torch.as_tensor(s.hook_engaged)
+        self.hook_bar = torch.as_tensor(s.hook_bar).long()
+        self.forearm_touch = torch.as_tensor(s.forearm_touch)
+        self.ang_vel_b, self.gravity_b = imu_signals(self.base_quat, self.base_ang_vel)
+        self.qdd = (self.qd - self.last_qd) / self.dt
+        self.last_qd = self.qd
+        n = torch.arange(self.num_envs)
+        centre = self.bar_centre[n, self.support_bar]
+        axis, fwd = self.bar_axis[n, self.support_bar], self.bar_forward[n, self.support_bar]
+        self.torso_energy = torch.as_tensor(
+            torso_energy(self.robot, s, centre[:, 2].numpy()), dtype=torch.float32)
+        # orientations relative to the support bar's frame (x forward, y along the bar)
+        frame = torch.stack([fwd, axis, torch.tensor([0.0, 0.0, 1.0]).expand_as(fwd)], -1)
+        base_local = frame.transpose(1, 2) @ quat_to_rot(self.base_quat)
+        hand_local = frame.transpose(1, 2)[:, None] @ quat_to_rot(self.hook_quat)
+        self.base_tilt = torch.hypot(*_roll_yaw(base_local))
+        self.hook_roll_yaw = torch.stack(_roll_yaw(hand_local), -1)  # (N, 2, 2)
+        self.base_lateral = ((self.base_pos - centre) * axis).sum(-1)
+
+    def _sagittal(self, points: torch.Tensor) -> torch.Tensor:
+        """(N, 2) coordinates (s, z) of world points (N, 3) in the support bar's plane."""
+        n = torch.arange(self.num_envs)
+        c, fwd = self.bar_centre[n, self.support_bar], self.bar_forward[n, self.support_bar]
+        return torch.stack([((points - c) * fwd).sum(-1), points[:, 2]], -1)
+
+    def _reaching_hook(self) -> torch.Tensor:
+        return self.hook_pos[torch.arange(self.num_envs), self.phase]
+
+    def _start_phase(self, env_ids) -> None:
+        n = torch.arange(self.num_envs)
+        last = (self.num_bars - 1).clamp(min=0)
+        tgt = torch.minimum(self.target_bar, last)
+        plane = lambda bars: self._sagittal(self.bar_centre[n, bars])  # noqa: E731
+        points = phase_waypoints(self.task_cfg.waypoints, plane(self.reach_bar),
+                                 plane(self.support_bar), plane(tgt))
+        hand = self._sagittal(self._reaching_hook())
+        self.waypoints.start_phase(env_ids, points[env_ids], hand[env_ids])
+        self.reach_attempts[env_ids] += 1
+
+    # ------------------------------------------------------------ phase logic
+    def _update_phase(self) -> None:
+        """Waypoint progress; a reach counts when the reaching hook holds the target bar
+        for ``reach_hold_steps``; then the phase flips."""
+        self.waypoints.update(self._sagittal(self._reaching_hook()))
+        n = torch.arange(self.num_envs)
+        on_target = self.hook_engaged[n, self.phase] & (self.hook_bar[n, self.phase]
+                                                        == self.target_bar)
+        self.hold_steps = torch.where(on_target, self.hold_steps + 1,
+                                      torch.zeros_like(self.hold_steps))
+        reached = self.hold_steps >= self.task_cfg.reach_hold_steps
+        self.reached = reached
+        if reached.any():
+            ids = reached.nonzero(as_tuple=True)[0]
+            self.bars_reached[ids] += 1
+            self.reach_bar[ids] = self.support_bar[ids]
+            self.support_bar[ids] = self.target_bar[ids]
+            self.target_bar[ids] = self.support_bar[ids] + 1
+            self.phase[ids] = 1 - self.phase[ids]
+            self.hold_steps[ids] = 0
+            self._start_phase(ids)
+
+    def _check_termination(self) -> None:
+        n = torch.arange(self.num_envs)
+        bar_z = self.bar_centre[n, self.support_bar, 2]
+        touching = self.hook_touch.any(dim=1)
+        self.no_contact_steps = torch.where(touching, torch.zeros_like(self.no_contact_steps),
+                                            self.no_contact_steps + 1)
+        fallen = (self.base_pos[:, 2] < bar_z - self.task_cfg.fall_drop) | (
+            self.no_contact_steps >= self.task_cfg.no_contact_steps)
+        fallen |= ~torch.isfinite(self.base_pos).all(dim=1)
+        course_done = self.target_bar >= self.num_bars
+        self.terminated = fallen
+        self.time_out = ~fallen & ((self.episode_length_buf >= self.max_episode_length)
+                                   | course_done)
+
+    # ---------------------------------------------------------------- critic
+    def _critic_observation(self) -> torch.Tensor:
+        self.q_history = torch.cat([self.q_history[:, 1:], self.q[:, None]], 1)
+        self.qd_history = torch.cat([self.qd_history[:, 1:], self.qd[:, None]], 1)
+        self.err_history = torch.cat([self.err_history[:, 1:],
+                                      (self.q_target - self.q)[:, None]], 1)
+        imu = torch.cat([self.ang_vel_b, self.gravity_b], -1)
+        self.imu_history = torch.cat([self.imu_history[:, 1:], imu[:, None]], 1)
+        R = quat_to_rot(self.base_quat)  # (N, 3, 3)
+        to_torso = lambda v: torch.einsum("nji,n...j->n...i", R, v)  # noqa: E731
+        hook_pos = to_torso(self.hook_pos - self.base_pos[:, None])
+        hook_force = to_torso(self.hook_force)
+        # the five bars nearest the torso, in the torso frame
+        dist = (self.bar_centre - self.base_pos[:, None]).norm(dim=-1)
+        dist = torch.where(self.bar_valid, dist, torch.full_like(dist, math.inf))
+        k = min(NEAREST_BARS, dist.shape[1])
+        nearest = dist.topk(k, largest=False).indices  # (N, k)
+        rows = torch.arange(self.num_envs)[:, None]
+        centre = to_torso(self.bar_centre[rows, nearest] - self.base_pos[:, None])
+        base_yaw = torch.atan2(R[:, 1, 0], R[:, 0, 0])
+        yaw = _wrap(self.bar_yaw[rows, nearest] - base_yaw[:, None])
+        bars = torch.cat([centre, yaw[..., None], self.bar_length[rows, nearest][..., None],
+                          self.bar_diameter[rows, nearest][..., None]], -1)
+        if k < NEAREST_BARS:
+            bars = torch.cat([bars, torch.zeros(self.num_envs, NEAREST_BARS - k, 6)], 1)
+        return torch.cat([
+            self.q_history.flatten(1), self.qd_history.flatten(1), self.err_history.flatten(1),
+            self.imu_history.flatten(1), self.hook_engaged.float(), hook_force.flatten(1),
+            self.friction[:, None], hook_pos.flatten(1), bars.flatten(1),
+        ], -1)
+
+    # -------------------------------------------------------------- logging
+    def _step_log(self) -> dict:
+        rate = self.waypoints.pass_rate()
+        log = {f"Curriculum/waypoint{i + 1}_pass_rate": rate[i] for i in range(5)}
+        log.update({f"Curriculum/waypoint{i + 1}_threshold": self.waypoints.threshold[i]
+                    for i in range(5)})
+        return log
+
+    def _episode_log(self, ids) -> dict:
+        log = self.reward_manager.reset(ids)
+        log["Episode/bars_reached"] = float(self.bars_reached[ids].mean())
+        log["Episode/falls"] = float(self.terminated[ids].float().mean())
+        log["Episode/length_s"] = float(self.episode_length_buf[ids].float().mean() * self.dt)
+        self.finished_bars = self.bars_reached[ids].clone()
+        return log
+
+    # ------------------------------------------------------------ randomisation
+    def _randomize_bodies(self) -> None:
+        """Link masses and centres of mass per env, once at start (as Legged Gym)."""
+        r = self.task_cfg.randomization
+        links = self.robot.links
+        n = self.num_envs
+        masses = np.array([link.mass for link in links])[None] * self.rng.uniform(
+            *r.mass_scale, (n, len(links)))
+        coms = np.stack([link.com for link in links])[None].repeat(n, 0)
+        scale = np.full(len(links), 0.25 * r.com_offset)
+        scale[0] = r.com_offset
+        coms = coms + self.rng.uniform(-1, 1, coms.shape) * scale[None, :, None]
+        ids = list(range(n))
+        self.engine.set_link_inertials(ids, masses=masses, coms=coms)
+
+    # ------------------------------------------------------------ persistence
+    def state_dict(self) -> dict:
+        return {"waypoints": self.waypoints.state_dict(), "stage": self.reward_manager.stage,
+                "common_step_counter": self.common_step_counter,
+                "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.waypoints.load_state_dict(state["waypoints"])
+        self.set_stage(int(state["stage"]))
+        self.common_step_counter = int(state["common_step_counter"])
+        self.rng.bit_generator.state = state["rng"]
+
+    def close(self) -> None:
+        self.engine.close()
+
+
+def _roll_yaw(R: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Roll (tilt of the body z axis toward the local y) and yaw (of its x axis about
+    the local z) of rotations ``R`` (..., 3, 3) already in the local frame."""
+    z, x = R[..., :, 2], R[..., :, 0]
+    return torch.atan2(-z[..., 1], z[..., 2]), torch.atan2(x[..., 1], x[..., 0])
+
+
+def _wrap(a: torch.Tensor) -> torch.Tensor:
+    return torch.remainder(a + math.pi, 2 * math.pi) - math.pi

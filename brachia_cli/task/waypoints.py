@@ -1,0 +1,130 @@
+"""WGRL waypoints (paper Sec. III-C/D): where they are, which one is the target, and the
+per-waypoint threshold curriculum. Batched over envs, torch.
+
+Positions live in the sagittal plane of the support bar: p~ = (s, z), s measured along
+the support bar's forward normal from its axis, z world height. Projection removes the
+lateral component, as the paper's tilde does.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from brachia_cli.task.config import WaypointConfig
+
+NUM_WAYPOINTS = 5
+
+
+class WaypointTracker:
+    """Target waypoint per env, cos(theta), normalised distance, progress and advances.
+
+    State per env: ``index`` (0..4 the target waypoint w_{index+1}; 5 = all passed, the
+    target stays w5), ``p_prev`` and ``p_ref`` (N, 2), and the last normalised distance.
+    """
+
+    def __init__(self, num_envs: int, cfg: WaypointConfig, device="cpu"):
+        self.cfg = cfg
+        self.num_envs = num_envs
+        self.device = device
+        self.points = torch.zeros(num_envs, NUM_WAYPOINTS, 2, device=device)  # (N, 5, 2)
+        self.index = torch.zeros(num_envs, dtype=torch.long, device=device)
+        self.p_prev = torch.zeros(num_envs, 2, device=device)
+        self.threshold = torch.full((NUM_WAYPOINTS,), cfg.threshold_start, device=device)
+        self.cos_theta = torch.zeros(num_envs, device=device)
+        self.dist_norm = torch.ones(num_envs, device=device)
+        self.progress = torch.zeros(num_envs, device=device)
+        self.advanced = torch.zeros(num_envs, dtype=torch.bool, device=device)
+        self._last_dist = torch.ones(num_envs, device=device)
+        self._steps = 0
+
+    # --------------------------------------------------------------- phase start
+    def start_phase(self, env_ids, points, hand_now) -> None:
+        """New reaching phase for ``env_ids``: waypoints (k, 5, 2), hook now (k, 2)."""
+        self.points[env_ids] = points
+        self.index[env_ids] = 0
+        self.p_prev[env_ids] = hand_now
+        d = self._distance(env_ids, hand_now)
+        self._last_dist[env_ids] = d
+        self.dist_norm[env_ids] = d
+
+    @property
+    def p_ref(self) -> torch.Tensor:
+        """(N, 2) the current target waypoint."""
+        idx = self.index.clamp(max=NUM_WAYPOINTS - 1)
+        return self.points[torch.arange(self.num_envs, device=self.device), idx]
+
+    def _distance(self, env_ids, p) -> torch.Tensor:
+        idx = self.index[env_ids].clamp(max=NUM_WAYPOINTS - 1)
+        ref = self.points[env_ids, idx]
+        seg = (ref - self.p_prev[env_ids]).norm(dim=-1).clamp(min=self.cfg.min_segment)
+        return (ref - p).norm(dim=-1) / seg
+
+    # --------------------------------------------------------------------- step
+    def update(self, hand: torch.Tensor) -> None:
+        """Advance with the reaching hook's projected position ``hand`` (N, 2).
+
+        Computes cos(theta) and l~ (paper Eqs. 3-4) against the current target, the
+        progress l~_{t-1} - l~_t against that same target, then advances the target
+        where l~ < threshold of that waypoint (Eq. 6).
+        """
+        ref = self.p_ref
+        to_ref = ref - hand  # (N, 2)
+        seg = ref - self.p_prev
+        seg_len = seg.norm(dim=-1).clamp(min=self.cfg.min_segment)
+        dist = to_ref.norm(dim=-1)
+        self.cos_theta = (to_ref * seg).sum(-1) / (dist.clamp(min=1e-6) * seg_len)
+        self.dist_norm = dist / seg_len
+        self.progress = self._last_dist - self.dist_norm
+        active = self.index < NUM_WAYPOINTS
+        idx = self.index.clamp(max=NUM_WAYPOINTS - 1)
+        self.advanced = active & (self.dist_norm < self.threshold[idx])
+        if self.advanced.any():
+            ids = self.advanced.nonzero(as_tuple=True)[0]
+            self.p_prev[ids] = ref[ids]
+            self.index[ids] += 1
+            # distance to the new target, so the next step's progress is measured fairly
+            self._last_dist[ids] = self._distance(ids, hand[ids])
+        keep = ~self.advanced
+        self._last_dist[keep] = self.dist_norm[keep]
+        self._steps += 1
+        if self._steps % self.cfg.curriculum_interval == 0:
+            self.update_curriculum()
+
+    # --------------------------------------------------------------- curriculum
+    def pass_rate(self) -> torch.Tensor:
+        """(5,) fraction of envs whose current phase has passed each waypoint."""
+        k = torch.arange(NUM_WAYPOINTS, device=self.device)
+        return (self.index[:, None] > k[None, :]).float().mean(dim=0)
+
+    def update_curriculum(self) -> torch.Tensor:
+        """The paper's rule: a waypoint's threshold grows when more envs have passed it
+        than have not (across all parallel envs, counted now). Growth is additive,
+        ``threshold_step`` per update, capped at ``threshold_max``. Returns the mask of
+        waypoints that grew."""
+        k = torch.arange(NUM_WAYPOINTS, device=self.device)
+        passed = (self.index[:, None] > k[None, :]).sum(dim=0)
+        not_passed = self.num_envs - passed
+        grow = passed > not_passed
+        self.threshold = torch.where(
+            grow, (self.threshold + self.cfg.threshold_step).clamp(max=self.cfg.threshold_max),
+            self.threshold,
+        )
+        return grow
+
+    def state_dict(self) -> dict:
+        return {"threshold": self.threshold.clone(), "steps": self._steps}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.threshold = state["threshold"].to(self.device).clone()
+        self._steps = int(state["steps"])
+
+
+def phase_waypoints(cfg: WaypointConfig, reach_bar, support_bar, target_bar) -> torch.Tensor:
+    """(N, 5, 2) waypoints in the support bar's sagittal plane.
+
+    Each argument is (N, 2): that bar's (s, z) in the support bar's plane.
+    """
+    offsets = torch.tensor([cfg.w1, cfg.w2, cfg.w3, cfg.w4, cfg.w5], dtype=torch.float32,
+                           device=reach_bar.device)
+    anchors = torch.stack([reach_bar, support_bar, support_bar, target_bar, target_bar], dim=1)
+    return anchors + offsets[None]

@@ -1,0 +1,1 @@
+"""Training: glue between the brachiation task and rsl-rl's OnPolicyRunner."""

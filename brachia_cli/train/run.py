@@ -1,0 +1,286 @@
+"""Two-stage WGRL training with rsl-rl's OnPolicyRunner: glue only.
+
+``train(cfg)`` builds the task on an engine, runs stage 1 (WGRL-dominated weights) then
+stage 2 (success and energy), with asymmetric actor-critic (the critic also sees the
+privileged group). A run lives in ``runs/<name>/``: ``config.yaml`` (everything needed
+to reproduce it), ``metrics.jsonl`` (one line per iteration), ``checkpoints/``
+(atomically written; ``latest.pt`` is always the newest) and tensorboard event files.
+Ctrl-C or SIGTERM saves and exits; ``--resume`` continues the iteration count, stage,
+curriculum thresholds, optimiser and random state.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import signal
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from brachia_cli.errors import BrachiaError
+from brachia_cli.task.config import TaskConfig
+
+CHECKPOINT_FORMAT = "brachia-checkpoint-1"
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    num_steps_per_env: int = 24
+    learning_rate: float = 1e-3
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    entropy_coef: float = 0.01
+    value_loss_coef: float = 1.0
+    desired_kl: float = 0.01
+    max_grad_norm: float = 1.0
+    schedule: str = "adaptive"
+    actor_hidden: tuple[int, ...] = (256, 128, 64)
+    critic_hidden: tuple[int, ...] = (256, 128, 64)
+    init_std: float = 0.5
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    reward: str = "wgrl-d"
+    reward_config: str | None = None  # path; None = the bundled wgrl.yaml
+    ablation: str | None = None  # subset of pos+prog+succ kept, for the paper's ablation
+    engine: str = "pybullet"
+    num_envs: int = 64
+    iterations: int | None = None  # total; None = both stages (4000 + 9000)
+    stage1_iterations: int | None = None  # None = from the reward config
+    seed: int = 0
+    run_name: str = "wgrl-d"
+    runs_dir: str = "runs"
+    symmetry: bool = False
+    save_interval: int = 50
+    device: str = "cpu"
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    task: TaskConfig = field(default_factory=TaskConfig)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["ppo"]["actor_hidden"] = list(self.ppo.actor_hidden)
+        d["ppo"]["critic_hidden"] = list(self.ppo.critic_hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TrainConfig:
+        data = dict(data)
+        ppo = dict(data.pop("ppo", {}))
+        for key in ("actor_hidden", "critic_hidden"):
+            if key in ppo:
+                ppo[key] = tuple(ppo[key])
+        task = TaskConfig.from_dict(data.pop("task", {}))
+        data.pop("rewards", None)
+        return cls(ppo=PPOConfig(**ppo), task=task, **data)
+
+
+def run_dir(cfg: TrainConfig) -> Path:
+    return Path(cfg.runs_dir) / cfg.run_name
+
+
+def _atomic_torch_save(obj, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def build_env(cfg: TrainConfig, robot=None):
+    from brachia_cli.robot.model import load_robot
+    from brachia_cli.task.env import BrachiationEnv
+    from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
+
+    robot = robot or load_robot()
+    rewards = load_reward_config(cfg.reward_config or DEFAULT_REWARDS, cfg.reward, cfg.ablation)
+    task = replace(cfg.task, seed=cfg.seed)
+    env = BrachiationEnv(robot, rewards, task, num_envs=cfg.num_envs, engine=cfg.engine,
+                         device=cfg.device)
+    return env, rewards
+
+
+def runner_config(cfg: TrainConfig) -> dict:
+    p = cfg.ppo
+    algorithm = {
+        "class_name": "PPO", "num_learning_epochs": p.num_learning_epochs,
+        "num_mini_batches": p.num_mini_batches, "clip_param": p.clip_param, "gamma": p.gamma,
+        "lam": p.lam, "value_loss_coef": p.value_loss_coef, "entropy_coef": p.entropy_coef,
+        "learning_rate": p.learning_rate, "max_grad_norm": p.max_grad_norm,
+        "schedule": p.schedule, "desired_kl": p.desired_kl,
+        "symmetry_cfg": None,
+    }
+    if cfg.symmetry:
+        algorithm["symmetry_cfg"] = {
+            "use_data_augmentation": True, "use_mirror_loss": False,
+            "data_augmentation_func": "brachia_cli.train.symmetry:mirror_augmentation",
+        }
+    return {
+        "num_steps_per_env": p.num_steps_per_env,
+        "save_interval": cfg.save_interval,
+        "obs_groups": {"actor": ["policy"], "critic": ["policy", "critic"]},
+        "algorithm": algorithm,
+        "actor": {"class_name": "MLPModel", "hidden_dims": list(p.actor_hidden),
+                  "activation": "elu", "obs_normalization": True,
+                  "distribution_cfg": {"class_name": "GaussianDistribution",
+                                       "init_std": p.init_std}},
+        "critic": {"class_name": "MLPModel", "hidden_dims": list(p.critic_hidden),
+                   "activation": "elu", "obs_normalization": True},
+        "logger": "tensorboard",
+        "run_name": cfg.run_name,
+    }
+
+
+class _Interrupted(Exception):
+    pass
+
+
+def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None,
+          quiet: bool = False) -> dict:
+    """Run (or resume) a training run; returns a summary dict."""
+    from rsl_rl.runners import OnPolicyRunner
+
+    console = console or Console()
+    out = run_dir(cfg)
+    ckpt_dir = out / "checkpoints"
+    latest = ckpt_dir / "latest.pt"
+    if resume:
+        if not latest.exists():
+            raise BrachiaError(f"{out}: no checkpoint to resume from (expected {latest})")
+    elif out.exists() and any(out.iterdir()):
+        raise BrachiaError(f"{out} already exists; pick another --run-name or --resume it")
+    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+
+    env, rewards = build_env(cfg)
+    stage1 = cfg.stage1_iterations if cfg.stage1_iterations is not None \
+        else rewards.stage_iterations[0]
+    total = cfg.iterations if cfg.iterations is not None else sum(rewards.stage_iterations)
+    config_record = cfg.to_dict()
+    config_record["rewards"] = rewards.to_dict()
+    config_record["resolved"] = {"stage1_iterations": stage1, "total_iterations": total}
+    _atomic_text(out / "config.yaml", yaml.safe_dump(config_record, sort_keys=False))
+
+    with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the networks
+        runner = OnPolicyRunner(env, runner_config(cfg), log_dir=str(out), device=cfg.device)
+    state = {"completed": -1, "start": time.time()}
+
+    def save(path: Path | None = None) -> None:
+        it = state["completed"]
+        saved = runner.alg.save()
+        saved.update({
+            "format": CHECKPOINT_FORMAT, "iter": it,
+            "infos": {"env": env.state_dict(), "torch_rng": torch.get_rng_state(),
+                      "obs_layout": {"policy": 27, "critic": int(env.get_observations()
+                                                                 ["critic"].shape[1])},
+                      "joint_names": list(env.robot.joint_names),
+                      "train_config": config_record},
+        })
+        _atomic_torch_save(saved, ckpt_dir / f"model_{it}.pt")
+        _atomic_torch_save(saved, latest)
+
+    start_it = 0
+    if resume:
+        loaded = torch.load(latest, map_location="cpu", weights_only=True)
+        if loaded.get("format") != CHECKPOINT_FORMAT:
+            raise BrachiaError(f"{latest}: not a brachia checkpoint")
+        runner.alg.load(loaded, None, True)
+        env.load_state_dict(loaded["infos"]["env"])
+        torch.set_rng_state(loaded["infos"]["torch_rng"])
+        start_it = int(loaded["iter"]) + 1
+        state["completed"] = start_it - 1
+    runner.current_learning_iteration = start_it
+    env.set_stage(1 if start_it < stage1 else 2)
+    remaining = total - start_it
+    metrics_file = (out / "metrics.jsonl").open("a")
+
+    # rsl-rl's logger writes tensorboard and prints a block per iteration; keep the
+    # tensorboard part, replace the printing with one rich progress line.
+    original_log = runner.logger.log
+    original_init = runner.logger.init_logging_writer
+    progress = Progress(
+        TextColumn("[bold]{task.fields[stage]}[/]"), BarColumn(),
+        TextColumn("it {task.completed:.0f}/{task.total:.0f}"),
+        TextColumn("{task.fields[sps]} samples/s"), TextColumn("bars {task.fields[bars]}"),
+        TextColumn("wp {task.fields[wp]}"), TimeElapsedColumn(), TimeRemainingColumn(),
+        console=console, disable=quiet,
+    )
+    bar = progress.add_task("train", total=total, completed=start_it, stage=f"stage {1}",
+                            sps="-", bars="-", wp="-")
+
+    def log(it, start_it, total_it, collect_time, learn_time, **kwargs):
+        with contextlib.redirect_stdout(io.StringIO()):
+            original_log(it=it, start_it=start_it, total_it=total_it, collect_time=collect_time,
+                         learn_time=learn_time, **kwargs)
+        state["completed"] = it
+        stage = env.reward_manager.stage
+        sps = cfg.num_envs * cfg.ppo.num_steps_per_env / max(collect_time + learn_time, 1e-9)
+        rates = env.waypoints.pass_rate().tolist()
+        thresholds = env.waypoints.threshold.tolist()
+        bars_now = float(env.bars_reached.mean())
+        record = {
+            "iteration": it, "stage": stage, "bars_reached": bars_now,
+            "waypoint_pass_rate": rates, "waypoint_threshold": thresholds,
+            "mean_reward": (float(np.mean(runner.logger.rewbuffer))
+                            if runner.logger.rewbuffer else None),
+            "mean_episode_length": (float(np.mean(runner.logger.lenbuffer))
+                                    if runner.logger.lenbuffer else None),
+            "samples_per_s": sps, "wall_s": time.time() - state["start"],
+        }
+        metrics_file.write(json.dumps(record) + "\n")
+        metrics_file.flush()
+        progress.update(bar, completed=it + 1, stage=f"stage {stage}", sps=f"{sps:.0f}",
+                        bars=f"{bars_now:.2f}", wp=" ".join(f"{r:.2f}" for r in rates))
+        if it + 1 == stage1:
+            env.set_stage(2)
+        if (it + 1) % cfg.save_interval == 0:
+            save()
+
+    def init_once():
+        if runner.logger.writer is None:
+            with contextlib.redirect_stdout(io.StringIO()):
+                original_init()
+
+    runner.logger.log = log
+    runner.logger.init_logging_writer = init_once
+    runner.save = lambda path, infos=None: None  # brachia saves (atomically) itself
+
+    def on_sigterm(signum, frame):
+        raise _Interrupted()
+
+    previous = signal.signal(signal.SIGTERM, on_sigterm)
+    interrupted = False
+    try:
+        with progress:
+            if remaining > 0:
+                runner.learn(remaining)
+    except (KeyboardInterrupt, _Interrupted):
+        interrupted = True
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        save()
+        metrics_file.close()
+        if runner.logger.writer is not None:
+            runner.logger.writer.flush()
+        env.close()
+    summary = {"run_dir": str(out), "completed_iterations": state["completed"] + 1,
+               "total_iterations": total, "interrupted": interrupted,
+               "checkpoint": str(latest)}
+    return summary
