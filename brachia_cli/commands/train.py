@@ -12,6 +12,7 @@ from rich.console import Console
 
 from brachia_cli import plugins
 from brachia_cli.errors import BrachiaError
+from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.rewards import R_POS_VARIANTS
 
 console = Console()
@@ -54,8 +55,10 @@ def _report(summary: dict) -> None:
               help="continue RUN (a name under --runs-dir) where it stopped")
 @click.option("--symmetry", is_flag=True, help="left/right mirror data augmentation")
 @click.option("--save-interval", type=click.IntRange(1), default=50, show_default=True)
+@click.option("--threshold-start", type=click.FloatRange(0, 1, min_open=True), default=None,
+              help="initial waypoint threshold (default 0.03, the paper's)")
 def train(reward, reward_config, ablation, engine, num_envs, iterations, stage1_iterations,
-          seed, run_name, runs_dir, resume, symmetry, save_interval) -> None:
+          seed, run_name, runs_dir, resume, symmetry, save_interval, threshold_start) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E)."""
     from brachia_cli.train.run import TrainConfig
     from brachia_cli.train.run import train as run_training
@@ -75,7 +78,11 @@ def train(reward, reward_config, ablation, engine, num_envs, iterations, stage1_
         _report(run_training(cfg, resume=True, console=console))
         return
     _check_choices(reward, engine)
+    task = TaskConfig()
+    if threshold_start is not None:
+        task = replace(task, waypoints=replace(task.waypoints, threshold_start=threshold_start))
     cfg = TrainConfig(
+        task=task,
         reward=reward, reward_config=reward_config, ablation=ablation, engine=engine,
         num_envs=num_envs, iterations=iterations, stage1_iterations=stage1_iterations,
         seed=seed, run_name=run_name or f"{reward}-s{seed}", runs_dir=runs_dir,

@@ -68,59 +68,68 @@ def solve_hanging(
 ) -> HangingPose:
     """Torso pose and joint angles that seat each hook on the given bar-axis point.
 
-    Closed form in the sagittal plane of the robot (roll and yaw joints at zero): the
-    hands stay vertical so each hook's arc rests on top of its bar, the torso is level,
-    centred between the hands, and as low as the longer arm allows at ``reach`` of full
-    extension (a slight elbow bend keeps the arm off its singularity). ``heading`` is the
-    robot's yaw (rad) about world z.
+    In the sagittal plane of the robot (roll and yaw joints at zero): the torso is level,
+    centred between the hands and as low as the longer arm allows at ``reach`` of full
+    extension (a slight elbow bend keeps the arm off its singularity). Each hand is
+    pitched along its arm's line of pull (from its shoulder to its bar), as a hanging
+    hand aligns itself, so the bar rests in the top of the arc and the pull never
+    drags it toward the hook's open side. ``heading`` is the robot's yaw about world z.
     """
     q0 = np.zeros(len(robot.joints))
     frames = link_frames(robot, q0)
-    sol_q = q0.copy()
     c, s = math.cos(heading), math.sin(heading)
     Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    seat = robot.hooks[0].inner_radius - bar_radius
-    # targets in the heading frame (x forward, z up), relative to the left bar point
-    targets = [
+    seat_drop = robot.hooks[0].inner_radius - bar_radius
+    # seat targets of the arc centres in the heading frame, relative to the left point
+    seats = [
         Rz.T @ (np.asarray(p, dtype=float) - np.asarray(left_bar_point, dtype=float))
+        - np.array([0.0, 0.0, seat_drop])
         for p in (left_bar_point, right_bar_point)
     ]
     arms = []
-    for k, hook in enumerate(robot.hooks):
+    for k in range(2):
         chain = robot.joints[5 * k : 5 * k + 5]
-        pitch_joint = frames[chain[1].child][:3, 3]
+        shoulder = frames[chain[1].child][:3, 3]
         elbow = frames[chain[3].child][:3, 3]
         wrist = frames[chain[4].child][:3, 3]
-        upper, fore = np.linalg.norm(elbow - pitch_joint), np.linalg.norm(wrist - elbow)
-        wrist_target = targets[k] - np.array([0.0, 0.0, seat]) - hook.arc_centre
-        arms.append((chain, pitch_joint, upper, fore, wrist_target))
-    base_x = 0.5 * (arms[0][4][0] + arms[1][4][0]) - 0.5 * (arms[0][1][0] + arms[1][1][0])
-    base_z = math.inf
-    for _, shoulder, upper, fore, w in arms:
-        dx = w[0] - (base_x + shoulder[0])
-        d = reach * (upper + fore)
-        if abs(dx) >= d:
-            raise BrachiaError(
-                f"cannot hang: hooks {abs(targets[1][0]):.2f} m apart exceed the arms' reach"
-            )
-        base_z = min(base_z, w[2] - shoulder[2] - math.sqrt(d * d - dx * dx))
-    for k, (_chain, shoulder, upper, fore, w) in enumerate(arms):
+        arms.append((shoulder, np.linalg.norm(elbow - shoulder), np.linalg.norm(wrist - elbow)))
+    pitches = [0.0, 0.0]
+    for it in range(5):  # fixed point: hand pitch <-> torso placement
+        if it:
+            pitches = [math.atan2(seats[k][0] - (base_x + arms[k][0][0]),
+                                  seats[k][2] - (base_z + arms[k][0][2])) for k in range(2)]
+        wrists = []
+        for k, hook in enumerate(robot.hooks):
+            hx, _, hz = hook.arc_centre
+            cp, sp = math.cos(pitches[k]), math.sin(pitches[k])
+            wrists.append(seats[k] - np.array([cp * hx + sp * hz, 0.0, -sp * hx + cp * hz]))
+        base_x = 0.5 * (wrists[0][0] + wrists[1][0]) - 0.5 * (arms[0][0][0] + arms[1][0][0])
+        base_z = -math.inf  # as low as the arm that is shortest of its bar allows
+        for (shoulder, upper, fore), w in zip(arms, wrists, strict=True):
+            dx = w[0] - (base_x + shoulder[0])
+            d = reach * (upper + fore)
+            if abs(dx) >= d:
+                raise BrachiaError(
+                    f"cannot hang: hooks {abs(seats[1][0]):.2f} m apart exceed the arms' reach"
+                )
+            base_z = max(base_z, w[2] - shoulder[2] - math.sqrt(d * d - dx * dx))
+    sol_q = q0.copy()
+    for k, ((shoulder, upper, fore), w) in enumerate(zip(arms, wrists, strict=True)):
         dx, dz = w[0] - (base_x + shoulder[0]), w[2] - (base_z + shoulder[2])
         d = math.hypot(dx, dz)
         cos_el = (d * d - upper * upper - fore * fore) / (2 * upper * fore)
         elbow = -math.acos(max(-1.0, min(1.0, cos_el)))  # elbow points forward
-        direction = math.atan2(dx, dz)  # from vertical, positive forward
-        shoulder_pitch = direction - math.atan2(
+        shoulder_pitch = math.atan2(dx, dz) - math.atan2(
             fore * math.sin(elbow), upper + fore * math.cos(elbow)
         )
         sol_q[5 * k + 1] = shoulder_pitch
         sol_q[5 * k + 3] = elbow
-        sol_q[5 * k + 4] = -(shoulder_pitch + elbow)  # hand vertical
+        sol_q[5 * k + 4] = pitches[k] - (shoulder_pitch + elbow)
     if np.any(sol_q < robot.lower) or np.any(sol_q > robot.upper):
         raise BrachiaError("cannot hang: the hanging pose violates joint limits")
     # laterally, centre the torso between where the hooks must be and where they are
     hook_y = [frames[h.link][1, 3] for h in robot.hooks]
-    base_y = 0.5 * sum(t[1] - y for t, y in zip(targets, hook_y, strict=True))
+    base_y = 0.5 * sum(t[1] - y for t, y in zip(seats, hook_y, strict=True))
     base = Rz @ np.array([base_x, base_y, base_z]) + np.asarray(left_bar_point, dtype=float)
     return HangingPose(base, quat_from_matrix(Rz), sol_q)
 

@@ -10,12 +10,14 @@ class WaypointConfig:
     """Waypoints of one reaching phase, in the sagittal plane (along-travel, up) in m,
     relative to a bar axis, for the hook's arc centre (docs/wgrl.md has the picture).
 
-    w1 detaches backwards from the reaching hand's bar; w2-w3 pass beneath the support
-    bar; w4 lifts behind-above the target bar (the tip clears it); w5 is centred just
-    above it, from where the arc wraps the bar from above, tip on the far side.
+    w1 detaches backwards from the reaching hand's bar: up and back, the path on which
+    the bar leaves this hook through its open lower side (a loaded hook cannot move
+    down off its bar); w2-w3 pass beneath the support bar; w4 lifts behind-above the
+    target bar (the tip clears it); w5 is centred just above it, from where the arc
+    wraps the bar from above, tip on the far side.
     """
 
-    w1: tuple[float, float] = (-0.10, -0.08)  # relative to the reaching hand's bar
+    w1: tuple[float, float] = (-0.08, 0.04)  # relative to the reaching hand's bar
     w2: tuple[float, float] = (-0.08, -0.20)  # relative to the support bar
     w3: tuple[float, float] = (0.10, -0.20)  # relative to the support bar
     w4: tuple[float, float] = (-0.07, 0.05)  # relative to the target bar

@@ -1,0 +1,222 @@
+"""The brachiation task: observation layout, phases, terminations, rewards config."""
+
+import numpy as np
+import pytest
+import torch
+
+from brachia_cli.course.resolve import resolve_course
+from brachia_cli.errors import BrachiaError
+from brachia_cli.physics_checks import ScriptedArms, bent_hang
+from brachia_cli.robot.kinematics import arm_ik
+from brachia_cli.task.config import TaskConfig
+from brachia_cli.task.env import BrachiationEnv
+from brachia_cli.task.observations import ACTOR_DIM, CRITIC_DIM
+from brachia_cli.task.rewards import (
+    RewardManager,
+    load_reward_config,
+    parse_reward_config,
+)
+from brachia_cli.train.symmetry import mirror_actor, mirror_critic, mirror_joints
+
+QUIET = TaskConfig(observation_noise=False, domain_randomization=False)
+
+
+@pytest.fixture(scope="module")
+def rewards():
+    return load_reward_config(reward="wgrl-d")
+
+
+def make_env(robot, rewards, n=2, engine="mujoco", cfg=QUIET, course="hw4"):
+    return BrachiationEnv(robot, rewards, cfg, num_envs=n, engine=engine,
+                          courses=resolve_course(course) if course else None)
+
+
+def test_actor_observation_is_27_in_table_i_order(robot, rewards):
+    env = make_env(robot, rewards)
+    obs = env.get_observations()
+    assert obs["policy"].shape == (2, ACTOR_DIM) == (2, 27)
+    assert obs["critic"].shape == (2, CRITIC_DIM)
+    p = obs["policy"][0]
+    # hanging still: angular velocity ~0, gravity straight down the torso's -z
+    assert p[0:3].abs().max() < 0.05
+    assert p[3:6].tolist() == pytest.approx([0.0, 0.0, -1.0], abs=0.02)
+    assert torch.allclose(p[6:16], env.q[0]) and torch.allclose(p[16:26], env.qd[0])
+    assert p[26].item() == env.phase[0].item()
+    env.close()
+
+
+def test_critic_observation_follows_table_ii(robot, rewards):
+    env = make_env(robot, rewards)
+    c = env.get_observations()["critic"][0]
+    q_hist = c[0:30].reshape(3, 10)
+    assert torch.allclose(q_hist[-1], env.q[0])  # newest last
+    contact = c[30 * 3 + 48 : 30 * 3 + 50]
+    assert contact.tolist() == env.hook_engaged[0].float().tolist()
+    bars = c[-30:].reshape(5, 6)
+    assert bars[:, 4].tolist() == pytest.approx([1.2] * 4 + [0.0])  # hw4 has 4 bars: padded
+    assert bars[0, 5].item() == pytest.approx(0.03)
+    env.close()
+
+
+def test_training_noise_only_while_training(robot, rewards):
+    env = make_env(robot, rewards, cfg=TaskConfig(domain_randomization=False))
+    a, b = env.get_observations()["policy"], env.get_observations()["policy"]
+    assert not torch.equal(a, b)
+    env.training = False
+    a, b = env.get_observations()["policy"], env.get_observations()["policy"]
+    assert torch.equal(a, b)
+    env.close()
+
+
+def test_holding_still_neither_falls_nor_times_out_early(robot, rewards):
+    env = make_env(robot, rewards)
+    for _ in range(50):
+        _, rew, done, extras = env.step(torch.zeros(2, 10))
+        assert not done.any()
+        assert torch.isfinite(rew).all()
+    env.close()
+
+
+def test_time_out_is_a_time_out_not_a_failure(robot, rewards):
+    cfg = TaskConfig(observation_noise=False, domain_randomization=False, episode_s=0.2)
+    env = make_env(robot, rewards, cfg=cfg)
+    for i in range(10):
+        _, _, done, extras = env.step(torch.zeros(2, 10))
+    assert done.all() and extras["time_outs"].all()
+    assert env.episode_length_buf.tolist() == [0, 0]  # reset
+    env.close()
+
+
+def test_letting_go_with_both_hands_is_a_fall_and_is_penalised(robot, rewards):
+    env = make_env(robot, rewards, n=1)
+    drop = torch.zeros(1, 10)
+    drop[0, [1, 6]] = -4.0  # both arms swing down and back: hooks leave the bars
+    falls = 0
+    for _ in range(100):
+        _, rew, done, extras = env.step(drop)
+        if done.any():
+            falls += 1
+            assert not extras["time_outs"].any()
+            assert rew.item() < -1.0  # -70 x dt dominates
+            break
+    assert falls == 1
+    env.close()
+
+
+def test_a_scripted_reach_counts_a_bar_and_flips_the_phase(robot, rewards):
+    """Hanging from bar 0 (left) with the torso on the stand, the right hook is brought
+    over bar 1 and lowered onto it: the reach counts and the left hand reaches next."""
+    env = make_env(robot, rewards, n=1)
+    eng = env.engine
+    pose, seats = bent_hang(eng, 0, 1, reach=0.55)
+    start = seats[1] + np.array([-0.06, 0.0, 0.20])
+    q = pose.q.copy()
+    q[5:10] = arm_ik(robot, 1, pose.base_pos, pose.base_quat, start)[5:10]
+    eng.reset([0], pose.base_pos[None], pose.base_quat[None], q[None])
+    env._ingest(eng.state)
+    env.phase[:] = 1  # right reaches, left supports on bar 0, target bar 1
+    env.support_bar[:], env.reach_bar[:], env.target_bar[:] = 0, 0, 1
+    env._start_phase(torch.tensor([0]))
+    eng.set_fixture([0], True)
+    script = ScriptedArms(eng, q)
+    points = [start, seats[1] + [0.0, 0.0, 0.20], seats[1] + [0.0, 0.0, -0.01]]
+    n = 60
+    for i in range(n + 30):
+        u = min(i / n, 1.0) * 2
+        k = min(int(u), 1)
+        point = np.asarray(points[k]) * (1 - (u - k)) + np.asarray(points[k + 1]) * (u - k)
+        s = eng.state
+        want = script.hold.copy()
+        want[5:10] = arm_ik(robot, 1, s.base_pos[0], s.base_quat[0], point, clamp=True)[5:10]
+        action = (torch.as_tensor(want, dtype=torch.float32) - env.default_pose) \
+            / env.task_cfg.action_scale
+        env.step(action[None])
+        if env.bars_reached[0] >= 1:
+            break
+    assert env.bars_reached[0].item() == 1
+    assert env.phase[0].item() == 0  # now the left hand reaches
+    assert env.support_bar[0].item() == 1 and env.target_bar[0].item() == 2
+    assert env.waypoints.index[0].item() == 0  # waypoints restart at w1
+    env.close()
+
+
+def test_random_resets_hang_on_one_bar_or_two_adjacent_bars(robot, rewards):
+    cfg = TaskConfig(observation_noise=False)
+    env = BrachiationEnv(robot, rewards, cfg, num_envs=12, engine="mujoco")
+    phase, support = env.phase.clone(), env.support_bar.clone()
+    for _ in range(10):
+        env.step(torch.zeros(12, 10))
+    bars = env.hook_bar
+    assert env.hook_engaged.all()
+    assert torch.equal(env.phase, phase) and torch.equal(env.support_bar, support)
+    assert ((bars[:, 0] - bars[:, 1]).abs() <= 1).all()
+    same = bars[:, 0] == bars[:, 1]
+    assert same.any() and (~same).any()
+    # on two bars the rear hand reaches
+    rear = torch.where(bars[:, 0] < bars[:, 1], 0, 1)
+    assert torch.equal(env.phase[~same], rear[~same])
+    assert (env.target_bar == env.support_bar + 1).all()
+    env.close()
+
+
+def test_reward_manager_scales_by_weight_and_dt_and_switches_stage(robot, rewards):
+    env = make_env(robot, rewards, n=1)
+    env.step(torch.zeros(1, 10))
+    manager = RewardManager(rewards, env.dt, 1)
+    total = manager.compute(env)
+    expected = sum(t.weights[0] * env.dt * func(env, **t.params)
+                   for t, func in manager.terms if t.weights[0] != 0)
+    assert torch.allclose(total, expected)
+    by_name = {t.name: t for t, _ in manager.terms}
+    assert by_name["wgrl_success"].weights == (10.0, 0.0)
+    assert by_name["mechanical_energy"].weights == (0.0, 0.8)
+    assert by_name["termination"].weights == (-70.0, -70.0)
+    manager.stage = 2
+    assert manager.weight(by_name["bars_reached"]) == 0.3
+    logged = manager.reset(torch.tensor([0]))
+    assert "Episode_Reward/wgrl_position" in logged
+    assert manager.episode_sums["wgrl_position"].item() == 0.0
+    env.close()
+
+
+def test_reward_choice_and_ablation_select_terms():
+    cfg = load_reward_config(reward="wgrl-b", ablation="prog+succ")
+    by_name = {t.name: t for t in cfg.terms}
+    assert by_name["wgrl_position"].plugin == "wgrl-b"
+    assert by_name["wgrl_position"].weights == (0.0, 0.0)
+    assert by_name["wgrl_progress"].weights == (4.0, 5.0)
+    none = {t.name: t for t in load_reward_config(ablation="none").terms}
+    assert all(none[n].weights == (0.0, 0.0)
+               for n in ("wgrl_position", "wgrl_progress", "wgrl_success"))
+
+
+def test_bad_reward_names_and_configs_are_clear_errors(tmp_path):
+    with pytest.raises(BrachiaError, match="choices: wgrl-a, wgrl-b, wgrl-c, wgrl-d"):
+        load_reward_config(reward="wgrl-z")
+    with pytest.raises(BrachiaError, match="ablation part"):
+        load_reward_config(ablation="pos+speed")
+    base = {"format": "brachia-rewards", "version": 1, "terms": {}}
+    with pytest.raises(BrachiaError, match="term 'spin': no reward plugin 'spin'; available"):
+        parse_reward_config({**base, "terms": {"spin": {"weight": [1, 1]}}}, "r.yaml")
+    with pytest.raises(BrachiaError, match=r"r.yaml: term 'x': field 'weight'"):
+        parse_reward_config({**base, "terms": {"x": {"weight": [1], "plugin": "termination"}}},
+                            "r.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("format: brachia-rewards\nversion: 1\nterms: [\n")
+    with pytest.raises(BrachiaError, match="YAML syntax error"):
+        load_reward_config(bad)
+
+
+def test_mirroring_twice_is_the_identity_and_swaps_the_arms(robot, rewards):
+    env = make_env(robot, rewards)
+    env.step(torch.randn(2, 10) * 0.2)
+    obs = env.get_observations()
+    for mirror, key in ((mirror_actor, "policy"), (mirror_critic, "critic")):
+        assert torch.allclose(mirror(mirror(obs[key])), obs[key])
+    q = torch.arange(10.0)[None]
+    m = mirror_joints(q)[0]
+    assert m.tolist() == [-5.0, 6.0, -7.0, 8.0, 9.0, -0.0, 1.0, -2.0, 3.0, 4.0]
+    assert mirror_actor(obs["policy"])[:, 26].tolist() == (1 - obs["policy"][:, 26]).tolist()
+    # the default pose is its own mirror image
+    assert torch.allclose(mirror_joints(env.default_pose), env.default_pose)
+    env.close()
