@@ -87,25 +87,27 @@ def test_time_out_is_a_time_out_not_a_failure(robot, rewards):
     env.close()
 
 
-def test_letting_go_with_both_hands_is_a_fall_and_is_penalised(robot, rewards):
+def test_a_fall_is_a_failure_not_a_time_out_and_is_penalised(robot, rewards):
     env = make_env(robot, rewards, n=1)
-    drop = torch.zeros(1, 10)
-    drop[0, [1, 6]] = -4.0  # both arms swing down and back: hooks leave the bars
-    falls = 0
-    for _ in range(100):
-        _, rew, done, extras = env.step(drop)
+    pose = env.engine.hanging_pose(0, 0, 0)
+    # hooks 30 cm below the bar: nothing to hold, the robot drops
+    env.engine.reset([0], (pose.base_pos - [0.0, 0.0, 0.3])[None], pose.base_quat[None],
+                     pose.q[None])
+    env._ingest(env.engine.state)
+    for step in range(60):
+        _, rew, done, extras = env.step(torch.zeros(1, 10))
         if done.any():
-            falls += 1
-            assert not extras["time_outs"].any()
-            assert rew.item() < -1.0  # -70 x dt dominates
             break
-    assert falls == 1
+    assert done.item() and not extras["time_outs"].item()
+    assert step + 1 <= env.task_cfg.no_contact_steps  # dropped below the bar, or 0.5 s free
+    assert rew.item() < -70 * env.dt * 0.9  # the termination penalty dominates
     env.close()
 
 
 def test_a_scripted_reach_counts_a_bar_and_flips_the_phase(robot, rewards):
     """Hanging from bar 0 (left) with the torso on the stand, the right hook is brought
-    over bar 1 and lowered onto it: the reach counts and the left hand reaches next."""
+    over bar 1 and lowered onto it, then the stand lets go: once the new grip holds, the
+    reach counts and the left hand reaches next."""
     env = make_env(robot, rewards, n=1)
     eng = env.engine
     pose, seats = bent_hang(eng, 0, 1, reach=0.55)
@@ -131,6 +133,8 @@ def test_a_scripted_reach_counts_a_bar_and_flips_the_phase(robot, rewards):
         action = (torch.as_tensor(want, dtype=torch.float32) - env.default_pose) \
             / env.task_cfg.action_scale
         env.step(action[None])
+        if i == n:
+            eng.set_fixture([0], False)  # the new grip takes the robot's weight
         if env.bars_reached[0] >= 1:
             break
     assert env.bars_reached[0].item() == 1

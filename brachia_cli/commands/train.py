@@ -31,8 +31,10 @@ def _report(summary: dict) -> None:
     console.print(
         f"{state}: {summary['completed_iterations']}/{summary['total_iterations']} iterations; "
         f"checkpoint {summary['checkpoint']}; resume with "
-        f"[bold]brachia train --resume {Path(summary['run_dir']).name}[/]"
+        f"[bold]brachia train --resume {Path(summary['run_dir']).name}[/]", soft_wrap=True
     )
+    if summary["interrupted"]:
+        raise SystemExit(130)
 
 
 @click.command("train")

@@ -37,7 +37,7 @@ class RandomizationConfig:
     course_interval: float = 0.02  # m (SPEC)
     course_height: float = 0.04  # m (SPEC)
     course_yaw: float = 0.2  # rad (SPEC)
-    joint_noise: float = 0.02  # rad: more moves a hook off its bar (the arc has ~2 cm slack)
+    joint_noise: float = 0.01  # rad: more can move a hook off its bar (~2 cm slack)
 
 
 @dataclass(frozen=True)

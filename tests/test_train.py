@@ -1,0 +1,121 @@
+"""Training end to end: the CLI, checkpoints, resume, interruption."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+import yaml
+from click.testing import CliRunner
+
+from brachia_cli.cli import cli
+
+
+def run(*args):
+    return CliRunner().invoke(cli, list(args), catch_exceptions=False)
+
+
+def metrics(path):
+    return [json.loads(line) for line in (path / "metrics.jsonl").read_text().splitlines()]
+
+
+def test_two_iteration_training_run_from_the_cli(tmp_path):
+    result = run("train", "--reward", "wgrl-d", "--num-envs", "8", "--iterations", "2",
+                 "--runs-dir", str(tmp_path), "--run-name", "smoke")
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "smoke"
+    rows = metrics(out)
+    assert [r["iteration"] for r in rows] == [0, 1]
+    assert all(len(r["waypoint_threshold"]) == 5 for r in rows)
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    assert config["reward"] == "wgrl-d" and config["num_envs"] == 8
+    assert config["rewards"]["terms"]["termination"]["weight"] == [-70.0, -70.0]
+    ckpt = torch.load(out / "checkpoints" / "latest.pt", weights_only=True)
+    assert ckpt["iter"] == 1 and ckpt["format"] == "brachia-checkpoint-1"
+    assert ckpt["infos"]["joint_names"][0] == "l_shoulder_roll"
+    assert list(out.glob("events.out.tfevents.*")), "tensorboard log"
+
+
+def test_resume_continues_iterations_stage_curriculum_and_optimizer(tmp_path):
+    args = ["--num-envs", "4", "--engine", "mujoco", "--runs-dir", str(tmp_path),
+            "--run-name", "r", "--stage1-iterations", "3"]
+    assert run("train", *args, "--iterations", "2").exit_code == 0
+    latest = tmp_path / "r" / "checkpoints" / "latest.pt"
+    ckpt = torch.load(latest, weights_only=True)
+    # plant a distinctive curriculum state: resume must carry it on, not restart it
+    ckpt["infos"]["env"]["waypoints"]["threshold"] = torch.tensor([0.1, 0.2, 0.3, 0.4, 0.5])
+    torch.save(ckpt, latest)
+    steps_before = max(s["step"] for s in ckpt["optimizer_state_dict"]["state"].values())
+    result = run("train", "--resume", "r", "--runs-dir", str(tmp_path), "--iterations", "4")
+    assert result.exit_code == 0, result.output
+    rows = metrics(tmp_path / "r")
+    assert [r["iteration"] for r in rows] == [0, 1, 2, 3]
+    assert [r["stage"] for r in rows] == [1, 1, 1, 2]  # stage 2 from iteration 3
+    assert rows[2]["waypoint_threshold"][4] >= 0.5 - 1e-6
+    after = torch.load(latest, weights_only=True)
+    assert after["iter"] == 3
+    steps_after = max(s["step"] for s in after["optimizer_state_dict"]["state"].values())
+    assert steps_after > steps_before  # Adam's moments continued, not reinitialised
+
+
+def test_existing_run_is_not_overwritten_and_missing_resume_is_clear(tmp_path):
+    (tmp_path / "taken").mkdir()
+    (tmp_path / "taken" / "x").write_text("")
+    result = run("train", "--runs-dir", str(tmp_path), "--run-name", "taken")
+    assert result.exit_code == 2 and "already exists" in result.output
+    result = run("train", "--runs-dir", str(tmp_path), "--resume", "nothing")
+    assert result.exit_code == 2 and "no run at" in result.output
+
+
+def test_bad_reward_and_engine_list_the_choices(tmp_path):
+    result = run("train", "--reward", "wgrl-x", "--runs-dir", str(tmp_path))
+    assert result.exit_code == 2
+    assert "choices: wgrl-a, wgrl-b, wgrl-c, wgrl-d" in result.output
+    result = run("train", "--engine", "ode", "--runs-dir", str(tmp_path))
+    assert result.exit_code == 2 and "mujoco, pybullet" in result.output
+    bad = tmp_path / "rewards.yaml"
+    bad.write_text("format: brachia-rewards\nversion: 1\nterms:\n  spin: {weight: [1, 1]}\n")
+    result = run("train", "--reward-config", str(bad), "--runs-dir", str(tmp_path))
+    assert result.exit_code == 2 and "no reward plugin 'spin'" in result.output
+
+
+def test_symmetry_augmentation_trains(tmp_path):
+    result = run("train", "--symmetry", "--num-envs", "4", "--engine", "mujoco",
+                 "--iterations", "1", "--runs-dir", str(tmp_path), "--run-name", "sym")
+    assert result.exit_code == 0, result.output
+    config = yaml.safe_load((tmp_path / "sym" / "config.yaml").read_text())
+    assert config["symmetry"] is True
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_saves_a_checkpoint_and_exits_cleanly(tmp_path, sig):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "brachia_cli.cli", "train", "--num-envs", "4", "--engine",
+         "mujoco", "--iterations", "1000", "--runs-dir", str(tmp_path), "--run-name", "int"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
+    metrics_file = tmp_path / "int" / "metrics.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (metrics_file.exists()
+                                          and metrics_file.read_text().count("\n") >= 2):
+        time.sleep(0.5)
+    proc.send_signal(sig)
+    output, _ = proc.communicate(timeout=60)
+    assert "Traceback" not in output, output
+    assert "interrupted, saved" in output
+    assert proc.returncode == 130
+    ckpt = torch.load(tmp_path / "int" / "checkpoints" / "latest.pt", weights_only=True)
+    done = len(metrics(tmp_path / "int"))
+    assert ckpt["iter"] == done - 1  # the last completed iteration
+
+
+@pytest.mark.slow
+def test_the_readme_training_command_with_64_envs(tmp_path):
+    result = run("train", "--reward", "wgrl-d", "--num-envs", "64", "--iterations", "2",
+                 "--runs-dir", str(tmp_path))
+    assert result.exit_code == 0, result.output
