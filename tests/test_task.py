@@ -80,7 +80,7 @@ def test_holding_still_neither_falls_nor_times_out_early(robot, rewards):
 def test_time_out_is_a_time_out_not_a_failure(robot, rewards):
     cfg = TaskConfig(observation_noise=False, domain_randomization=False, episode_s=0.2)
     env = make_env(robot, rewards, cfg=cfg)
-    for i in range(10):
+    for _ in range(10):
         _, _, done, extras = env.step(torch.zeros(2, 10))
     assert done.all() and extras["time_outs"].all()
     assert env.episode_length_buf.tolist() == [0, 0]  # reset
@@ -94,7 +94,7 @@ def test_a_fall_is_a_failure_not_a_time_out_and_is_penalised(robot, rewards):
     env.engine.reset([0], (pose.base_pos - [0.0, 0.0, 0.3])[None], pose.base_quat[None],
                      pose.q[None])
     env._ingest(env.engine.state)
-    for step in range(60):
+    for step in range(60):  # noqa: B007 - the count is asserted below
         _, rew, done, extras = env.step(torch.zeros(1, 10))
         if done.any():
             break

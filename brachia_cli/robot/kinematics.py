@@ -94,6 +94,7 @@ def solve_hanging(
         wrist = frames[chain[4].child][:3, 3]
         arms.append((shoulder, np.linalg.norm(elbow - shoulder), np.linalg.norm(wrist - elbow)))
     pitches = [0.0, 0.0]
+    base_x = base_z = 0.0
     for it in range(5):  # fixed point: hand pitch <-> torso placement
         if it:
             pitches = [math.atan2(seats[k][0] - (base_x + arms[k][0][0]),

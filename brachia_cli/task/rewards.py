@@ -97,7 +97,8 @@ def parse_reward_config(data, source: str, reward: str = "wgrl-d",
         if (not isinstance(weight, list) or len(weight) != 2
                 or not all(isinstance(w, (int, float)) and not isinstance(w, bool)
                            and math.isfinite(w) for w in weight)):
-            fail(f"{where}: field 'weight': must be [stage1, stage2] finite numbers, got {weight!r}")
+            fail(f"{where}: field 'weight': must be [stage1, stage2] finite numbers, "
+                 f"got {weight!r}")
         plugin = str(spec.get("plugin", name)).replace("{reward}", reward)
         if plugin not in available:
             fail(f"{where}: no reward plugin {plugin!r}; available: {', '.join(sorted(available))}")
