@@ -119,3 +119,19 @@ def test_the_readme_training_command_with_64_envs(tmp_path):
     result = run("train", "--reward", "wgrl-d", "--num-envs", "64", "--iterations", "2",
                  "--runs-dir", str(tmp_path))
     assert result.exit_code == 0, result.output
+
+
+def test_the_wgrl_term_ablation_is_one_command(tmp_path):
+    result = run("ablate", "wgrl-terms", "--seeds", "1", "--iterations", "1", "--num-envs",
+                 "2", "--engine", "mujoco", "--runs-dir", str(tmp_path))
+    assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert len(names) == 8  # every on/off combination of r_pos, r_prog, r_succ
+    assert "ablate-wgrl-terms-pos+prog+succ-s0" in names and "ablate-wgrl-terms-none-s0" in names
+    config = yaml.safe_load((tmp_path / "ablate-wgrl-terms-prog-s0" / "config.yaml").read_text())
+    weights = {k: v["weight"] for k, v in config["rewards"]["terms"].items()}
+    assert weights["wgrl_position"] == [0.0, 0.0] and weights["wgrl_success"] == [0.0, 0.0]
+    assert weights["wgrl_progress"] == [4.0, 5.0]
+    out = tmp_path / "curves.png"
+    plot = run("plot", "curves", *[str(tmp_path / n) for n in names], "-o", str(out))
+    assert plot.exit_code == 0 and out.stat().st_size > 0

@@ -97,3 +97,21 @@ def curriculum(run: str, output: Path) -> None:
     """Waypoint pass rates and thresholds vs iteration for one run (the WGRL curriculum)."""
     path = plot_curriculum(resolve_run(run), output)
     console.print(f"[green]wrote[/] {path}", soft_wrap=True, highlight=False)
+
+
+@plot.command("waypoints")
+@click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)
+def waypoints(output: Path) -> None:
+    """The five WGRL waypoints of a reaching phase, with their initial thresholds."""
+    from brachia_cli.analysis.figures import plot_waypoints
+
+    console.print(f"wrote {plot_waypoints(output)}")
+
+
+@plot.command("fields")
+@click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)
+def fields(output: Path) -> None:
+    """The reward fields of the four r_pos variants (wgrl-a ... wgrl-d)."""
+    from brachia_cli.analysis.figures import plot_reward_fields
+
+    console.print(f"wrote {plot_reward_fields(output)}")

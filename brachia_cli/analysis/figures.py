@@ -1,0 +1,101 @@
+"""Figures of the method itself: the waypoints of a reaching phase and the r_pos fields."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Arc, Circle
+
+from brachia_cli.task.config import WaypointConfig
+
+
+def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float = 0.4,
+                   threshold: float | None = None) -> Path:
+    """The five waypoints of one reaching phase in the sagittal plane (paper Fig. 3).
+
+    The reaching hand starts on the bar behind the support bar; the hook's reference
+    point (the arc centre) sits 15 mm below a bar's axis when seated. Circles show the
+    initial thresholds (normalised by each segment's length).
+    """
+    from brachia_cli.task.waypoints import phase_waypoints
+
+    cfg = cfg or WaypointConfig()
+    threshold = cfg.threshold_start if threshold is None else threshold
+    bars = {"reaching hand's bar": -spacing, "support bar": 0.0, "target bar": spacing}
+    anchors = [torch.tensor([[x, 0.0]]) for x in bars.values()]
+    pts = phase_waypoints(cfg, *anchors)[0].numpy()
+    start = np.array([-spacing, -0.015])
+    fig = Figure(figsize=(8, 4.8))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    for name, x in bars.items():
+        ax.add_patch(Circle((x, 0.0), 0.015, color="0.35"))
+        ax.annotate(name, (x, 0.0), xytext=(0, 14), textcoords="offset points", ha="center",
+                    fontsize=8)
+        # a seated hook (inner radius 30 mm): the arc over the bar
+        if name != "target bar":
+            ax.add_patch(Arc((x, -0.015), 0.06, 0.06, theta1=0, theta2=180, color="tab:orange"))
+    path = np.vstack([start, pts])
+    ax.plot(path[:, 0], path[:, 1], "--", color="tab:blue", lw=1)
+    prev = start
+    for i, p in enumerate(pts):
+        seg = np.linalg.norm(p - prev)
+        ax.add_patch(Circle(p, max(seg, cfg.min_segment) * threshold, fill=False,
+                            color="tab:blue", lw=0.8))
+        ax.plot(*p, "o", color="tab:blue")
+        ax.annotate(f"w{i + 1}", p, xytext=(6, -10), textcoords="offset points")
+        prev = p
+    ax.plot(*start, "s", color="tab:orange")
+    ax.annotate("start (arc centre)", start, xytext=(-10, -18), textcoords="offset points",
+                fontsize=8, ha="right")
+    ax.set_aspect("equal")
+    ax.set_xlabel("along travel (m), from the support bar")
+    ax.set_ylabel("height (m), from the bar axes")
+    ax.set_title("WGRL waypoints of one reaching phase (circles: initial thresholds)")
+    ax.grid(alpha=0.3)
+    ax.set_xlim(-spacing - 0.2, spacing + 0.15)
+    fig.tight_layout()
+    fig.savefig(out, dpi=130)
+    return Path(out)
+
+
+def plot_reward_fields(out: Path, resolution: int = 241) -> Path:
+    """The four r_pos fields (paper Fig. 4): target at the origin, previous waypoint at
+    (-1, 0), positions in units of the segment length."""
+    from brachia_builtin.rewards import R_POS_VARIANTS
+
+    xs = np.linspace(-2.0, 2.0, resolution)
+    X, Z = np.meshgrid(xs, xs)
+    p = torch.tensor(np.stack([X, Z], -1), dtype=torch.float32)
+    ref = torch.zeros(2)
+    prev = torch.tensor([-1.0, 0.0])
+    to_ref = ref - p
+    seg = ref - prev
+    dist = to_ref.norm(dim=-1)
+    cos = (to_ref * seg).sum(-1) / (dist.clamp(min=1e-6) * seg.norm())
+    ell = dist / seg.norm()
+    titles = {"wgrl-a": "(a) distance only", "wgrl-b": "(b) direction only",
+              "wgrl-c": "(c) multiplicative", "wgrl-d": "(d) additive (paper)"}
+    fig = Figure(figsize=(12, 3.4))
+    FigureCanvasAgg(fig)
+    for i, (name, func) in enumerate(R_POS_VARIANTS.items()):
+        ax = fig.add_subplot(1, 4, i + 1)
+        field = func(cos, ell).numpy()
+        lim = max(abs(field.min()), abs(field.max()))
+        im = ax.pcolormesh(X, Z, field, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="auto")
+        ax.contour(X, Z, field, levels=[0.0], colors="k", linewidths=0.6)
+        ax.plot([-1, 0], [0, 0], "k-", lw=0.8)
+        ax.plot(-1, 0, "ko", ms=4)
+        ax.plot(0, 0, "k*", ms=9)
+        ax.set_aspect("equal")
+        ax.set_title(f"{titles.get(name, name)}: {name}", fontsize=9)
+        fig.colorbar(im, ax=ax, fraction=0.046)
+    fig.suptitle("r_pos = f(cos theta, l~): previous waypoint (dot) -> target (star); "
+                 "black line: r_pos = 0", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    return Path(out)
