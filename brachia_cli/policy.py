@@ -1,0 +1,100 @@
+"""Loading a trained policy from a brachia checkpoint, safely and with clear errors.
+
+A policy is named by a checkpoint file, a run directory (its ``checkpoints/latest.pt``)
+or a run name under ``runs/``. Checkpoints are read with ``torch.load(weights_only=True)``
+(no pickled code runs) and checked against the robot: joint names and order, and the
+observation layout, must match, or loading stops with one line saying what differs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+
+from brachia_cli.errors import BrachiaError
+from brachia_cli.task.observations import ACTOR_DIM
+
+CHECKPOINT_FORMAT = "brachia-checkpoint-1"
+
+
+def resolve_checkpoint(policy: str | Path, runs_dir: str | Path = "runs") -> Path:
+    path = Path(policy)
+    candidates = [path, path / "checkpoints" / "latest.pt",
+                  Path(runs_dir) / str(policy) / "checkpoints" / "latest.pt"]
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise BrachiaError(
+        f"no policy {str(policy)!r}: not a checkpoint file, a run directory with "
+        f"checkpoints/latest.pt, or a run name under {runs_dir}/"
+    )
+
+
+@dataclass
+class Policy:
+    """A deterministic actor: (N, 27) observations -> (N, 10) actions."""
+
+    actor: torch.nn.Module
+    path: Path
+    iteration: int
+    train_config: dict
+    action_scale: float
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.actor(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
+
+
+def load_checkpoint(path: Path) -> dict:
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError as exc:
+        raise BrachiaError(f"{path}: no such checkpoint") from exc
+    except Exception as exc:  # torch raises several types for corrupt or foreign files
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise BrachiaError(f"{path}: not a readable brachia checkpoint ({first})") from exc
+    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise BrachiaError(f"{path}: not a brachia checkpoint (format {CHECKPOINT_FORMAT})")
+    return ckpt
+
+
+def load_policy(policy: str | Path, robot, runs_dir: str | Path = "runs") -> Policy:
+    """Load the actor of a brachia checkpoint for ``robot``."""
+    from rsl_rl.models import MLPModel
+
+    path = resolve_checkpoint(policy, runs_dir)
+    ckpt = load_checkpoint(path)
+    infos = ckpt.get("infos") or {}
+    joints = list(infos.get("joint_names", []))
+    if joints != list(robot.joint_names):
+        raise BrachiaError(
+            f"{path}: trained for joints {joints[:3]}... ({len(joints)}), but robot "
+            f"{robot.name!r} has {list(robot.joint_names[:3])}... ({len(robot.joint_names)})"
+        )
+    layout = infos.get("obs_layout", {})
+    if layout.get("policy") != ACTOR_DIM:
+        raise BrachiaError(
+            f"{path}: actor observation has {layout.get('policy')} entries; this brachia "
+            f"builds {ACTOR_DIM}"
+        )
+    cfg = infos.get("train_config", {})
+    ppo = cfg.get("ppo", {})
+    obs = TensorDict({"policy": torch.zeros(1, ACTOR_DIM)}, batch_size=[1])
+    actor = MLPModel(
+        obs, {"actor": ["policy"]}, "actor", len(robot.joints),
+        hidden_dims=list(ppo.get("actor_hidden", [256, 128, 64])), activation="elu",
+        obs_normalization=True,
+        distribution_cfg={"class_name": "GaussianDistribution",
+                          "init_std": ppo.get("init_std", 0.5)},
+    )
+    try:
+        actor.load_state_dict(ckpt["actor_state_dict"])
+    except (KeyError, RuntimeError) as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise BrachiaError(f"{path}: actor weights do not fit the network: {first}") from exc
+    actor.eval()
+    scale = float(cfg.get("task", {}).get("action_scale", 0.5))
+    return Policy(actor, path, int(ckpt.get("iter", -1)), cfg, scale)
