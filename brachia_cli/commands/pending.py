@@ -23,6 +23,4 @@ def _pending(name: str, issue: int, what: str) -> click.Command:
     return command
 
 
-eval_ = _pending("eval", 4, "Evaluate a policy on a course and report metrics.")
-sim2sim = _pending("sim2sim", 4, "Run a policy in the other engine and measure the gap.")
 deploy = _pending("deploy", 5, "Run a policy on the robot over CAN with safety checks.")

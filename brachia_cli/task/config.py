@@ -62,6 +62,9 @@ class TaskConfig:
     reach_hold_steps: int = 10  # the reaching hook must hold the target bar 0.2 s
     fall_drop: float = 1.3  # m below the support bar: fallen
     no_contact_steps: int = 25  # 0.5 s with neither hook on a bar: fallen
+    #: (left bar, right bar, phase) for every reset, e.g. (0, 0, 1) for evaluation:
+    #: both hooks on bar 0, the right hand reaches first (the paper's hardware start)
+    fixed_start: tuple[int, int, int] | None = None
     observation_noise: bool = True
     domain_randomization: bool = True
     seed: int = 0
@@ -80,4 +83,6 @@ class TaskConfig:
         rnd = RandomizationConfig(**{k: tuple(v) if isinstance(v, list) else v
                                      for k, v in data.pop("randomization", {}).items()})
         noise = NoiseConfig(**data.pop("noise", {}))
+        if data.get("fixed_start") is not None:
+            data["fixed_start"] = tuple(data["fixed_start"])
         return cls(waypoints=wp, randomization=rnd, noise=noise, **data)

@@ -71,6 +71,7 @@ class BrachiationEnv(VecEnv):
         self.num_actions = len(robot.joints)
         self.device = device
         self.training = True
+        self.auto_reset = True  # evaluation turns it off to read finished episodes
         self.rng = np.random.default_rng(cfg.seed)
         if courses is None:
             courses = training_courses(cfg, num_envs)
@@ -177,7 +178,7 @@ class BrachiationEnv(VecEnv):
         dones = self.terminated | self.time_out
         extras = {"time_outs": self.time_out.clone(), "log": self._step_log()}
         done_ids = dones.nonzero(as_tuple=True)[0]
-        if len(done_ids):
+        if len(done_ids) and self.auto_reset:
             extras["log"].update(self._episode_log(done_ids))
             self.reset_idx(done_ids)
         return self.get_observations(), rewards, dones, extras
@@ -197,6 +198,10 @@ class BrachiationEnv(VecEnv):
         left_rear = self.rng.random(k) < 0.5
         left_bar = np.where(same | left_rear, start, start + 1)
         right_bar = np.where(same | ~left_rear, start, start + 1)
+        if cfg.fixed_start is not None:
+            left_bar = np.full(k, cfg.fixed_start[0])
+            right_bar = np.full(k, cfg.fixed_start[1])
+            same = left_bar == right_bar
         poses = [self.engine.hanging_pose(e, int(a), int(b))
                  for e, a, b in zip(ids, left_bar, right_bar, strict=True)]
         q = np.stack([p.q for p in poses])
@@ -213,6 +218,8 @@ class BrachiationEnv(VecEnv):
         random_phase = torch.as_tensor(self.rng.random(k) < 0.5).long()
         rear_phase = torch.as_tensor(np.where(left_bar < right_bar, LEFT, RIGHT)).long()
         phase = torch.where(torch.as_tensor(same), random_phase, rear_phase)
+        if cfg.fixed_start is not None:
+            phase = torch.full((k,), int(cfg.fixed_start[2]), dtype=torch.long)
         self.phase[env_ids] = phase
         bars = torch.as_tensor(np.stack([left_bar, right_bar], 1)).long()  # (k, 2)
         rows = torch.arange(k)

@@ -175,7 +175,14 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     total = cfg.iterations if cfg.iterations is not None else sum(rewards.stage_iterations)
     config_record = cfg.to_dict()
     config_record["rewards"] = rewards.to_dict()
-    config_record["resolved"] = {"stage1_iterations": stage1, "total_iterations": total}
+    config_record["resolved"] = {
+        "stage1_iterations": stage1, "total_iterations": total,
+        # what the policy was trained with, checked again by sim2sim and deploy
+        "policy_dt": env.dt, "decimation": env.engine.config.decimation,
+        "kp": env.robot.kp.tolist(), "kd": env.robot.kd.tolist(),
+        "torque_limit": env.robot.torque_limit.tolist(),
+        "joint_names": list(env.robot.joint_names),
+    }
     _atomic_text(out / "config.yaml", yaml.safe_dump(config_record, sort_keys=False))
 
     with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the networks

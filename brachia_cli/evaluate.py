@@ -1,0 +1,242 @@
+"""Evaluation of a policy on a course: the metrics ``brachia eval`` and ``sim2sim`` report.
+
+Episodes run in parallel, one per env, all on the same course, from the paper's start
+(both hooks on bar 0, the right hand reaches first), with the phase command generated
+automatically as in the paper's simulation (the task flips it when a reach counts).
+No observation noise; by default the physical randomisation of training (friction,
+masses, centres of mass, a little joint noise) makes the trials differ.
+
+Definitions (per episode):
+- *bars reached*: reaches that counted (the reaching hook held the target bar 0.2 s).
+- *reach attempt*: the reaching hook comes within 8 cm of the target bar's axis (in the
+  sagittal plane). It ends as a *success* if the reach counts before the hook is 12 cm
+  away again, else as a *miss*. *Re-grasps* are successes in a phase that had a miss.
+- *fall*: the episode ended in failure (task termination), not by time or course end.
+- *distance*: along-course distance from the start bar to the last support bar.
+- *time per bar*: episode time / bars reached.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from brachia_cli.course.model import Course
+from brachia_cli.task.config import TaskConfig
+
+ATTEMPT_RADIUS = 0.08  # m
+ATTEMPT_EXIT = 0.12  # m
+START = (0, 0, 1)  # left bar, right bar, phase (1: the right hand reaches first)
+
+
+@dataclass
+class EpisodeMetrics:
+    episode: int
+    bars_reached: int
+    reach_attempts: int
+    reach_successes: int
+    reach_success_rate: float | None
+    misses: int
+    regrasps: int
+    fell: bool
+    distance_m: float
+    duration_s: float
+    time_per_bar_s: float | None
+
+
+def check_start(robot, course: Course) -> None:
+    """The trials start with both hooks on bar 0: that must be possible on this course."""
+    from brachia_cli.errors import BrachiaError
+    from brachia_cli.robot.kinematics import solve_hanging
+
+    if len(course.bars) < 2:
+        raise BrachiaError(f"course {course.name!r}: needs at least 2 bars to reach for one")
+    bar = course.bars[0]
+    pose = solve_hanging(robot, bar.center, bar.center, bar_radius=bar.radius, heading=bar.yaw)
+    torso = robot.link(robot.torso_link)
+    half_height = 0.5 * max(c.size[2] for c in torso.collisions if c.kind == "box")
+    clearance = pose.base_pos[2] - half_height
+    if clearance < 0.05:
+        raise BrachiaError(
+            f"course {course.name!r}: the robot cannot start on bar 0 (height "
+            f"{bar.center[2]:.2f} m): hanging from it, its torso would be {clearance:+.2f} m "
+            "above the floor"
+        )
+
+
+def _course_distances(course: Course) -> np.ndarray:
+    c = np.array([b.center for b in course.bars])[:, :2]
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(c, axis=0), axis=1))])
+
+
+def make_eval_env(policy, robot, course: Course, engine: str, episodes: int, seconds: float,
+                  seed: int, randomize: bool, engine_config=None):
+    from brachia_cli.task.env import BrachiationEnv
+    from brachia_cli.task.rewards import load_reward_config
+
+    check_start(robot, course)
+    task = TaskConfig.from_dict(policy.train_config.get("task", {})) if policy else TaskConfig()
+    task = replace(task, episode_s=seconds, seed=seed, observation_noise=False,
+                   domain_randomization=randomize, fixed_start=START,
+                   num_bars=len(course.bars))
+    rewards = load_reward_config(reward=(policy.train_config.get("reward", "wgrl-d")
+                                         if policy else "wgrl-d"))
+    env = BrachiationEnv(robot, rewards, task, num_envs=episodes, engine=engine,
+                         courses=course, engine_config=engine_config)
+    env.training = False
+    env.auto_reset = False
+    return env
+
+
+def run_episodes(env, policy, course: Course, max_steps: int | None = None,
+                 traces: bool = False, actions_fn=None) -> dict:
+    """Step every env until its episode ends; returns per-episode metrics (and traces)."""
+    n = env.num_envs
+    max_steps = max_steps or env.max_episode_length
+    distances = torch.as_tensor(_course_distances(course), dtype=torch.float32)
+    start_bar = env.support_bar.clone()
+    finished = torch.zeros(n, dtype=torch.bool)
+    fell = torch.zeros(n, dtype=torch.bool)
+    steps = torch.zeros(n, dtype=torch.long)
+    attempts = torch.zeros(n, dtype=torch.long)
+    successes = torch.zeros(n, dtype=torch.long)
+    misses = torch.zeros(n, dtype=torch.long)
+    regrasps = torch.zeros(n, dtype=torch.long)
+    misses_in_phase = torch.zeros(n, dtype=torch.long)
+    in_attempt = torch.zeros(n, dtype=torch.bool)
+    final_bar = env.support_bar.clone()
+    rows = torch.arange(n)
+    record: list[dict] = []
+    obs = env.get_observations()
+    for _ in range(max_steps):
+        target = env.target_bar.clone()
+        if actions_fn is not None:
+            actions = actions_fn(env)
+        else:
+            actions = policy.act(obs["policy"])
+        actions = torch.where(finished[:, None], torch.zeros_like(actions), actions)
+        obs, _, dones, extras = env.step(actions)
+        live = ~finished
+        # reach attempts against the bar that was the target during this step
+        reaching = torch.where(env.reached, 1 - env.phase, env.phase)  # the hand during the step
+        hook = env._sagittal(env.hook_pos[rows, reaching])
+        bar = env._sagittal(env.bar_centre[rows, target.clamp(max=env.bar_centre.shape[1] - 1)])
+        d = (hook - bar).norm(dim=-1)
+        start_attempt = live & ~in_attempt & (d < ATTEMPT_RADIUS)
+        attempts += start_attempt.long()
+        in_attempt |= start_attempt
+        success = live & env.reached
+        successes += success.long()
+        regrasps += (success & (misses_in_phase > 0)).long()
+        misses_in_phase = torch.where(success, torch.zeros_like(misses_in_phase),
+                                      misses_in_phase)
+        miss = live & in_attempt & ~success & (d > ATTEMPT_EXIT)
+        misses += miss.long()
+        misses_in_phase += miss.long()
+        in_attempt &= ~(success | miss)
+        steps += live.long()
+        final_bar = torch.where(live, env.support_bar, final_bar)
+        if traces:
+            record.append({
+                "base_pos": env.base_pos.clone(), "base_quat": env.base_quat.clone(),
+                "base_lin_vel": env.base_lin_vel.clone(), "q": env.q.clone(),
+                "energy": env.torso_energy.clone(), "phase": env.phase.clone(),
+                "bars_reached": env.bars_reached.clone(), "hook_pos": env.hook_pos.clone(),
+                "hook_engaged": env.hook_engaged.clone(), "live": live.clone(),
+            })
+        fell |= live & env.terminated
+        finished |= dones
+        if finished.all():
+            break
+    dt = env.dt
+    episodes = []
+    for e in range(n):
+        bars = int(env.bars_reached[e])
+        duration = float(steps[e]) * dt
+        att = int(attempts[e])
+        episodes.append(EpisodeMetrics(
+            episode=e, bars_reached=bars, reach_attempts=att,
+            reach_successes=int(successes[e]),
+            reach_success_rate=(int(successes[e]) / att) if att else None,
+            misses=int(misses[e]), regrasps=int(regrasps[e]), fell=bool(fell[e]),
+            distance_m=float(distances[final_bar[e]] - distances[start_bar[e]]),
+            duration_s=duration,
+            time_per_bar_s=(duration / bars) if bars else None,
+        ))
+    out = {"episodes": episodes}
+    if traces:
+        out["traces"] = record
+    return out
+
+
+def summarize(episodes: list[EpisodeMetrics]) -> dict:
+    att = sum(e.reach_attempts for e in episodes)
+    succ = sum(e.reach_successes for e in episodes)
+    bars = [e.bars_reached for e in episodes]
+    tpb = [e.time_per_bar_s for e in episodes if e.time_per_bar_s is not None]
+    return {
+        "episodes": len(episodes),
+        "bars_reached_mean": float(np.mean(bars)),
+        "bars_reached_min": int(min(bars)),
+        "bars_reached_max": int(max(bars)),
+        "bars_reached_total": int(sum(bars)),
+        "reach_attempts": att,
+        "reach_successes": succ,
+        "reach_success_rate": (succ / att) if att else None,
+        "misses": sum(e.misses for e in episodes),
+        "regrasps": sum(e.regrasps for e in episodes),
+        "falls": sum(e.fell for e in episodes),
+        "distance_m_mean": float(np.mean([e.distance_m for e in episodes])),
+        "time_per_bar_s_mean": float(np.mean(tpb)) if tpb else None,
+    }
+
+
+def evaluate(policy, robot, course: Course, engine: str = "mujoco", episodes: int = 10,
+             seconds: float = 60.0, seed: int = 0, randomize: bool = True,
+             trace_dir: Path | None = None, engine_config=None) -> dict:
+    """Run ``episodes`` trials of ``policy`` on ``course``; metrics and optional traces."""
+    env = make_eval_env(policy, robot, course, engine, episodes, seconds, seed, randomize,
+                        engine_config)
+    try:
+        result = run_episodes(env, policy, course, traces=trace_dir is not None)
+    finally:
+        env.close()
+    report = {"course": course.name, "engine": engine, "seconds": seconds, "seed": seed,
+              "randomize": randomize,
+              "per_episode": [asdict(e) for e in result["episodes"]],
+              "total": summarize(result["episodes"])}
+    if trace_dir is not None:
+        report["traces"] = write_traces(result["traces"], course, engine, env.dt, trace_dir,
+                                        robot.energy_reference)
+    return report
+
+
+def write_traces(record, course: Course, engine: str, dt: float, out: Path,
+                 energy_reference: float) -> list[str]:
+    """One ``.npz`` per episode (the format of brachia_cli/analysis/trace_io.py)."""
+    from brachia_cli.course.io import dump_course_text
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    keys = [k for k in record[0] if k != "live"]
+    stacked = {k: torch.stack([r[k] for r in record]).numpy() for k in keys}
+    live = torch.stack([r["live"] for r in record]).numpy()
+    paths = []
+    for e in range(live.shape[1]):
+        t_len = int(live[:, e].sum())
+        arrays = {k: v[:t_len, e] for k, v in stacked.items()}
+        arrays["t"] = (np.arange(t_len) + 1) * dt
+        arrays["energy_reference"] = np.array(energy_reference)
+        arrays["course_yaml"] = np.array(dump_course_text(course))
+        arrays["engine"] = np.array(engine)
+        arrays["label"] = np.array(f"{course.name} {engine} episode {e}")
+        path = out / f"episode_{e:03d}.npz"
+        np.savez_compressed(path, **arrays)
+        paths.append(str(path))
+    return paths
+
+
+__all__ = ["evaluate", "summarize", "run_episodes", "make_eval_env", "EpisodeMetrics"]

@@ -1,0 +1,175 @@
+"""Evaluation, sim-to-sim and experiments, end to end and against scripted behaviour."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from click.testing import CliRunner
+
+from brachia_cli.cli import cli
+from brachia_cli.course.model import Bar, Course
+from brachia_cli.course.resolve import resolve_course
+from brachia_cli.engines.base import EngineConfig
+from brachia_cli.errors import BrachiaError
+from brachia_cli.evaluate import make_eval_env, run_episodes
+from brachia_cli.physics_checks import bent_hang
+from brachia_cli.policy import load_policy
+from brachia_cli.robot.kinematics import arm_ik
+from brachia_cli.sim2sim import sim2sim
+
+
+def run(*args):
+    return CliRunner().invoke(cli, list(args), catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    runs = tmp_path_factory.mktemp("runs")
+    result = run("train", "--engine", "mujoco", "--num-envs", "2", "--iterations", "1",
+                 "--runs-dir", str(runs), "--run-name", "tiny")
+    assert result.exit_code == 0, result.output
+    return runs / "tiny"
+
+
+def test_eval_cli_reports_per_episode_and_total_and_writes_json_and_traces(checkpoint,
+                                                                          tmp_path):
+    out = tmp_path / "eval.json"
+    result = run("eval", "--policy", str(checkpoint), "--course", "hw4", "--episodes", "2",
+                 "--seconds", "1", "--json", str(out), "--traces", str(tmp_path / "tr"))
+    assert result.exit_code == 0, result.output
+    report = json.loads(out.read_text())
+    assert len(report["per_episode"]) == 2
+    for key in ("bars_reached_mean", "reach_attempts", "reach_success_rate", "regrasps",
+                "falls", "distance_m_mean", "time_per_bar_s_mean"):
+        assert key in report["total"]
+    assert report["per_episode"][0]["duration_s"] == pytest.approx(1.0)
+    trace = np.load(tmp_path / "tr" / "episode_000.npz")
+    assert trace["base_pos"].shape == (50, 3) and trace["q"].shape == (50, 10)
+
+
+def test_a_scripted_reach_is_one_attempt_one_success_and_one_bar(robot):
+    env = make_eval_env(None, robot, resolve_course("hw4"), "mujoco", 1, 5.0, 0, False)
+    eng = env.engine
+    pose, seats = bent_hang(eng, 0, 1, reach=0.55)
+    start = seats[1] + np.array([-0.06, 0.0, 0.20])
+    q = pose.q.copy()
+    q[5:10] = arm_ik(robot, 1, pose.base_pos, pose.base_quat, start)[5:10]
+    eng.reset([0], pose.base_pos[None], pose.base_quat[None], q[None])
+    env._ingest(eng.state)
+    env.phase[:], env.support_bar[:], env.reach_bar[:], env.target_bar[:] = 1, 0, 0, 1
+    env._start_phase(torch.tensor([0]))
+    eng.set_fixture([0], True)
+    points = [start, seats[1] + [0.0, 0.0, 0.20], seats[1] + [0.0, 0.0, -0.01]]
+    clock = {"i": 0}
+
+    def servo(env):
+        i = clock["i"]
+        clock["i"] += 1
+        if i == 60:
+            eng.set_fixture([0], False)
+        u = min(i / 60, 1.0) * 2
+        k = min(int(u), 1)
+        point = np.asarray(points[k]) * (1 - (u - k)) + np.asarray(points[k + 1]) * (u - k)
+        s = eng.state
+        want = q.copy()
+        want[5:10] = arm_ik(robot, 1, s.base_pos[0], s.base_quat[0], point, clamp=True)[5:10]
+        if env.bars_reached[0] >= 1:  # after the reach: hold still
+            want = env.q_target[0].numpy()
+        return ((torch.as_tensor(want, dtype=torch.float32) - env.default_pose)
+                / env.task_cfg.action_scale)[None]
+
+    result = run_episodes(env, None, resolve_course("hw4"), max_steps=110, actions_fn=servo)
+    ep = result["episodes"][0]
+    assert ep.bars_reached == 1
+    assert ep.reach_attempts == 1 and ep.reach_successes == 1 and ep.misses == 0
+    assert ep.reach_success_rate == 1.0 and not ep.fell
+    assert ep.distance_m == pytest.approx(0.4)
+    env.close()
+
+
+def test_a_fall_is_counted(robot):
+    env = make_eval_env(None, robot, resolve_course("hw4"), "mujoco", 1, 5.0, 0, False)
+    pose = env.engine.hanging_pose(0, 0, 0)
+    env.engine.reset([0], (pose.base_pos - [0, 0, 0.3])[None], pose.base_quat[None],
+                     pose.q[None])
+    env._ingest(env.engine.state)
+    result = run_episodes(env, None, resolve_course("hw4"),
+                          actions_fn=lambda e: torch.zeros(1, 10))
+    assert result["episodes"][0].fell
+    env.close()
+
+
+def test_sim2sim_runs_and_measures_the_gap(checkpoint, robot, tmp_path):
+    out = tmp_path / "s2s.json"
+    result = run("sim2sim", "--policy", str(checkpoint), "--course", "hw4", "--episodes", "1",
+                 "--seconds", "1", "--json", str(out))
+    report = json.loads(out.read_text())
+    assert all(c["ok"] for c in report["checks"])
+    assert set(report["totals"]) == {"mujoco", "pybullet"}
+    assert report["gap"]["torso_divergence_first_reach_m"] >= 0.0
+    assert result.exit_code == (0 if report["passed"] else 1)
+
+
+@pytest.mark.parametrize("mismatch", ["decimation", "kp", "joint order", "quaternion",
+                                      "units"])
+def test_sim2sim_refuses_mismatched_sides(checkpoint, robot, monkeypatch, mismatch):
+    policy = load_policy(checkpoint, robot)
+    configs = (None, None)
+    hook = None
+    if mismatch == "decimation":
+        configs = (None, EngineConfig(decimation=5))
+    elif mismatch == "kp":
+        def hook(sides):
+            sides[1].kp = sides[1].kp * 1.5
+    elif mismatch == "joint order":
+        def hook(sides):
+            names = list(sides[1].joint_names)
+            names[0], names[5] = names[5], names[0]
+            sides[1].joint_names = tuple(names)
+    elif mismatch == "quaternion":
+        from brachia_cli.engines.pybullet_engine import PyBulletEngine
+
+        original = PyBulletEngine._read_bodies
+
+        def xyzw(self):
+            out = original(self)
+            out["base_quat"] = out["base_quat"][:, [1, 2, 3, 0]]  # the other convention
+            return out
+
+        monkeypatch.setattr(PyBulletEngine, "_read_bodies", xyzw)
+    elif mismatch == "units":
+        from brachia_cli.engines.mujoco_engine import MujocoEngine
+
+        original = MujocoEngine._read_joints
+        monkeypatch.setattr(MujocoEngine, "_read_joints",
+                            lambda self: tuple(np.degrees(a) for a in original(self)))
+    with pytest.raises(BrachiaError, match="sim2sim refused") as err:
+        sim2sim(policy, robot, resolve_course("hw4"), "pybullet", episodes=1, seconds=0.5,
+                engine_configs=configs, sides_hook=hook)
+    assert mismatch.split()[0] in str(err.value)
+
+
+def test_experiment_is_one_command(checkpoint, tmp_path):
+    out = tmp_path / "hw4.json"
+    result = run("experiment", "hw4", "--policy", str(checkpoint), "--json", str(out))
+    assert result.exit_code == 0, result.output
+    report = json.loads(out.read_text())
+    assert report["experiment"] == "hw4" and len(report["per_episode"]) == 3
+    assert "3/3" in report["paper"]
+
+
+def test_bad_policy_and_impossible_course_are_one_line_errors(checkpoint, tmp_path):
+    result = run("eval", "--policy", str(tmp_path / "nope.pt"))
+    assert result.exit_code == 2 and "no policy" in result.output
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint at all")
+    result = run("eval", "--policy", str(junk))
+    assert result.exit_code == 2 and "not a readable brachia checkpoint" in result.output
+    low = Course("low", (Bar((0.0, 0.0, 0.8)), Bar((0.4, 0.0, 0.8))))
+    from brachia_cli.course.io import save_course
+
+    save_course(low, tmp_path / "low.yaml")
+    result = run("eval", "--policy", str(checkpoint), "--course", str(tmp_path / "low.yaml"))
+    assert result.exit_code == 2 and "cannot start on bar 0" in result.output
+    assert result.output.count("\n") <= 3  # one message, wrapped at most
