@@ -8,6 +8,7 @@ observation layout, must match, or loading stops with one line saying what diffe
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,6 +54,13 @@ def load_checkpoint(path: Path) -> dict:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except FileNotFoundError as exc:
         raise BrachiaError(f"{path}: no such checkpoint") from exc
+    except pickle.UnpicklingError as exc:
+        if "Unsupported global" in str(exc):
+            raise BrachiaError(
+                f"{path}: not a readable brachia checkpoint: it contains pickled objects, "
+                "refused because loading them could run code (weights_only)"
+            ) from exc
+        raise BrachiaError(f"{path}: not a readable brachia checkpoint (not a torch file)") from exc
     except Exception as exc:  # torch raises several types for corrupt or foreign files
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise BrachiaError(f"{path}: not a readable brachia checkpoint ({first})") from exc

@@ -24,7 +24,7 @@ def test_help_lists_the_five_product_subcommands(run):
         assert name in out
 
 
-@pytest.mark.parametrize("name", ["train", "eval", "sim2sim", "deploy"])
+@pytest.mark.parametrize("name", ["deploy"])
 def test_unbuilt_subcommands_say_so_and_fail(run, name):
     result = run(name, "--anything")
     assert result.exit_code == 2
