@@ -1,10 +1,10 @@
 """CLI subcommands. Each module exposes one click command (or group)."""
 
+from brachia_cli.commands.deploy import deploy
 from brachia_cli.commands.design_course import design_course
 from brachia_cli.commands.evaluate import eval_, experiment, sim2sim
 from brachia_cli.commands.export import export
 from brachia_cli.commands.info import info
-from brachia_cli.commands.pending import deploy
 from brachia_cli.commands.physics import physics
 from brachia_cli.commands.plot import plot
 from brachia_cli.commands.render import render

@@ -115,3 +115,53 @@ def fields(output: Path) -> None:
     from brachia_cli.analysis.figures import plot_reward_fields
 
     console.print(f"wrote {plot_reward_fields(output)}")
+
+
+@plot.command("trace")
+@click.argument(
+    "traces",
+    nargs=-1,
+    required=True,
+    metavar="TRACE.npz...",
+    type=click.Path(dir_okay=False, path_type=Path),
+)
+@click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)
+@click.option(
+    "--kind",
+    type=click.Choice(["positions", "energy"]),
+    default="positions",
+    show_default=True,
+    help="positions: torso x, y, z vs time, one line per episode (the paper's MuJoCo "
+    "figure); energy: forward position, pitch and energy of one episode (its hardware log).",
+)
+def trace(traces: tuple[Path, ...], output: Path, kind: str) -> None:
+    """Episode traces (from `brachia eval --traces DIR`): torso position, pitch, energy.
+
+    \b
+      brachia plot trace traces/episode_*.npz -o positions.png
+      brachia plot trace traces/episode_000.npz --kind energy -o energy.png
+    """
+    from brachia_cli.analysis.trace_io import load_trace
+    from brachia_cli.analysis.traces import plot_energy_pitch, plot_torso_positions
+
+    if kind == "energy" and len(traces) != 1:
+        raise click.UsageError(f"--kind energy draws one trace; got {len(traces)}")
+    loaded = [load_trace(path) for path in traces]
+    if kind == "energy":
+        path = plot_energy_pitch(loaded[0], output)
+    else:
+        path = plot_torso_positions(loaded, output)
+    table = Table(title="traces", title_justify="left")
+    for column in ("label", "engine", "duration (s)", "bars reached", "x travelled (m)"):
+        table.add_column(column, justify="left" if column in ("label", "engine") else "right")
+    for data in loaded:
+        x = data["base_pos"][:, 0]
+        table.add_row(
+            data["label"],
+            data["engine"],
+            f"{data['t'][-1]:.2f}",
+            str(int(data["bars_reached"][-1])),
+            f"{x[-1] - x[0]:.3f}",
+        )
+    console.print(table)
+    console.print(f"[green]wrote[/] {path}", soft_wrap=True, highlight=False)

@@ -1,0 +1,286 @@
+"""Deploy: the unchanged deploy path against the HIL simulator, every safety rule by
+injecting its fault, and the setup errors that must stop before anything is enabled."""
+
+import json
+import os
+import signal
+import time
+from dataclasses import replace
+
+import can
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from brachia_cli.cli import cli
+from brachia_cli.course.resolve import resolve_course
+from brachia_cli.deploy.bus import MotorBus
+from brachia_cli.deploy.hil import HilRobot
+from brachia_cli.deploy.imu import SimImu
+from brachia_cli.deploy.loop import DeployConfig, DeployLoop, KeySource
+from brachia_cli.deploy.mit import ENABLE, decode_command, is_special
+from brachia_cli.errors import BrachiaError
+
+FAST = DeployConfig(soft_start_s=0.3, duration_s=0.5, damping_s=0.1)
+
+
+@pytest.fixture
+def hil(robot):
+    sim = HilRobot(robot, resolve_course("hw4")).start()
+    yield sim
+    sim.stop()
+
+
+def deploy(robot, sim, tmp_path, cfg=FAST, hooks=None, keys=None, bus_factory=None,
+           dry_run=False):
+    kwargs = {} if bus_factory is None else {"bus_factory": bus_factory}
+    bus = MotorBus(robot, ["can0"], interface="virtual", **kwargs)
+    imu = SimImu(sim)
+    imu.open()
+    log = tmp_path / "log.jsonl"
+    loop = DeployLoop(robot, None, bus, imu, cfg, log_path=log, keys=keys, hooks=hooks,
+                      dry_run=dry_run)
+    try:
+        code = loop.run()
+    finally:
+        bus.close()
+    records = [json.loads(line) for line in log.read_text().splitlines()]
+    return code, loop, records
+
+
+def events(records):
+    return [r for r in records if "event" in r]
+
+
+def assert_safe_stop(code, loop, records, sim, rule):
+    assert code == 1
+    assert loop.fault is not None and loop.fault.rule == rule, loop.fault
+    ev = events(records)
+    assert ev[-2]["event"] == "safety" and ev[-2]["rule"] == rule
+    assert ev[-1]["event"] == "zero command, disabled"
+    time.sleep(0.05)
+    assert not sim.enabled.any(), "every motor must end disabled"
+
+
+def after(cycles, action):
+    def hook(loop):
+        if loop.cycle == cycles:
+            action(loop)
+    return hook
+
+
+def test_normal_hil_run_soft_starts_over_3s_logs_every_cycle_and_ends_disabled(
+        robot, hil, tmp_path):
+    cfg = replace(FAST, soft_start_s=3.0, duration_s=0.5)
+    code, loop, records = deploy(robot, hil, tmp_path, cfg)
+    assert code == 0 and loop.fault is None, loop.fault
+    cycles = [r for r in records if "cycle" in r and "stage" in r]
+    assert len(cycles) == loop.cycle  # every cycle logged
+    scale = np.array([r["gain_scale"] for r in cycles])
+    t = np.array([r["t"] for r in cycles])
+    assert scale[0] < 0.05 and scale[-1] == 1.0
+    assert np.all(np.diff(scale) >= -1e-9)
+    ramp_end = t[np.argmax(scale >= 1.0)] - t[0]
+    assert ramp_end >= 2.95  # gains ramp over >= 3 s
+    assert [e["event"] for e in events(records)][-1] == "zero command, disabled"
+    assert hil.torso_height > 1.0  # still hanging
+    assert not hil.enabled.any()
+
+
+def test_preflight_refuses_a_silent_motor(robot, hil, tmp_path):
+    hil.faults.silent_motors.add(4)
+    code, loop, records = deploy(robot, hil, tmp_path)
+    assert_safe_stop(code, loop, records, hil, "pre-flight: motors not answering")
+    assert "l_elbow_pitch" in loop.fault.detail
+
+
+def test_preflight_refuses_a_hot_motor(robot, hil, tmp_path):
+    hil.faults.hot_motors.add(2)
+    code, loop, records = deploy(robot, hil, tmp_path)
+    assert_safe_stop(code, loop, records, hil, "motor temperature")
+
+
+def test_preflight_refuses_a_pose_far_from_hanging(robot, tmp_path):
+    sim = HilRobot(robot, resolve_course("hw4"))
+    pose = sim.engine.hanging_pose(0, 0, 0)
+    q = pose.q.copy()
+    q[5] = 0.59  # right shoulder roll near its limit, 0.6 rad from the hanging pose
+    sim.engine.set_fixture([0], False)
+    sim.engine.reset([0], pose.base_pos[None], pose.base_quat[None], q[None])
+    sim.start()
+    try:
+        code, loop, records = deploy(robot, sim, tmp_path)
+    finally:
+        sim.stop()
+    assert code == 1
+    assert loop.fault.rule in ("pre-flight: position outside limits",
+                               "pre-flight: not in the hanging pose")
+
+
+@pytest.mark.parametrize("fault, rule", [
+    ("silent", "missing replies"),
+    ("wrong_id", "wrong-id reply"),
+    ("hot", "motor temperature"),
+    ("imu_stale", "IMU stale or missing"),
+    ("tilt", "excessive tilt"),
+    ("velocity", "velocity limit"),
+    ("torque", "torque limit"),
+])
+def test_each_runtime_fault_damps_then_disables(robot, hil, tmp_path, fault, rule):
+    def inject(loop):
+        f = hil.faults
+        if fault == "silent":
+            f.silent_motors.add(7)
+        elif fault == "wrong_id":
+            f.wrong_id_motors.add(7)
+        elif fault == "hot":
+            f.hot_motors.add(7)
+        elif fault == "imu_stale":
+            f.imu_frozen = True
+        elif fault == "tilt":
+            f.imu_tilt_deg = 85.0
+        elif fault == "velocity":
+            f.fake_velocity[7] = 30.0
+        elif fault == "torque":
+            f.fake_torque[9] = 60.0
+
+    code, loop, records = deploy(robot, hil, tmp_path, hooks={"before_cycle": after(20, inject)})
+    assert_safe_stop(code, loop, records, hil, rule)
+    assert loop.cycle >= 20
+
+
+def test_targets_are_clamped_to_the_joint_limits(robot, hil, tmp_path):
+    big = np.zeros(10)
+    big[4] = 4.9  # wrist: default + 0.5 * 4.9 is past its 1.7 rad limit
+    code, loop, records = deploy(robot, hil, tmp_path,
+                                 hooks={"policy": lambda obs: big[None]})
+    targets = np.array([r["q_target"] for r in records if r.get("stage") == "policy"])
+    assert code == 0 and len(targets)
+    assert targets[:, 4].max() <= robot.upper[4] + 1e-9
+
+
+@pytest.mark.parametrize("bad, rule", [(np.nan, "policy output NaN"),
+                                       (12.0, "policy output out of range")])
+def test_bad_policy_output_is_a_fault(robot, hil, tmp_path, bad, rule):
+    action = np.zeros((1, 10))
+    action[0, 3] = bad
+    code, loop, records = deploy(robot, hil, tmp_path, hooks={"policy": lambda obs: action})
+    assert_safe_stop(code, loop, records, hil, rule)
+
+
+def test_control_loop_overrun_is_a_fault(robot, hil, tmp_path):
+    code, loop, records = deploy(robot, hil, tmp_path,
+                                 hooks={"before_cycle": after(10, lambda _: time.sleep(0.05))})
+    assert_safe_stop(code, loop, records, hil, "control-loop overrun")
+
+
+def test_bus_errors_are_a_fault(robot, hil, tmp_path):
+    class Flaky:
+        def __init__(self, port):
+            self.bus = can.Bus(interface="virtual", channel=port)
+            self.sent = 0
+
+        def send(self, msg):
+            self.sent += 1
+            if self.sent > 150:
+                raise can.CanError("simulated bus-off")
+            self.bus.send(msg)
+
+        def recv(self, timeout=None):
+            return self.bus.recv(timeout)
+
+        def shutdown(self):
+            self.bus.shutdown()
+
+    code, loop, records = deploy(robot, hil, tmp_path, bus_factory=Flaky)
+    assert code == 1 and loop.fault.rule == "bus errors"
+    assert events(records)[-1]["event"] == "zero command, disabled"
+
+
+@pytest.mark.parametrize("how, rule", [("sigint", "Ctrl-C"), ("sigterm", "SIGTERM"),
+                                       ("key", "e-stop key")])
+def test_operator_stops_are_faults_too(robot, hil, tmp_path, how, rule):
+    keys = KeySource()
+
+    def stop(loop):
+        if how == "key":
+            keys.press("e")
+        else:
+            os.kill(os.getpid(), signal.SIGINT if how == "sigint" else signal.SIGTERM)
+
+    code, loop, records = deploy(robot, hil, tmp_path, keys=keys,
+                                 hooks={"before_cycle": after(15, stop)})
+    assert_safe_stop(code, loop, records, hil, rule)
+
+
+def test_phase_keys_switch_the_reaching_hand(robot, hil, tmp_path):
+    keys = KeySource()
+    hooks = {"before_cycle": after(80, lambda _: keys.press("l"))}
+    code, loop, records = deploy(robot, hil, tmp_path, keys=keys, hooks=hooks)
+    phases = [r["phase"] for r in records if "phase" in r]
+    assert code == 0 and phases[0] == 1 and phases[-1] == 0
+
+
+def test_dry_run_sends_nothing(robot, hil, tmp_path):
+    before = hil.frames_in
+    code, loop, records = deploy(robot, hil, tmp_path, dry_run=True)
+    assert code == 0 and hil.frames_in == before and not hil.enabled.any()
+    assert any(r.get("stage") == "dry run" for r in records)
+
+
+def test_frames_on_the_wire_follow_the_mit_layout(robot, hil):
+    sniffer = can.Bus(interface="virtual", channel="can0")
+    bus = MotorBus(robot, ["can0"], interface="virtual")
+    try:
+        bus.enable()
+        q = np.full(10, 0.1)
+        bus.command(q, np.zeros(10), np.full(10, 5.0), np.full(10, 0.5), np.zeros(10))
+        frames = []
+        while (msg := sniffer.recv(timeout=0.05)) is not None:
+            frames.append(msg)
+    finally:
+        bus.zero_command()
+        bus.disable()
+        bus.close()
+        sniffer.shutdown()
+    sent = [m for m in frames if m.arbitration_id != 0]  # replies use id 0 + id byte
+    enables = [m for m in sent if bytes(m.data) == ENABLE]
+    assert sorted(m.arbitration_id for m in enables) == list(range(1, 11))
+    commands = [m for m in sent if is_special(bytes(m.data)) is None][:10]
+    right_roll = next(m for m in commands if m.arbitration_id == 6)
+    from brachia_cli.deploy.bus import motor_specs
+
+    spec = motor_specs(robot)[5]
+    cmd = decode_command(bytes(right_roll.data), spec.ranges)
+    assert cmd.position == pytest.approx(-0.1, abs=1e-3)  # direction -1 on the right arm
+    assert cmd.kp == pytest.approx(5.0, abs=0.2) and cmd.kd == pytest.approx(0.5, abs=0.01)
+
+
+def test_setup_errors_stop_before_anything_is_enabled(tmp_path):
+    runner = CliRunner()
+    r = runner.invoke(cli, ["deploy", "--port", "can0", "--imu", "wt901", "--yes",
+                            "--log", str(tmp_path / "l.jsonl")])
+    assert r.exit_code == 2 and "can0" in r.output  # no such interface on this machine
+    r = runner.invoke(cli, ["deploy", "--hil", "--imu", "gyro9000", "--yes"])
+    assert r.exit_code == 2 and "available: sim, wt901" in r.output
+    r = runner.invoke(cli, ["deploy", "--port", "can0", "--port", "can1", "--hil", "--yes",
+                            "--log", str(tmp_path / "l.jsonl")])
+    assert r.exit_code == 2 and "can1" in r.output
+    r = runner.invoke(cli, ["deploy", "--port", "can0", "--yes"])
+    assert r.exit_code == 2 and "--imu is required" in r.output
+
+
+def test_missing_can_interface_is_a_one_line_error(robot):
+    with pytest.raises(BrachiaError, match="CAN port can7: cannot open the socketcan"):
+        MotorBus(replace(robot, joints=tuple(replace(j, port="can7") for j in robot.joints)),
+                 ["can7"])
+
+
+def test_hil_deploy_from_the_cli(tmp_path):
+    log = tmp_path / "run.jsonl"
+    r = CliRunner().invoke(cli, ["deploy", "--hil", "--course", "hw4", "--yes", "--duration",
+                                 "0.5", "--log", str(log)])
+    assert r.exit_code == 0, r.output
+    assert "motors disabled" in r.output
+    lines = log.read_text().splitlines()
+    assert json.loads(lines[0])["header"] and len(lines) > 600  # 3 s soft start at 200 Hz
