@@ -24,12 +24,11 @@ def test_help_lists_the_five_product_subcommands(run):
         assert name in out
 
 
-@pytest.mark.parametrize("name", ["deploy"])
-def test_unbuilt_subcommands_say_so_and_fail(run, name):
-    result = run(name, "--anything")
-    assert result.exit_code == 2
-    assert "not built yet" in result.output
-    assert "Traceback" not in result.output
+@pytest.mark.parametrize("name", ["design-course", "train", "eval", "sim2sim", "deploy",
+                                  "export", "experiment", "ablate", "plot", "render"])
+def test_every_subcommand_has_help(run, name):
+    result = run(name, "--help")
+    assert result.exit_code == 0 and "Usage" in result.output
 
 
 def test_info_robot_prints_joints_gains_and_masses(run):

@@ -150,12 +150,18 @@ def test_each_runtime_fault_damps_then_disables(robot, hil, tmp_path, fault, rul
 
 
 def test_targets_are_clamped_to_the_joint_limits(robot, hil, tmp_path):
-    big = np.zeros(10)
-    big[4] = 4.9  # wrist: default + 0.5 * 4.9 is past its 1.7 rad limit
-    code, loop, records = deploy(robot, hil, tmp_path,
-                                 hooks={"policy": lambda obs: big[None]})
+    calls = {"n": 0}
+
+    def creeping(obs):  # the wrist target creeps past its 1.7 rad limit (no whip)
+        calls["n"] += 1
+        a = np.zeros((1, 10))
+        a[0, 4] = min(4.5, 0.25 * calls["n"])
+        return a
+
+    cfg = replace(FAST, duration_s=1.0)
+    code, loop, records = deploy(robot, hil, tmp_path, cfg, hooks={"policy": creeping})
     targets = np.array([r["q_target"] for r in records if r.get("stage") == "policy"])
-    assert code == 0 and len(targets)
+    assert code == 0 and len(targets), loop.fault
     assert targets[:, 4].max() <= robot.upper[4] + 1e-9
 
 

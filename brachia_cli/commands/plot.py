@@ -165,3 +165,13 @@ def trace(traces: tuple[Path, ...], output: Path, kind: str) -> None:
         )
     console.print(table)
     console.print(f"[green]wrote[/] {path}", soft_wrap=True, highlight=False)
+
+
+@plot.command("deploy")
+@click.argument("log", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)
+def deploy_log(log: str, output: Path) -> None:
+    """The hardware-log figure (torso x, pitch and energy) from a `brachia deploy` log."""
+    from brachia_cli.analysis.deploy_log import plot_deploy_log
+
+    console.print(f"wrote {plot_deploy_log(log, output)}")

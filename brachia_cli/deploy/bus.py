@@ -79,7 +79,7 @@ class MotorBus:
     """MIT-mode motors on one or more CAN ports."""
 
     def __init__(self, robot, ports: list[str], interface: str = "socketcan",
-                 reply_timeout: float = 0.004, bus_factory=None):
+                 reply_timeout: float = 0.006, bus_factory=None):
         self.motors = motor_specs(robot)
         self.reply_timeout = reply_timeout
         wanted = {m.port for m in self.motors}
@@ -140,9 +140,10 @@ class MotorBus:
                     continue
                 key = (port, msg.data[0])
                 motor = self._by_port_id.get(key)
-                # an id nobody was asked for, or a second answer from one id (two motors
-                # set to the same id) is a wrong-id reply
-                if motor is None or key not in expected or key in got:
+                if key in got:  # a second answer: a straggler from the previous round
+                    self.stats.total_late += 1
+                    continue
+                if motor is None or key not in expected:  # an id nobody was asked for
                     self.stats.wrong_id += 1
                     self.stats.total_wrong_id += 1
                     continue

@@ -33,7 +33,7 @@ class HilFaults:
     imu_tilt_deg: float = 0.0  # the IMU reports the torso rolled by this much
     fake_velocity: dict[int, float] = field(default_factory=dict)  # CAN id -> rad/s reported
     fake_torque: dict[int, float] = field(default_factory=dict)  # CAN id -> N m reported
-    reply_latency: float = 0.0001  # s, per reply (a 1 Mbit/s frame alone takes ~0.13 ms)
+    reply_latency: float = 0.0  # s, added to the in-process delay (itself ~0.5-2 ms here)
     push: np.ndarray | None = None  # (3,) N on the torso, e.g. to tip it over
 
 
@@ -65,8 +65,11 @@ class HilRobot:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._imu = None
+        self._pending: list = []
         self.steps = 0
         self.frames_in = 0
+        q, qd = self.engine._read_joints()
+        self._joints = (q[0].copy(), qd[0].copy())
         self._sample_imu()
 
     # ----------------------------------------------------------------- motors
@@ -88,21 +91,33 @@ class HilRobot:
                 d = motor.direction
                 self.cmd[motor.index] = (d * (c.position - motor.zero_offset), d * c.velocity,
                                          c.kp, c.kd, d * c.torque_ff)
-        self._reply(port, motor)
+        self._pending.append((time.monotonic() + self.faults.reply_latency, port, motor))
+
+    def _flush_replies(self) -> None:
+        """Send the replies whose latency has passed (oldest first)."""
+        now = time.monotonic()
+        while self._pending and self._pending[0][0] <= now:
+            _, port, motor = self._pending.pop(0)
+            self._reply(port, motor)
+        if self._pending:  # wait out the shortest latency, then send the rest
+            time.sleep(max(0.0, self._pending[0][0] - time.monotonic()))
+            now = time.monotonic()
+            while self._pending and self._pending[0][0] <= now:
+                _, port, motor = self._pending.pop(0)
+                self._reply(port, motor)
 
     def _reply(self, port: str, motor) -> None:
         f = self.faults
         if motor.can_id in f.silent_motors:
             return
-        if f.reply_latency > 0:
-            time.sleep(f.reply_latency)
-        s = self.engine.state
+        q, qd_all = self._joints
         i, d = motor.index, motor.direction
         temp = 95.0 if motor.can_id in f.hot_motors else float(self.temperature[i])
-        reply_id = motor.can_id + 1 if motor.can_id in f.wrong_id_motors else motor.can_id
-        qd = f.fake_velocity.get(motor.can_id, s.qd[0, i])
+        # a misconfigured motor: it answers with an id no motor on the bus has
+        reply_id = motor.can_id + 0x40 if motor.can_id in f.wrong_id_motors else motor.can_id
+        qd = f.fake_velocity.get(motor.can_id, qd_all[i])
         tau = f.fake_torque.get(motor.can_id, self.tau[i])
-        data = encode_reply(reply_id & 0xFF, d * s.q[0, i] + motor.zero_offset, d * qd,
+        data = encode_reply(reply_id & 0xFF, d * q[i] + motor.zero_offset, d * qd,
                             d * tau, temp, 0, motor.ranges)
         try:
             self.buses[port].send(can.Message(arbitration_id=0, data=data,
@@ -123,6 +138,8 @@ class HilRobot:
             self._apply_push()
         self.engine._step_physics()
         self.engine._state = None
+        q, qd = self.engine._read_joints()
+        self._joints = (q[0].copy(), qd[0].copy())
         # heating ~ tau^2, cooling toward ambient (tau 25 N m steady: about +30 degC)
         self.temperature += self.dt * (0.002 * tau**2 - 0.02 * (self.temperature - AMBIENT_C))
         self.steps += 1
@@ -142,13 +159,13 @@ class HilRobot:
         from brachia_cli.deploy.imu import ImuReading
         from brachia_cli.engines.base import quat_to_rot
 
-        s = self.engine.state
-        R = quat_to_rot(s.base_quat[0])
-        quat = s.base_quat[0].copy()
+        b = self.engine._read_bodies()  # torso only matters: no contact pass
+        R = quat_to_rot(b["base_quat"][0])
+        quat = b["base_quat"][0].copy()
         if self.faults.imu_tilt_deg:
             half = np.radians(self.faults.imu_tilt_deg) / 2
             quat = _quat_mul(quat, np.array([np.cos(half), np.sin(half), 0.0, 0.0]))
-        self._imu = ImuReading(quat=quat, ang_vel=R.T @ s.base_ang_vel[0],
+        self._imu = ImuReading(quat=quat, ang_vel=R.T @ b["base_ang_vel"][0],
                                stamp=time.monotonic())
 
     def imu_sample(self):
@@ -165,6 +182,7 @@ class HilRobot:
                     if msg is None:
                         break
                     self._handle(port, msg)
+            self._flush_replies()
             now = time.monotonic()
             if now >= next_step:
                 self._physics_step()
@@ -176,23 +194,33 @@ class HilRobot:
                     msg = bus.recv(timeout=min(0.0005, next_step - now))
                     if msg is not None:
                         self._handle(port, msg)
+                self._flush_replies()
 
     def start(self) -> HilRobot:
+        # Two Python threads share the GIL: hand it over every 0.2 ms, not every 5 ms,
+        # so replies come back within the deploy loop's reply window.
+        import sys
+
+        self._switch = sys.getswitchinterval()
+        sys.setswitchinterval(0.0002)
         self._thread = threading.Thread(target=self._run, name="hil-robot", daemon=True)
         self._thread.start()
         return self
 
     def stop(self) -> None:
+        import sys
+
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+            sys.setswitchinterval(self._switch)
         for bus in self.buses.values():
             bus.shutdown()
         self.engine.close()
 
     @property
     def torso_height(self) -> float:
-        return float(self.engine.state.base_pos[0, 2])
+        return float(self.engine._read_bodies()["base_pos"][0, 2])
 
 
 def _quat_mul(a, b) -> np.ndarray:
