@@ -290,3 +290,20 @@ def test_hil_deploy_from_the_cli(tmp_path):
     assert "motors disabled" in r.output
     lines = log.read_text().splitlines()
     assert json.loads(lines[0])["header"] and len(lines) > 600  # 3 s soft start at 200 Hz
+
+
+def test_deploy_log_figure_estimates_torso_energy_from_imu_and_joints(robot, hil, tmp_path):
+    from brachia_cli.analysis.deploy_log import estimate_torso, plot_deploy_log, read_log
+
+    code, loop, records = deploy(robot, hil, tmp_path)
+    assert code == 0
+    header, cycles, _ = read_log(tmp_path / "log.jsonl")
+    est = estimate_torso(robot, cycles)
+    # hanging still: about 0.9 m below the bar, energy near e_ref (docs/physics.md)
+    assert est["pos"][0, 2] == pytest.approx(-0.9, abs=0.05)
+    assert est["energy"][0] == pytest.approx(robot.energy_reference, abs=5.0)
+    out = plot_deploy_log(tmp_path / "log.jsonl", tmp_path / "log.png", robot)
+    assert out.stat().st_size > 10_000
+    r = CliRunner().invoke(cli, ["plot", "deploy", str(tmp_path / "missing.jsonl"), "-o",
+                                 str(tmp_path / "x.png")])
+    assert r.exit_code == 2 and "cannot read deploy log" in r.output

@@ -61,9 +61,11 @@ def estimate_torso(robot, cycles: list[dict], cutoff_hz: float = 5.0) -> dict:
         hooks = [frames[h.link] @ np.append(h.arc_centre, 1.0) for h in robot.hooks]
         side = 1 - int(c["phase"])
         hook_world_offset = R @ hooks[side][:3]  # torso -> support hook, world axes
-        if anchor is None or side != support:
-            current = np.zeros(3) if anchor is None else pos[i - 1]
-            anchor = current + hook_world_offset
+        if anchor is None:  # the first support hook hangs on the bar at the origin
+            anchor = np.zeros(3)
+            support = side
+        elif side != support:  # the new support hook takes over where it is now
+            anchor = pos[i - 1] + hook_world_offset
             support = side
         pos[i] = anchor - hook_world_offset
         pitch[i] = math.degrees(math.atan2(R[0, 2], R[2, 2]))
@@ -75,9 +77,8 @@ def estimate_torso(robot, cycles: list[dict], cutoff_hz: float = 5.0) -> dict:
     for i in range(1, len(vel)):
         filt[i] = filt[i - 1] + alpha[i] * (vel[i] - filt[i - 1])
     m = robot.torso_mass
-    # anchor height is the bar's: z is already relative to the first support bar
-    first_anchor_z = 0.0
-    energy = 0.5 * m * (filt**2).sum(1) + m * 9.81 * (pos[:, 2] - first_anchor_z)
+    # z is relative to the first support bar (the origin), as the paper's e_ref is
+    energy = 0.5 * m * (filt**2).sum(1) + m * 9.81 * pos[:, 2]
     return {"t": t, "pos": pos, "pitch_deg": pitch, "energy": energy,
             "phase": np.array([c["phase"] for c in cycles])}
 
