@@ -106,3 +106,62 @@ def load_policy(policy: str | Path, robot, runs_dir: str | Path = "runs") -> Pol
     actor.eval()
     scale = float(cfg.get("task", {}).get("action_scale", 0.5))
     return Policy(actor, path, int(ckpt.get("iter", -1)), cfg, scale)
+
+
+class ExportedPolicy:
+    """A policy exported by ``brachia export`` (TorchScript or ONNX) with its sidecar:
+    the same ``act`` and ``action_scale`` as :class:`Policy`, for deploy."""
+
+    def __init__(self, path: Path, sidecar: dict, run):
+        self.path = path
+        self.sidecar = sidecar
+        self.action_scale = float(sidecar["action_scale"])
+        self.iteration = int(sidecar.get("source", {}).get("iteration", -1))
+        self.train_config = {"task": {"action_scale": self.action_scale}}
+        self._run = run
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor) -> torch.Tensor:
+        return self._run(obs)
+
+
+def load_exported_policy(path: Path, robot) -> ExportedPolicy:
+    import json
+
+    side = path.with_name(path.name + ".json")
+    try:
+        sidecar = json.loads(side.read_text())
+    except OSError as exc:
+        raise BrachiaError(f"{path}: exported model without its sidecar {side.name}") from exc
+    except json.JSONDecodeError as exc:
+        raise BrachiaError(f"{side}: not valid JSON ({exc.msg})") from exc
+    if list(sidecar.get("joint_names", [])) != list(robot.joint_names):
+        raise BrachiaError(f"{path}: exported for other joints than robot {robot.name!r}")
+    if sidecar.get("format") == "onnx":
+        try:
+            import onnxruntime
+        except ImportError as exc:
+            raise BrachiaError("running an ONNX policy needs onnxruntime "
+                               "(pip install onnxruntime)") from exc
+        session = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+        name = session.get_inputs()[0].name
+
+        def run(obs):
+            return torch.as_tensor(session.run(None, {name: obs.numpy()})[0])
+    else:
+        try:
+            model = torch.jit.load(str(path), map_location="cpu")
+        except Exception as exc:  # noqa: BLE001 - any failure means "not a TorchScript model"
+            raise BrachiaError(f"{path}: not a TorchScript model ({type(exc).__name__})") from exc
+        model.eval()
+        run = model
+    return ExportedPolicy(path, sidecar, run)
+
+
+def load_deploy_policy(policy: str | Path, robot, runs_dir: str | Path = "runs"):
+    """A checkpoint (file, run directory, run name) or a model exported by ``brachia
+    export`` (recognised by its ``<model>.json`` sidecar)."""
+    path = Path(policy)
+    if path.is_file() and path.with_name(path.name + ".json").is_file():
+        return load_exported_policy(path, robot)
+    return load_policy(policy, robot, runs_dir)

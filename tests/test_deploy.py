@@ -105,16 +105,14 @@ def test_preflight_refuses_a_pose_far_from_hanging(robot, tmp_path):
     pose = sim.engine.hanging_pose(0, 0, 0)
     q = pose.q.copy()
     q[5] = 0.59  # right shoulder roll near its limit, 0.6 rad from the hanging pose
-    sim.engine.set_fixture([0], False)
-    sim.engine.reset([0], pose.base_pos[None], pose.base_quat[None], q[None])
+    sim.place(pose.base_pos, pose.base_quat, q)
     sim.start()
     try:
         code, loop, records = deploy(robot, sim, tmp_path)
     finally:
         sim.stop()
     assert code == 1
-    assert loop.fault.rule in ("pre-flight: position outside limits",
-                               "pre-flight: not in the hanging pose")
+    assert loop.fault.rule == "pre-flight: position outside limits"  # 0.59 > 0.6 - 0.02
 
 
 @pytest.mark.parametrize("fault, rule", [
@@ -307,3 +305,30 @@ def test_deploy_log_figure_estimates_torso_energy_from_imu_and_joints(robot, hil
     r = CliRunner().invoke(cli, ["plot", "deploy", str(tmp_path / "missing.jsonl"), "-o",
                                  str(tmp_path / "x.png")])
     assert r.exit_code == 2 and "cannot read deploy log" in r.output
+
+
+@pytest.mark.parametrize("switch, rule", [("imu-stale", "IMU stale"),
+                                          ("push", "safety stop")])
+def test_cli_fault_switches_stop_the_hil_run_safely(tmp_path, switch, rule):
+    log = tmp_path / "f.jsonl"
+    r = CliRunner().invoke(cli, ["deploy", "--hil", "--yes", "--duration", "3", "--fault",
+                                 switch, "--log", str(log)])
+    assert r.exit_code == 1, r.output
+    assert "safety stop" in r.output and rule in r.output
+    last = [json.loads(line) for line in log.read_text().splitlines()][-1]
+    assert last["event"] == "zero command, disabled"
+
+
+@pytest.mark.parametrize("fmt", ["torchscript", "onnx"])
+def test_deploy_runs_an_exported_policy(tmp_path, fmt):
+    runs = tmp_path / "runs"
+    runner = CliRunner()
+    assert runner.invoke(cli, ["train", "--engine", "mujoco", "--num-envs", "2", "--iterations",
+                               "1", "--runs-dir", str(runs), "--run-name", "p"]).exit_code == 0
+    out = tmp_path / ("policy.pt" if fmt == "torchscript" else "policy.onnx")
+    r = runner.invoke(cli, ["export", "--policy", str(runs / "p"), "--format", fmt, "-o",
+                            str(out)])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(cli, ["deploy", "--hil", "--yes", "--duration", "0.3", "--policy",
+                            str(out), "--log", str(tmp_path / "log.jsonl")])
+    assert r.exit_code == 0, r.output

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 from click.testing import CliRunner
+from conftest import start_scripted_reach
 
 from brachia_cli.cli import cli
 from brachia_cli.course.model import Bar, Course
@@ -13,7 +14,6 @@ from brachia_cli.course.resolve import resolve_course
 from brachia_cli.engines.base import EngineConfig
 from brachia_cli.errors import BrachiaError
 from brachia_cli.evaluate import make_eval_env, run_episodes
-from brachia_cli.physics_checks import bent_hang
 from brachia_cli.policy import load_policy
 from brachia_cli.robot.kinematics import arm_ik
 from brachia_cli.sim2sim import sim2sim
@@ -51,16 +51,7 @@ def test_eval_cli_reports_per_episode_and_total_and_writes_json_and_traces(check
 def test_a_scripted_reach_is_one_attempt_one_success_and_one_bar(robot):
     env = make_eval_env(None, robot, resolve_course("hw4"), "mujoco", 1, 5.0, 0, False)
     eng = env.engine
-    pose, seats = bent_hang(eng, 0, 1, reach=0.55)
-    start = seats[1] + np.array([-0.06, 0.0, 0.20])
-    q = pose.q.copy()
-    q[5:10] = arm_ik(robot, 1, pose.base_pos, pose.base_quat, start)[5:10]
-    eng.reset([0], pose.base_pos[None], pose.base_quat[None], q[None])
-    env._ingest(eng.state)
-    env.phase[:], env.support_bar[:], env.reach_bar[:], env.target_bar[:] = 1, 0, 0, 1
-    env._start_phase(torch.tensor([0]))
-    eng.set_fixture([0], True)
-    points = [start, seats[1] + [0.0, 0.0, 0.20], seats[1] + [0.0, 0.0, -0.01]]
+    q, points = start_scripted_reach(env, robot)
     clock = {"i": 0}
 
     def servo(env):

@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 import torch
+from conftest import start_scripted_reach
 
 from brachia_cli.course.resolve import resolve_course
 from brachia_cli.errors import BrachiaError
-from brachia_cli.physics_checks import ScriptedArms, bent_hang
+from brachia_cli.physics_checks import ScriptedArms
 from brachia_cli.robot.kinematics import arm_ik
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.env import BrachiationEnv
@@ -110,18 +111,8 @@ def test_a_scripted_reach_counts_a_bar_and_flips_the_phase(robot, rewards):
     reach counts and the left hand reaches next."""
     env = make_env(robot, rewards, n=1)
     eng = env.engine
-    pose, seats = bent_hang(eng, 0, 1, reach=0.55)
-    start = seats[1] + np.array([-0.06, 0.0, 0.20])
-    q = pose.q.copy()
-    q[5:10] = arm_ik(robot, 1, pose.base_pos, pose.base_quat, start)[5:10]
-    eng.reset([0], pose.base_pos[None], pose.base_quat[None], q[None])
-    env._ingest(eng.state)
-    env.phase[:] = 1  # right reaches, left supports on bar 0, target bar 1
-    env.support_bar[:], env.reach_bar[:], env.target_bar[:] = 0, 0, 1
-    env._start_phase(torch.tensor([0]))
-    eng.set_fixture([0], True)
+    q, points = start_scripted_reach(env, robot)
     script = ScriptedArms(eng, q)
-    points = [start, seats[1] + [0.0, 0.0, 0.20], seats[1] + [0.0, 0.0, -0.01]]
     n = 60
     for i in range(n + 30):
         u = min(i / n, 1.0) * 2

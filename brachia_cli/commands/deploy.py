@@ -36,8 +36,8 @@ def _keyboard(keys, stop: threading.Event) -> None:
 @click.command("deploy")
 @click.option("--port", "ports", multiple=True, default=("can0",), show_default=True,
               help="CAN port(s) (SocketCAN at 1 Mbit/s; repeatable); 'virtual' with --hil")
-@click.option("--policy", default=None, help="checkpoint, run directory or run name "
-              "(default: hold the default pose)")
+@click.option("--policy", default=None, help="checkpoint, run directory, run name, or a "
+              "model from `brachia export` (default: hold the default pose)")
 @click.option("--imu", "imu_name", default=None,
               help="IMU driver plugin (brachia.imus): sim (with --hil), wt901, ...")
 @click.option("--imu-port", default="/dev/ttyUSB0", show_default=True)
@@ -64,7 +64,7 @@ def deploy(ports, policy, imu_name, imu_port, hil, course, phase_mode, duration,
     """
     from brachia_cli.deploy.bus import MotorBus
     from brachia_cli.deploy.loop import DeployConfig, DeployLoop, KeySource
-    from brachia_cli.policy import load_policy
+    from brachia_cli.policy import load_deploy_policy
     from brachia_cli.robot.model import load_robot
 
     robot = load_robot()
@@ -79,7 +79,7 @@ def deploy(ports, policy, imu_name, imu_port, hil, course, phase_mode, duration,
         raise BrachiaError("--imu sim reads the HIL simulator: add --hil")
     if faults and not hil:
         raise BrachiaError("--fault needs --hil (faults are injected into the simulator)")
-    pol = load_policy(policy, robot, runs_dir) if policy else None
+    pol = load_deploy_policy(policy, robot, runs_dir) if policy else None
     robot_ports = sorted({j.port for j in robot.joints})
     if hil:
         if list(ports) in (["virtual"], ["can0"]):

@@ -79,7 +79,7 @@ class MotorBus:
     """MIT-mode motors on one or more CAN ports."""
 
     def __init__(self, robot, ports: list[str], interface: str = "socketcan",
-                 reply_timeout: float = 0.006, bus_factory=None):
+                 reply_timeout: float = 0.008, bus_factory=None):
         self.motors = motor_specs(robot)
         self.reply_timeout = reply_timeout
         wanted = {m.port for m in self.motors}

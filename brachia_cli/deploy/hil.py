@@ -54,6 +54,10 @@ class HilRobot:
         self.buses = {p: can.Bus(interface="virtual", channel=p) for p in ports}
         self.engine = make_engine(engine, robot, course, num_envs=1)
         self.engine.reset_hanging([0], start_bars[0], start_bars[1])
+        # Until the first enable the robot is held in the pose it was hung in, as the
+        # operator holds the real one; a limp arm would drift out of the hanging pose.
+        self.held = True
+        self._hold_q = self.engine._read_joints()[0][0].copy()
         self.dt = self.engine.config.sim_dt
         n = len(self.motors)
         self.enabled = np.zeros(n, dtype=bool)
@@ -83,6 +87,7 @@ class HilRobot:
         with self._lock:
             if special == "enable":
                 self.enabled[motor.index] = True
+                self.held = False
             elif special == "disable":
                 self.enabled[motor.index] = False
                 self.cmd[motor.index] = 0.0
@@ -132,6 +137,8 @@ class HilRobot:
             tau = kp * (p - q[0]) + kd * (v - qd[0]) + tff
             tau = np.where(self.enabled, np.clip(tau, -self.robot.torque_limit,
                                                  self.robot.torque_limit), 0.0)
+            if self.held:
+                tau = self.robot.kp * (self._hold_q - q[0]) - self.robot.kd * qd[0]
             self.tau = tau
         self.engine._write_torques(tau[None])
         if self.faults.push is not None:
@@ -153,6 +160,15 @@ class HilRobot:
         body = self.engine._torso
         d.xfrc_applied[body, :3] = self.faults.push
         del m, mujoco
+
+    def place(self, base_pos, base_quat, q) -> None:
+        """Before ``start()``: hang the robot in another pose (held there until enable)."""
+        self.engine.reset([0], np.asarray(base_pos)[None], np.asarray(base_quat)[None],
+                          np.asarray(q)[None])
+        self._hold_q = np.asarray(q, dtype=float).copy()
+        jq, jqd = self.engine._read_joints()
+        self._joints = (jq[0].copy(), jqd[0].copy())
+        self._sample_imu()
 
     # -------------------------------------------------------------------- IMU
     def _sample_imu(self) -> None:

@@ -249,6 +249,7 @@ class DeployLoop:
             if self.dry_run:
                 self._dry_run()
                 return 0
+            self._warm_up()
             states = self.bus.enable()
             for _ in range(3):  # a frame lost at start-up is not yet a fault
                 states = self.bus.zero_command()
@@ -332,6 +333,16 @@ class DeployLoop:
                 time.sleep(sleep)
             else:
                 next_cycle = time.monotonic()
+
+    def _warm_up(self) -> None:
+        """Run the policy a few times before the motors are live: a TorchScript model's
+        first calls are compiled and can take tens of ms (a loop overrun mid-flight)."""
+        if self.policy is None:
+            return
+        from brachia_cli.task.observations import ACTOR_DIM
+
+        for _ in range(5):
+            self.policy.act(torch.zeros(1, ACTOR_DIM))
 
     def _damp(self) -> None:
         """Damping mode: no stiffness, some damping, for ``damping_s``."""
