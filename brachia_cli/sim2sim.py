@@ -46,11 +46,10 @@ class Side:
     joint_names: tuple[str, ...] = field(default_factory=tuple)
 
 
-def agreement_checks(a: Side, b: Side) -> list[Check]:
-    """Both sides: joint order, units (rad), quaternion convention, timing, gains, limits."""
-    checks = []
-    checks.append(Check("joint order", a.joint_names == b.joint_names,
-                        f"{a.joint_names[:2]}... vs {b.joint_names[:2]}..."))
+def static_checks(a: Side, b: Side) -> list[Check]:
+    """What both sides state: joint order, timing, gains and torque limits."""
+    checks = [Check("joint order", a.joint_names == b.joint_names,
+                    f"{a.joint_names[:2]}... vs {b.joint_names[:2]}...")]
     for name in ("policy_dt", "decimation"):
         va, vb = getattr(a, name), getattr(b, name)
         checks.append(Check(f"timing: {name}", va == vb, f"{va} vs {vb}"))
@@ -58,6 +57,12 @@ def agreement_checks(a: Side, b: Side) -> list[Check]:
         va, vb = getattr(a, name), getattr(b, name)
         ok = va is not None and vb is not None and np.allclose(va, vb)
         checks.append(Check(f"gains/limits: {name}", ok, "equal" if ok else f"{va} vs {vb}"))
+    return checks
+
+
+def agreement_checks(a: Side, b: Side) -> list[Check]:
+    """Both sides: joint order, units (rad), quaternion convention, timing, gains, limits."""
+    checks = static_checks(a, b)
     # units and conventions, measured through each engine: put both in the same known
     # state and read it back
     probe_q = np.linspace(-0.3, 0.3, 10)
@@ -113,7 +118,7 @@ def sim2sim(policy, robot, course, train_engine: str = "pybullet",
         checks = agreement_checks(*sides)
         trained = trained_side(policy, envs[0].engine)
         if trained is not None:  # the policy's own timing and gains against the engines
-            for c in agreement_checks(trained, sides[1])[:6]:
+            for c in static_checks(trained, sides[1]):
                 checks.append(Check(f"policy vs {other_engine}: {c.name}", c.ok, c.detail))
         failed = [c for c in checks if not c.ok]
         if failed:

@@ -108,10 +108,17 @@ def test_centre_of_mass_shift_moves_the_hanging_torso(engine, robot):
 
 def test_friction_is_settable_per_env(engine):
     engine.set_friction([0, 1, 2], [0.8, 0.8, 0.05])
+    if engine.name == "mujoco":
+        hook = engine._hook_geoms[0]
+        got = [m.geom_friction[hook, 0] for m in engine.models]
+    else:
+        hand = engine._hand_idx[0]
+        got = [c.getDynamicsInfo(b, hand)[1] for c, b in zip(engine.clients, engine.robots, strict=True)]
+    assert got == pytest.approx([0.8, 0.8, 0.05])
     engine.reset_hanging([0, 1, 2], 0, 0)
     for _ in range(20):
         engine.step()
-    assert engine.state.hook_engaged.all()
+    assert engine.state.hook_engaged.all()  # a slippery hook still hangs from the bar
 
 
 def test_fixture_holds_the_torso_and_lets_go(engine):

@@ -59,6 +59,17 @@ def test_critic_observation_follows_table_ii(robot, rewards):
     env.close()
 
 
+def test_reading_observations_does_not_advance_the_histories(robot, rewards):
+    env = make_env(robot, rewards)
+    env.step(torch.randn(2, 10) * 0.3)
+    first = env.get_observations()["critic"]
+    assert torch.equal(env.get_observations()["critic"], first)
+    env.step(torch.zeros(2, 10))
+    q_hist = env.get_observations()["critic"][:, :30].reshape(2, 3, 10)
+    assert torch.allclose(q_hist[:, -1], env.q) and torch.allclose(q_hist[:, -2], first[:, 20:30])
+    env.close()
+
+
 def test_training_noise_only_while_training(robot, rewards):
     env = make_env(robot, rewards, cfg=TaskConfig(domain_randomization=False))
     a, b = env.get_observations()["policy"], env.get_observations()["policy"]

@@ -154,12 +154,8 @@ class HilRobot:
             self._sample_imu()
 
     def _apply_push(self) -> None:
-        import mujoco
-
-        m, d = self.engine.models[0], self.engine.datas[0]
-        body = self.engine._torso
-        d.xfrc_applied[body, :3] = self.faults.push
-        del m, mujoco
+        """A force on the torso (MuJoCo's applied Cartesian force), held while set."""
+        self.engine.datas[0].xfrc_applied[self.engine._torso, :3] = self.faults.push
 
     def place(self, base_pos, base_quat, q) -> None:
         """Before ``start()``: hang the robot in another pose (held there until enable)."""

@@ -197,14 +197,11 @@ class DeployLoop:
 
     # --------------------------------------------------------------- policy
     def _observation(self, states, imu) -> torch.Tensor:
-        from brachia_cli.task.observations import imu_signals
-
+        """The task's actor observation from hardware signals: the IMU already gives the
+        body-frame rate; gravity in the torso frame is R^T (0, 0, -1)."""
         f = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)[None]  # noqa: E731
-        quat = f(imu.quat)
-        # the IMU gives the body-frame rate; the task's helper expects the world rate
-        R = _rot(imu.quat)
-        _, gravity = imu_signals(quat, f(R @ imu.ang_vel))
-        return actor_observation(f(imu.ang_vel), gravity, f(states.q), f(states.qd),
+        gravity = _rot(imu.quat).T @ np.array([0.0, 0.0, -1.0])
+        return actor_observation(f(imu.ang_vel), f(gravity), f(states.q), f(states.qd),
                                  torch.tensor([float(self.phase)]))
 
     def _policy_targets(self, states, imu) -> np.ndarray:

@@ -298,13 +298,11 @@ class Engine(ABC):
 
         touch = np.zeros((n, 2), dtype=bool)
         force = np.zeros((n, 2, 3))
-        normal = np.zeros((n, 2, 64))  # normal force per (hand, bar), capped bar count
+        nb = self.bar_centre.shape[1]
+        normal = np.zeros((n, 2, nb))  # normal force per (hand, bar)
         forearm = np.zeros((n, 2), dtype=bool)
         hand_of = {h.link: k for k, h in enumerate(self.robot.hooks)}
         forearm_of = {name: k for k, name in enumerate(self.robot.forearm_links)}
-        nb = self.bar_centre.shape[1]
-        if nb > normal.shape[2]:
-            normal = np.zeros((n, 2, nb))
         for c in self._read_contacts():
             if c.link in hand_of:
                 k = hand_of[c.link]
@@ -313,7 +311,7 @@ class Engine(ABC):
                 normal[c.env, k, c.bar] += c.normal_force
             elif c.link in forearm_of:
                 forearm[c.env, forearm_of[c.link]] = True
-        engaged, bar = self._classify(hook_pos, hand_rot, normal[:, :, :nb])
+        engaged, bar = self._classify(hook_pos, hand_rot, normal)
         return EngineState(
             time=self._time.copy(),
             base_pos=bodies["base_pos"],

@@ -115,7 +115,6 @@ class BrachiationEnv(VecEnv):
         self.hold_steps = torch.zeros(n, dtype=torch.long)
         self.no_contact_steps = torch.zeros(n, dtype=torch.long)
         self.bars_reached = torch.zeros(n)
-        self.reach_attempts = torch.zeros(n)
         self.terminated = torch.zeros(n, dtype=torch.bool)
         self.time_out = torch.zeros(n, dtype=torch.bool)
         self.friction = torch.full((n,), self.engine.config.contact.friction)
@@ -126,6 +125,7 @@ class BrachiationEnv(VecEnv):
         self.last_qd = torch.zeros(n, 10)
         self.qdd = torch.zeros(n, 10)
         self.common_step_counter = 0
+        self.reached = torch.zeros(n, dtype=torch.bool)
         if cfg.domain_randomization:
             self._randomize_bodies()
         self.reset_idx(torch.arange(n))
@@ -170,6 +170,7 @@ class BrachiationEnv(VecEnv):
         self.q_target = torch.max(torch.min(target, self.q_upper), self.q_lower)
         state = self.engine.step(self.q_target.numpy().astype(np.float64))
         self._ingest(state)
+        self._push_histories()
         self.episode_length_buf += 1
         self.common_step_counter += 1
         self._update_phase()
@@ -228,7 +229,6 @@ class BrachiationEnv(VecEnv):
         self.target_bar[env_ids] = self.support_bar[env_ids] + 1
         self.episode_length_buf[env_ids] = 0
         self.bars_reached[env_ids] = 0.0
-        self.reach_attempts[env_ids] = 0.0
         self.hold_steps[env_ids] = 0
         self.no_contact_steps[env_ids] = 0
         self.actions[env_ids] = 0.0
@@ -289,7 +289,6 @@ class BrachiationEnv(VecEnv):
                                  plane(self.support_bar), plane(tgt))
         hand = self._sagittal(self._reaching_hook())
         self.waypoints.start_phase(env_ids, points[env_ids], hand[env_ids])
-        self.reach_attempts[env_ids] += 1
 
     # ------------------------------------------------------------ phase logic
     def _update_phase(self) -> None:
@@ -328,13 +327,16 @@ class BrachiationEnv(VecEnv):
                                    | course_done)
 
     # ---------------------------------------------------------------- critic
-    def _critic_observation(self) -> torch.Tensor:
+    def _push_histories(self) -> None:
+        """Shift the critic's histories by one policy step (newest last)."""
         self.q_history = torch.cat([self.q_history[:, 1:], self.q[:, None]], 1)
         self.qd_history = torch.cat([self.qd_history[:, 1:], self.qd[:, None]], 1)
         self.err_history = torch.cat([self.err_history[:, 1:],
                                       (self.q_target - self.q)[:, None]], 1)
         imu = torch.cat([self.ang_vel_b, self.gravity_b], -1)
         self.imu_history = torch.cat([self.imu_history[:, 1:], imu[:, None]], 1)
+
+    def _critic_observation(self) -> torch.Tensor:
         R = quat_to_rot(self.base_quat)  # (N, 3, 3)
         to_torso = lambda v: torch.einsum("nji,n...j->n...i", R, v)  # noqa: E731
         hook_pos = to_torso(self.hook_pos - self.base_pos[:, None])
@@ -371,7 +373,6 @@ class BrachiationEnv(VecEnv):
         log["Episode/bars_reached"] = float(self.bars_reached[ids].mean())
         log["Episode/falls"] = float(self.terminated[ids].float().mean())
         log["Episode/length_s"] = float(self.episode_length_buf[ids].float().mean() * self.dt)
-        self.finished_bars = self.bars_reached[ids].clone()
         return log
 
     # ------------------------------------------------------------ randomisation

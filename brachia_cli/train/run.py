@@ -28,6 +28,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 
 from brachia_cli.errors import BrachiaError
 from brachia_cli.task.config import TaskConfig
+from brachia_cli.task.observations import ACTOR_DIM, CRITIC_DIM
 
 CHECKPOINT_FORMAT = "brachia-checkpoint-1"
 
@@ -195,8 +196,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         saved.update({
             "format": CHECKPOINT_FORMAT, "iter": it,
             "infos": {"env": env.state_dict(), "torch_rng": torch.get_rng_state(),
-                      "obs_layout": {"policy": 27, "critic": int(env.get_observations()
-                                                                 ["critic"].shape[1])},
+                      "obs_layout": {"policy": ACTOR_DIM, "critic": CRITIC_DIM},
                       "joint_names": list(env.robot.joint_names),
                       "train_config": config_record},
         })
