@@ -113,7 +113,8 @@ def test_friction_is_settable_per_env(engine):
         got = [m.geom_friction[hook, 0] for m in engine.models]
     else:
         hand = engine._hand_idx[0]
-        got = [c.getDynamicsInfo(b, hand)[1] for c, b in zip(engine.clients, engine.robots, strict=True)]
+        pairs = zip(engine.clients, engine.robots, strict=True)
+        got = [c.getDynamicsInfo(b, hand)[1] for c, b in pairs]
     assert got == pytest.approx([0.8, 0.8, 0.05])
     engine.reset_hanging([0, 1, 2], 0, 0)
     for _ in range(20):
