@@ -517,3 +517,34 @@ def plot_curriculum(run_dir: str | Path, out_png: str | Path) -> Path:
         _draw_stage_lines(ax, [stage2])
     fig.suptitle(f"WGRL waypoint curriculum: {title}")
     return _save(fig, out_png, "curriculum figure")
+
+
+def summarize_run(run_dir: str | Path, window: int = 10) -> dict:
+    """The figures docs/results/training.md quotes, computed from one run's metrics."""
+    path = Path(run_dir)
+    rows = load_metrics(path)
+    rates = _vector_series(rows, "waypoint_pass_rate", path / METRICS_FILE)
+    thresholds = _vector_series(rows, "waypoint_threshold", path / METRICS_FILE)
+
+    def series(key):  # logged values only (none until the first episode ends)
+        return [r[key] for r in rows if r.get(key) is not None]
+
+    def mean(values):
+        return float(np.mean(values)) if values else None
+
+    lengths, rewards = series("mean_episode_length"), series("mean_reward")
+    return {
+        "iterations": len(rows),
+        "wall_s": rows[-1].get("wall_s"),
+        "samples_per_s": mean(series("samples_per_s")),
+        f"episode_length_first_{window}": mean(lengths[:window]),
+        f"episode_length_last_{window}": mean(lengths[-window:]),
+        f"mean_reward_first_{window}": mean(rewards[:window]),
+        f"mean_reward_last_{window}": mean(rewards[-window:]),
+        "pass_rate_max": rates.max(axis=0).tolist(),
+        "iterations_with_w1_passed": int((rates[:, 0] > 0).sum()),
+        "threshold_first": thresholds[0].tolist(),
+        "threshold_last": thresholds[-1].tolist(),
+        "bars_reached_max_mean_over_envs": max(float(r.get("bars_reached", 0.0)) for r in rows),
+        "iterations_with_a_bar_reached": sum(float(r.get("bars_reached", 0.0)) > 0 for r in rows),
+    }

@@ -94,8 +94,20 @@ def curves(
 @click.argument("run", metavar="RUN")
 @click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)
 def curriculum(run: str, output: Path) -> None:
-    """Waypoint pass rates and thresholds vs iteration for one run (the WGRL curriculum)."""
-    path = plot_curriculum(resolve_run(run), output)
+    """Waypoint pass rates and thresholds vs iteration for one run (the WGRL curriculum),
+    and a summary of the run's figures."""
+    from brachia_cli.analysis.curves import summarize_run
+
+    run_dir = resolve_run(run)
+    path = plot_curriculum(run_dir, output)
+    table = Table(title=f"run {run_dir.name}", show_header=False)
+    for key, value in summarize_run(run_dir).items():
+        if isinstance(value, list):
+            value = " ".join(f"{v:.3f}" for v in value)
+        elif isinstance(value, float):
+            value = f"{value:.4g}"
+        table.add_row(key.replace("_", " "), str(value))
+    console.print(table)
     console.print(f"[green]wrote[/] {path}", soft_wrap=True, highlight=False)
 
 

@@ -272,7 +272,9 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     def on_sigterm(signum, frame):
         raise _Interrupted()
 
-    previous = signal.signal(signal.SIGTERM, on_sigterm)
+    # SIGINT too, explicitly: a job started in the background inherits SIGINT ignored,
+    # and Ctrl-C (or kill -INT) must still save and stop it
+    previous = {s: signal.signal(s, on_sigterm) for s in (signal.SIGTERM, signal.SIGINT)}
     interrupted = False
     try:
         with progress:
@@ -281,7 +283,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     except (KeyboardInterrupt, _Interrupted):
         interrupted = True
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         save()
         metrics_file.close()
         if runner.logger.writer is not None:
