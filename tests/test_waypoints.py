@@ -90,8 +90,13 @@ def test_phase_waypoints_are_offsets_from_their_bars():
     assert pts[0].tolist() == pytest.approx([-0.4 + cfg.w1[0], 2.0 + cfg.w1[1]])
     assert pts[1].tolist() == pytest.approx([cfg.w2[0], 2.0 + cfg.w2[1]])
     assert pts[4].tolist() == pytest.approx([0.4 + cfg.w5[0], 2.0 + cfg.w5[1]])
-    # w2-w3 pass beneath the support bar; w4-w5 are above the target bar
-    assert pts[1, 1] < 2.0 and pts[2, 1] < 2.0 and pts[3, 1] > 2.0 and pts[4, 1] > 2.0
+    # the hand hangs 17 cm below a bar's axis (arc centre 15.5 cm above the wrist, seat
+    # 1.5 cm below the axis): w1 behind and above that (rotated back about the bar),
+    # w2-w3 well beneath the support bar, w4-w5 above the hanging seat on the target
+    seat = 2.0 - 0.17
+    assert pts[0, 0] < -0.4 - 0.05 and pts[0, 1] > seat
+    assert pts[1, 1] < seat - 0.1 and pts[2, 1] < seat - 0.1
+    assert pts[3, 1] > seat + 0.04 and pts[4, 1] > seat + 0.04
 
 
 def test_state_round_trip():

@@ -8,20 +8,24 @@ from dataclasses import asdict, dataclass, field
 @dataclass(frozen=True)
 class WaypointConfig:
     """Waypoints of one reaching phase, in the sagittal plane (along-travel, up) in m,
-    relative to a bar axis, for the hook's arc centre (docs/wgrl.md has the picture).
+    relative to a bar axis (docs/wgrl.md has the picture).
 
-    w1 detaches backwards from the reaching hand's bar: up and back, the path on which
-    the bar leaves this hook through its open lower side (a loaded hook cannot move
-    down off its bar); w2-w3 pass beneath the support bar; w4 lifts behind-above the
-    target bar (the tip clears it); w5 is centred just above it, from where the arc
-    wraps the bar from above, tip on the far side.
+    ``reference`` is the point of the reaching hand that follows them: ``"hand"`` (the
+    paper's "hand position": the hand link's origin, the wrist joint, 17 cm below the bar
+    when the hook hangs on it) or ``"hook"`` (the hook's arc centre, which sits on the bar
+    axis while hooked). The defaults are for ``"hand"``: w1 rotates the hand backward
+    about the bar (about 30 degrees, the hook pivoting on it), the motion that unloads
+    and detaches the hook; w2-w3 pass beneath the support bar; w4 lifts the hand behind
+    the target bar with the hook above it; w5 is the hand just above its hanging seat on
+    the target bar, from where the hook wraps the bar from above.
     """
 
-    w1: tuple[float, float] = (-0.08, 0.04)  # relative to the reaching hand's bar
-    w2: tuple[float, float] = (-0.08, -0.20)  # relative to the support bar
-    w3: tuple[float, float] = (0.10, -0.20)  # relative to the support bar
-    w4: tuple[float, float] = (-0.07, 0.05)  # relative to the target bar
-    w5: tuple[float, float] = (0.0, 0.03)  # relative to the target bar
+    reference: str = "hand"  # "hand" (wrist) or "hook" (arc centre)
+    w1: tuple[float, float] = (-0.12, -0.13)  # relative to the reaching hand's bar
+    w2: tuple[float, float] = (-0.12, -0.36)  # relative to the support bar
+    w3: tuple[float, float] = (0.06, -0.36)  # relative to the support bar
+    w4: tuple[float, float] = (-0.11, -0.10)  # relative to the target bar
+    w5: tuple[float, float] = (-0.04, -0.12)  # relative to the target bar
     threshold_start: float = 0.03  # initial normalised threshold (paper: 0.03)
     threshold_step: float = 0.01  # growth per curriculum update
     threshold_max: float = 0.6
@@ -78,8 +82,11 @@ class TaskConfig:
     @classmethod
     def from_dict(cls, data: dict) -> TaskConfig:
         data = dict(data)
+        wp_data = dict(data.pop("waypoints", {}))
+        if wp_data and "reference" not in wp_data:
+            wp_data["reference"] = "hook"  # configs saved before the field existed
         wp = WaypointConfig(**{k: tuple(v) if isinstance(v, list) else v
-                               for k, v in data.pop("waypoints", {}).items()})
+                               for k, v in wp_data.items()})
         rnd = RandomizationConfig(**{k: tuple(v) if isinstance(v, list) else v
                                      for k, v in data.pop("randomization", {}).items()})
         noise = NoiseConfig(**data.pop("noise", {}))

@@ -16,6 +16,7 @@ from tensordict import TensorDict
 
 from brachia_cli.course.model import Course
 from brachia_cli.engines.base import EngineConfig, make_engine, torso_energy
+from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.model import RobotModel
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import (
@@ -89,6 +90,10 @@ class BrachiationEnv(VecEnv):
         f32 = torch.float32
         t = lambda a: torch.as_tensor(np.asarray(a), dtype=f32)  # noqa: E731
         self.default_pose = t(robot.default_pose)
+        if cfg.waypoints.reference not in ("hand", "hook"):
+            raise BrachiaError(f"waypoints.reference: {cfg.waypoints.reference!r} is not "
+                               "one of 'hand', 'hook'")
+        self.arc_centre = t(np.stack([h.arc_centre for h in robot.hooks]))  # (2, 3) hand frame
         self.q_lower, self.q_upper = t(robot.lower), t(robot.upper)
         self.qd_limit, self.tau_limit = t(robot.velocity_limit), t(robot.torque_limit)
         # padded per-env course tables (N, B, ...); padded bars are marked invalid
@@ -280,6 +285,16 @@ class BrachiationEnv(VecEnv):
     def _reaching_hook(self) -> torch.Tensor:
         return self.hook_pos[torch.arange(self.num_envs), self.phase]
 
+    def _reaching_point(self) -> torch.Tensor:
+        """(N, 3) world position of the reaching hand's point that follows the waypoints:
+        the hand link's origin (``reference="hand"``) or the hook's arc centre."""
+        n = torch.arange(self.num_envs)
+        hook = self.hook_pos[n, self.phase]
+        if self.task_cfg.waypoints.reference == "hook":
+            return hook
+        hand_rot = quat_to_rot(self.hook_quat[n, self.phase])  # the hand's orientation
+        return hook - (hand_rot @ self.arc_centre[self.phase][..., None])[..., 0]
+
     def _start_phase(self, env_ids) -> None:
         n = torch.arange(self.num_envs)
         last = (self.num_bars - 1).clamp(min=0)
@@ -287,14 +302,14 @@ class BrachiationEnv(VecEnv):
         plane = lambda bars: self._sagittal(self.bar_centre[n, bars])  # noqa: E731
         points = phase_waypoints(self.task_cfg.waypoints, plane(self.reach_bar),
                                  plane(self.support_bar), plane(tgt))
-        hand = self._sagittal(self._reaching_hook())
+        hand = self._sagittal(self._reaching_point())
         self.waypoints.start_phase(env_ids, points[env_ids], hand[env_ids])
 
     # ------------------------------------------------------------ phase logic
     def _update_phase(self) -> None:
         """Waypoint progress; a reach counts when the reaching hook holds the target bar
         for ``reach_hold_steps``; then the phase flips."""
-        self.waypoints.update(self._sagittal(self._reaching_hook()))
+        self.waypoints.update(self._sagittal(self._reaching_point()))
         n = torch.arange(self.num_envs)
         on_target = self.hook_engaged[n, self.phase] & (self.hook_bar[n, self.phase]
                                                         == self.target_bar)
