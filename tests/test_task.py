@@ -1,5 +1,7 @@
 """The brachiation task: observation layout, phases, terminations, rewards config."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -143,6 +145,59 @@ def test_a_scripted_reach_counts_a_bar_and_flips_the_phase(robot, rewards):
     assert env.phase[0].item() == 0  # now the left hand reaches
     assert env.support_bar[0].item() == 1 and env.target_bar[0].item() == 2
     assert env.waypoints.index[0].item() == 0  # waypoints restart at w1
+    env.close()
+
+
+def test_the_waypoint_point_is_the_hand_origin_by_default(robot, rewards):
+    from brachia_cli.engines.base import quat_to_rot as np_quat_to_rot
+    from brachia_cli.robot.kinematics import link_frames
+
+    env = make_env(robot, rewards, n=1, cfg=replace(QUIET, fixed_start=(0, 0, 1)))
+    base = np.eye(4)
+    base[:3, :3] = np_quat_to_rot(env.base_quat[0].double().numpy())
+    base[:3, 3] = env.base_pos[0].double().numpy()
+    wrist = link_frames(robot, env.q[0].double().numpy(), base)["r_hand"][:3, 3]
+    np.testing.assert_allclose(env._reaching_point()[0].numpy(), wrist, atol=1e-4)
+    hook = replace(QUIET, fixed_start=(0, 0, 1),
+                   waypoints=replace(QUIET.waypoints, reference="hook"))
+    env_hook = make_env(robot, rewards, n=1, cfg=hook)
+    np.testing.assert_allclose(env_hook._reaching_point()[0].numpy(),
+                               env_hook.hook_pos[0, 1].numpy(), atol=1e-6)
+    env.close(), env_hook.close()
+
+
+def test_an_unknown_waypoint_reference_is_a_clear_error(robot, rewards):
+    cfg = replace(QUIET, waypoints=replace(QUIET.waypoints, reference="elbow"))
+    with pytest.raises(BrachiaError, match="waypoints.reference: 'elbow'"):
+        make_env(robot, rewards, n=1, cfg=cfg)
+
+
+def test_configs_saved_before_the_reference_field_keep_the_arc_centre():
+    old = TaskConfig().to_dict()
+    del old["waypoints"]["reference"]
+    assert TaskConfig.from_dict(old).waypoints.reference == "hook"
+    assert TaskConfig.from_dict(TaskConfig().to_dict()).waypoints.reference == "hand"
+
+
+@pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
+@pytest.mark.parametrize("phase", [0, 1])
+def test_w1_is_reached_by_rotating_the_hand_back_while_hooked(robot, rewards, engine, phase):
+    """The design point of w1 (paper: "rotates the hand backward"): from a two-hand hang
+    the reaching arm alone (shoulder pitch back, elbow and wrist flexed) brings the hand
+    to w1 with the hook engaged throughout, so exploration can find it."""
+    cfg = replace(QUIET, fixed_start=(0, 0, phase),
+                  waypoints=replace(QUIET.waypoints, threshold_start=0.05))
+    env = make_env(robot, rewards, n=1, engine=engine, cfg=cfg, course=None)
+    env.auto_reset = False
+    action = torch.zeros(1, 10)
+    arm = 5 * phase
+    action[0, arm + 1], action[0, arm + 3], action[0, arm + 4] = -1.0, 2.0, 2.0
+    for k in range(75):
+        env.step(action * min(1.0, (k + 1) / 25))
+        assert env.hook_engaged[0, phase], f"hook left the bar at step {k}"
+        if env.waypoints.index[0] >= 1:
+            break
+    assert env.waypoints.index[0].item() >= 1
     env.close()
 
 

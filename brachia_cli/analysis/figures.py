@@ -17,18 +17,22 @@ def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float 
                    threshold: float | None = None) -> Path:
     """The five waypoints of one reaching phase in the sagittal plane (paper Fig. 3).
 
-    The reaching hand starts on the bar behind the support bar; the hook's reference
-    point (the arc centre) sits 15 mm below a bar's axis when seated. Circles show the
+    The reaching hand starts on the bar behind the support bar; a seated hook's arc
+    centre sits 15 mm below the bar's axis, and the hand's origin (the wrist, the default
+    reference point) hangs below it by the hand's arc-centre offset. Circles show the
     initial thresholds (normalised by each segment's length).
     """
+    from brachia_cli.robot.model import load_robot
     from brachia_cli.task.waypoints import phase_waypoints
 
     cfg = cfg or WaypointConfig()
+    arc_x, _, arc_z = load_robot().hooks[0].arc_centre
     threshold = cfg.threshold_start if threshold is None else threshold
     bars = {"reaching hand's bar": -spacing, "support bar": 0.0, "target bar": spacing}
     anchors = [torch.tensor([[x, 0.0]]) for x in bars.values()]
     pts = phase_waypoints(cfg, *anchors)[0].numpy()
-    start = np.array([-spacing, -0.015])
+    seat = np.array([-spacing, -0.015])  # the seated hook's arc centre
+    start = seat if cfg.reference == "hook" else seat - [arc_x, arc_z]
     fig = Figure(figsize=(8, 4.8))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
@@ -39,6 +43,8 @@ def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float 
         # a seated hook (inner radius 30 mm): the arc over the bar
         if name != "target bar":
             ax.add_patch(Arc((x, -0.015), 0.06, 0.06, theta1=0, theta2=180, color="tab:orange"))
+            if cfg.reference == "hand":  # the hand's shank from the wrist up to the arc
+                ax.plot([x - arc_x, x - 0.03], [-0.015 - arc_z, -0.015], color="tab:orange")
     path = np.vstack([start, pts])
     ax.plot(path[:, 0], path[:, 1], "--", color="tab:blue", lw=1)
     prev = start
@@ -50,14 +56,15 @@ def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float 
         ax.annotate(f"w{i + 1}", p, xytext=(6, -10), textcoords="offset points")
         prev = p
     ax.plot(*start, "s", color="tab:orange")
-    ax.annotate("start (arc centre)", start, xytext=(-10, -18), textcoords="offset points",
+    ax.annotate("start (" + ("arc centre" if cfg.reference == "hook" else "hand") + ")", start, xytext=(-10, -18), textcoords="offset points",
                 fontsize=8, ha="right")
     ax.set_aspect("equal")
     ax.set_xlabel("along travel (m), from the support bar")
     ax.set_ylabel("height (m), from the bar axes")
     ax.set_title("WGRL waypoints of one reaching phase (circles: initial thresholds)")
     ax.grid(alpha=0.3)
-    ax.set_xlim(-spacing - 0.2, spacing + 0.15)
+    ax.set_xlim(-spacing - 0.25, spacing + 0.15)
+    ax.set_ylim(top=0.07)
     fig.tight_layout()
     fig.savefig(out, dpi=130)
     return Path(out)
