@@ -174,9 +174,17 @@ def test_an_unknown_waypoint_reference_is_a_clear_error(robot, rewards):
 
 def test_configs_saved_before_the_reference_field_keep_the_arc_centre():
     old = TaskConfig().to_dict()
-    del old["waypoints"]["reference"]
+    del old["waypoints"]["reference"], old["waypoints"]["pass_check"]
     assert TaskConfig.from_dict(old).waypoints.reference == "hook"
-    assert TaskConfig.from_dict(TaskConfig().to_dict()).waypoints.reference == "hand"
+    assert TaskConfig.from_dict(old).waypoints.pass_check == "point"
+    new = TaskConfig.from_dict(TaskConfig().to_dict()).waypoints
+    assert (new.reference, new.pass_check) == ("hand", "swept")
+
+
+def test_an_unknown_pass_check_is_a_clear_error(robot, rewards):
+    cfg = replace(QUIET, waypoints=replace(QUIET.waypoints, pass_check="nearby"))
+    with pytest.raises(BrachiaError, match="waypoints.pass_check: 'nearby'"):
+        make_env(robot, rewards, n=1, cfg=cfg)
 
 
 @pytest.mark.parametrize("engine", ["pybullet", "mujoco"])

@@ -53,6 +53,29 @@ def test_target_advances_below_the_threshold_and_success_fires_once():
     assert t.progress.item() == pytest.approx(0.0)  # measured against the new target
 
 
+@pytest.mark.parametrize("check, passes", [("swept", True), ("point", False)])
+def test_a_hand_that_steps_over_a_waypoint_passes_it_only_with_the_swept_check(check, passes):
+    t = tracker(1, threshold_start=0.03, pass_check=check)
+    t.start_phase(torch.tensor([0]), square_points(1), torch.tensor([[0.0, 0.0]]))
+    t.update(torch.tensor([[0.6, 0.01]]))  # 0.4 short of w1 = (1, 0)
+    assert not t.advanced.item()
+    t.update(torch.tensor([[1.4, 0.01]]))  # past it; the path came 0.01 from it
+    assert t.advanced.item() == passes
+    assert t.dist_norm.item() == pytest.approx(math.hypot(0.4, 0.01))  # reward: the point
+
+
+def test_the_swept_path_starts_at_the_last_step_not_the_phase_start():
+    t = tracker(1, threshold_start=0.03)
+    t.start_phase(torch.tensor([0]), square_points(1), torch.tensor([[0.0, 0.0]]))
+    t.update(torch.tensor([[0.0, 1.0]]))  # up and away
+    t.update(torch.tensor([[2.0, 1.0]]))  # level pass 1.0 above w1: far from it
+    assert not t.advanced.item()
+    # a new phase starts its path at the hand where that phase starts
+    t.start_phase(torch.tensor([0]), square_points(1), torch.tensor([[1.0, -0.5]]))
+    t.update(torch.tensor([[1.0, 0.5]]))  # straight through w1 from below
+    assert t.advanced.item()
+
+
 def test_after_w5_the_target_stays_w5():
     t = tracker(1, threshold_start=0.5)
     t.start_phase(torch.tensor([0]), square_points(1), torch.tensor([[0.0, 0.0]]))

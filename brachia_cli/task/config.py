@@ -21,6 +21,10 @@ class WaypointConfig:
     """
 
     reference: str = "hand"  # "hand" (wrist) or "hook" (arc centre)
+    #: how a pass is checked: "swept" (the hand's path over the last policy step came
+    #: within the threshold; 50 Hz sampling cannot step over a waypoint) or "point"
+    #: (the hand's position at the step, the paper's Eq. 6 read literally)
+    pass_check: str = "swept"
     w1: tuple[float, float] = (-0.12, -0.13)  # relative to the reaching hand's bar
     w2: tuple[float, float] = (-0.12, -0.36)  # relative to the support bar
     w3: tuple[float, float] = (0.06, -0.36)  # relative to the support bar
@@ -85,6 +89,8 @@ class TaskConfig:
         wp_data = dict(data.pop("waypoints", {}))
         if wp_data and "reference" not in wp_data:
             wp_data["reference"] = "hook"  # configs saved before the field existed
+        if wp_data and "pass_check" not in wp_data:
+            wp_data["pass_check"] = "point"  # likewise
         wp = WaypointConfig(**{k: tuple(v) if isinstance(v, list) else v
                                for k, v in wp_data.items()})
         rnd = RandomizationConfig(**{k: tuple(v) if isinstance(v, list) else v

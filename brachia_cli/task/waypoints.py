@@ -35,6 +35,7 @@ class WaypointTracker:
         self.progress = torch.zeros(num_envs, device=device)
         self.advanced = torch.zeros(num_envs, dtype=torch.bool, device=device)
         self._last_dist = torch.ones(num_envs, device=device)
+        self._hand_last = torch.zeros(num_envs, 2, device=device)  # hand at the last step
         self._steps = 0
 
     # --------------------------------------------------------------- phase start
@@ -43,6 +44,7 @@ class WaypointTracker:
         self.points[env_ids] = points
         self.index[env_ids] = 0
         self.p_prev[env_ids] = hand_now
+        self._hand_last[env_ids] = hand_now
         d = self._distance(env_ids, hand_now)
         self._last_dist[env_ids] = d
         self.dist_norm[env_ids] = d
@@ -65,7 +67,9 @@ class WaypointTracker:
 
         Computes cos(theta) and l~ (paper Eqs. 3-4) against the current target, the
         progress l~_{t-1} - l~_t against that same target, then advances the target
-        where l~ < threshold of that waypoint (Eq. 6).
+        where l~ < threshold of that waypoint (Eq. 6). With ``pass_check="swept"`` the
+        l~ of that test is the distance from the target to the hand's straight path
+        since the last step, so a fast hand cannot step over the small first balls.
         """
         ref = self.p_ref
         to_ref = ref - hand  # (N, 2)
@@ -77,7 +81,12 @@ class WaypointTracker:
         self.progress = self._last_dist - self.dist_norm
         active = self.index < NUM_WAYPOINTS
         idx = self.index.clamp(max=NUM_WAYPOINTS - 1)
-        self.advanced = active & (self.dist_norm < self.threshold[idx])
+        if self.cfg.pass_check == "swept":
+            pass_dist = _point_segment_distance(ref, self._hand_last, hand) / seg_len
+        else:
+            pass_dist = self.dist_norm
+        self._hand_last = hand.clone()
+        self.advanced = active & (pass_dist < self.threshold[idx])
         if self.advanced.any():
             ids = self.advanced.nonzero(as_tuple=True)[0]
             self.p_prev[ids] = ref[ids]
@@ -117,6 +126,14 @@ class WaypointTracker:
     def load_state_dict(self, state: dict) -> None:
         self.threshold = state["threshold"].to(self.device).clone()
         self._steps = int(state["steps"])
+
+
+def _point_segment_distance(p, a, b) -> torch.Tensor:
+    """(N,) distance from points ``p`` to the segments ``a``-``b`` (all (N, 2))."""
+    ab = b - a
+    t = ((p - a) * ab).sum(-1) / (ab * ab).sum(-1).clamp(min=1e-12)
+    closest = a + t.clamp(0.0, 1.0)[:, None] * ab
+    return (p - closest).norm(dim=-1)
 
 
 def phase_waypoints(cfg: WaypointConfig, reach_bar, support_bar, target_bar) -> torch.Tensor:
