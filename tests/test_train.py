@@ -135,3 +135,29 @@ def test_the_wgrl_term_ablation_is_one_command(tmp_path):
     out = tmp_path / "curves.png"
     plot = run("plot", "curves", *[str(tmp_path / n) for n in names], "-o", str(out))
     assert plot.exit_code == 0 and out.stat().st_size > 0
+
+
+@pytest.mark.parametrize("random_start", [True, False])
+def test_episodes_start_at_random_points_unless_configured_off(tmp_path, monkeypatch,
+                                                               random_start):
+    from dataclasses import replace
+
+    from rsl_rl.runners import OnPolicyRunner
+
+    from brachia_cli.train.run import TrainConfig, train
+
+    seen = {}
+    original = OnPolicyRunner.learn
+
+    def learn(self, num_learning_iterations, init_at_random_ep_len=False):
+        original(self, num_learning_iterations, init_at_random_ep_len=init_at_random_ep_len)
+        seen["lengths"] = self.env.episode_length_buf.clone()
+
+    monkeypatch.setattr(OnPolicyRunner, "learn", learn)
+    cfg = TrainConfig(engine="mujoco", num_envs=8, iterations=1, runs_dir=str(tmp_path),
+                      run_name="r", random_episode_start=random_start)
+    cfg = replace(cfg, task=replace(cfg.task, domain_randomization=False))
+    train(cfg, quiet=True)
+    distinct = len(set(seen["lengths"].tolist()))
+    assert (distinct > 4) if random_start else (distinct <= 2), seen["lengths"]
+    assert TrainConfig.from_dict({"seed": 0}).random_episode_start is False  # old configs

@@ -67,6 +67,10 @@ class TrainConfig:
     symmetry: bool = False
     save_interval: int = 50
     device: str = "cpu"
+    #: start each env at a random point of its first episode (rsl-rl's
+    #: ``init_at_random_ep_len``, on in Legged Gym): without it all envs time out on the
+    #: same step, every 1000 steps, and the curriculum's pass counts drop to zero together
+    random_episode_start: bool = True
     ppo: PPOConfig = field(default_factory=PPOConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
 
@@ -83,6 +87,8 @@ class TrainConfig:
         for key in ("actor_hidden", "critic_hidden"):
             if key in ppo:
                 ppo[key] = tuple(ppo[key])
+        if data and "random_episode_start" not in data:
+            data["random_episode_start"] = False  # configs saved before the field existed
         task = TaskConfig.from_dict(data.pop("task", {}))
         data.pop("rewards", None)
         return cls(ppo=PPOConfig(**ppo), task=task, **data)
@@ -279,7 +285,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     try:
         with progress:
             if remaining > 0:
-                runner.learn(remaining)
+                runner.learn(remaining, init_at_random_ep_len=cfg.random_episode_start)
     except (KeyboardInterrupt, _Interrupted):
         interrupted = True
     finally:
