@@ -18,6 +18,7 @@ the weights are inside the ``.onnx`` file (torch's exporter otherwise writes a s
 from __future__ import annotations
 
 import contextlib
+import inspect
 import json
 import logging
 import os
@@ -112,7 +113,9 @@ def _write_torchscript(actor: torch.nn.Module, path: Path) -> None:
 
 
 def _write_onnx(actor: torch.nn.Module, path: Path) -> None:
-    model = actor.as_onnx(verbose=False).to("cpu").eval()
+    # rsl-rl-lib 5.5.1 takes ``verbose``; 5.5.2 dropped it (and prints nothing)
+    kwargs = {"verbose": False} if "verbose" in inspect.signature(actor.as_onnx).parameters else {}
+    model = actor.as_onnx(**kwargs).to("cpu").eval()
     batch = torch.export.Dim("batch")
     try:
         with _quiet_torch():

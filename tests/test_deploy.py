@@ -21,9 +21,10 @@ from brachia_cli.deploy.loop import DeployConfig, DeployLoop, KeySource
 from brachia_cli.deploy.mit import ENABLE, decode_command, is_special
 from brachia_cli.errors import BrachiaError
 
-# Short runs. The missing-reply rule is tested by silencing a motor; elsewhere one
-# more cycle of grace keeps in-process thread scheduling from firing it by chance.
-FAST = DeployConfig(soft_start_s=0.3, duration_s=0.5, damping_s=0.1, max_missing_replies=4)
+# Short runs. The missing-reply rule is tested by silencing a motor; elsewhere a grace
+# of 8 cycles (160 ms) keeps in-process thread scheduling on a loaded machine (a training
+# run on every core) from firing it by chance.
+FAST = DeployConfig(soft_start_s=0.3, duration_s=0.5, damping_s=0.1, max_missing_replies=8)
 
 
 @pytest.fixture

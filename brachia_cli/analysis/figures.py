@@ -56,7 +56,8 @@ def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float 
         ax.annotate(f"w{i + 1}", p, xytext=(6, -10), textcoords="offset points")
         prev = p
     ax.plot(*start, "s", color="tab:orange")
-    ax.annotate("start (" + ("arc centre" if cfg.reference == "hook" else "hand") + ")", start, xytext=(-10, -18), textcoords="offset points",
+    point = "arc centre" if cfg.reference == "hook" else "hand"
+    ax.annotate(f"start ({point})", start, xytext=(-10, -18), textcoords="offset points",
                 fontsize=8, ha="right")
     ax.set_aspect("equal")
     ax.set_xlabel("along travel (m), from the support bar")
