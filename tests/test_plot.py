@@ -15,6 +15,7 @@ from brachia_cli.analysis.curves import (
     plot_curriculum,
     plot_learning_curves,
     resolve_run,
+    summarize_run,
 )
 from brachia_cli.cli import cli
 from brachia_cli.errors import BrachiaError
@@ -195,6 +196,16 @@ def test_cli_plot_curriculum_writes_the_figure(runs, tmp_path, invoke):
     result = invoke("plot", "curriculum", runs[0], "-o", out)
     assert result.exit_code == 0, result.output
     assert out.stat().st_size > 0 and str(out) in result.output
+
+
+def test_run_summary_adds_up_the_wall_time_of_a_resumed_run(tmp_path):
+    run_dir = make_run(tmp_path, "r", iterations=6)
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    for row, wall in zip(rows, [10.0, 20.0, 30.0, 5.0, 15.0, 25.0], strict=True):  # resumed
+        row["wall_s"] = wall
+    (run_dir / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    summary = summarize_run(run_dir)
+    assert summary["wall_s"] == pytest.approx(55.0) and summary["segments"] == 2
 
 
 def test_cli_bad_run_exits_2_with_one_line(runs, tmp_path, invoke):

@@ -533,9 +533,13 @@ def summarize_run(run_dir: str | Path, window: int = 10) -> dict:
         return float(np.mean(values)) if values else None
 
     lengths, rewards = series("mean_episode_length"), series("mean_reward")
+    # a resumed run starts its clock again: the run's time is the sum over its segments
+    walls = series("wall_s")
+    segment_ends = [a for a, b in zip(walls[:-1], walls[1:], strict=True) if b < a] + walls[-1:]
     return {
         "iterations": len(rows),
-        "wall_s": rows[-1].get("wall_s"),
+        "wall_s": float(sum(segment_ends)) if walls else None,
+        "segments": len(segment_ends),
         "samples_per_s": mean(series("samples_per_s")),
         f"episode_length_first_{window}": mean(lengths[:window]),
         f"episode_length_last_{window}": mean(lengths[-window:]),
