@@ -198,6 +198,21 @@ def test_cli_plot_curriculum_writes_the_figure(runs, tmp_path, invoke):
     assert out.stat().st_size > 0 and str(out) in result.output
 
 
+def test_a_waypoint_metric_is_plotted_by_element(runs, tmp_path):
+    full, _ = learning_curves(runs, metric="waypoint_threshold[1]")
+    # make_run: threshold of w(k+1) at iteration i is 0.03 + 0.01 i (5 - k) / 5
+    assert full.mean[-1] == pytest.approx(0.03 + 0.01 * (ITERATIONS - 1) * 4 / 5)
+    with pytest.raises(BrachiaError, match=r"has 5 elements, no \[7\]"):
+        learning_curves(runs, metric="waypoint_threshold[7]")
+    with pytest.raises(BrachiaError, match="not a number"):
+        learning_curves(runs, metric="waypoint_threshold")
+    out = tmp_path / "w2.png"
+    result = CliRunner().invoke(cli, ["plot", "curves", *map(str, runs), "--metric",
+                                      "waypoint_pass_rate[0]", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert out.stat().st_size > 0
+
+
 def test_run_summary_adds_up_the_wall_time_of_a_resumed_run(tmp_path):
     run_dir = make_run(tmp_path, "r", iterations=6)
     rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]

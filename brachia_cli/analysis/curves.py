@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -236,12 +237,19 @@ _MISSING = object()
 
 def _scalar_series(rows: list[dict], metric: str, path: Path) -> dict[int, float]:
     """iteration -> value of ``metric`` (null -> NaN); a repeated iteration keeps the last."""
-    if metric not in rows[0]:
+    key, element = _split_metric(metric)
+    if key not in rows[0]:
         keys = ", ".join(_numeric_keys(rows[0])) or "(none)"
-        raise BrachiaError(f"{path}: no metric {metric!r}; numeric metrics there: {keys}")
+        raise BrachiaError(f"{path}: no metric {metric!r}; numeric metrics there: {keys} "
+                           "(a list, e.g. waypoint_threshold, by element: NAME[0] is w1)")
     series = {}
     for row in rows:
-        value = row.get(metric, _MISSING)
+        value = row.get(key, _MISSING)
+        if element is not None and isinstance(value, list):
+            if element >= len(value):
+                raise BrachiaError(f"{path}: iteration {row['iteration']}: {key!r} has "
+                                   f"{len(value)} elements, no [{element}]")
+            value = value[element]
         if value is _MISSING:
             raise BrachiaError(f"{path}: iteration {row['iteration']} has no {metric!r}")
         if value is None:
@@ -253,6 +261,12 @@ def _scalar_series(rows: list[dict], metric: str, path: Path) -> dict[int, float
             )
         series[row["iteration"]] = float(value)
     return series
+
+
+def _split_metric(metric: str) -> tuple[str, int | None]:
+    """``"waypoint_threshold[0]"`` -> ("waypoint_threshold", 0); a plain name -> (name, None)."""
+    match = re.fullmatch(r"(\w+)\[(\d+)\]", metric)
+    return (match[1], int(match[2])) if match else (metric, None)
 
 
 def _stage2_start(rows: list[dict]) -> int | None:
@@ -332,6 +346,9 @@ def last_common_iteration(curves: Sequence[GroupCurve]) -> int | None:
 
 
 def _metric_label(metric: str) -> str:
+    key, element = _split_metric(metric)
+    if element is not None and key.startswith("waypoint_"):
+        return f"{key.replace('_', ' ')} of w{element + 1}"
     return METRIC_LABELS.get(metric, metric.replace("_", " "))
 
 

@@ -31,7 +31,7 @@ def plot() -> None:
     "--metric",
     default="bars_reached",
     show_default=True,
-    help="Numeric key of metrics.jsonl to plot.",
+    help="Numeric key of metrics.jsonl to plot; a list by element: waypoint_threshold[0] is w1.",
 )
 @click.option(
     "--smooth",
