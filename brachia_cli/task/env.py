@@ -93,9 +93,6 @@ class BrachiationEnv(VecEnv):
         if cfg.waypoints.reference not in ("hand", "hook"):
             raise BrachiaError(f"waypoints.reference: {cfg.waypoints.reference!r} is not "
                                "one of 'hand', 'hook'")
-        if cfg.waypoints.pass_check not in ("swept", "point"):
-            raise BrachiaError(f"waypoints.pass_check: {cfg.waypoints.pass_check!r} is not "
-                               "one of 'swept', 'point'")
         self.arc_centre = t(np.stack([h.arc_centre for h in robot.hooks]))  # (2, 3) hand frame
         self.q_lower, self.q_upper = t(robot.lower), t(robot.upper)
         self.qd_limit, self.tau_limit = t(robot.velocity_limit), t(robot.torque_limit)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import torch
 
+from brachia_cli.errors import BrachiaError
 from brachia_cli.task.config import WaypointConfig
 
 NUM_WAYPOINTS = 5
@@ -23,6 +24,9 @@ class WaypointTracker:
     """
 
     def __init__(self, num_envs: int, cfg: WaypointConfig, device="cpu"):
+        if cfg.pass_check not in ("swept", "point"):
+            raise BrachiaError(f"waypoints.pass_check: {cfg.pass_check!r} is not one of "
+                               "'swept', 'point'")
         self.cfg = cfg
         self.num_envs = num_envs
         self.device = device
