@@ -45,14 +45,16 @@ class HilRobot:
 
     def __init__(self, robot, course, ports=None, faults: HilFaults | None = None,
                  engine: str = "mujoco", start_bars=(0, 0)):
-        from brachia_cli.engines.base import make_engine
+        from brachia_cli.engines.base import EngineConfig, make_engine
 
         self.robot = robot
         self.motors = motor_specs(robot)
         self.faults = faults or HilFaults()
         ports = ports or sorted({m.port for m in self.motors})
         self.buses = {p: can.Bus(interface="virtual", channel=p) for p in ports}
-        self.engine = make_engine(engine, robot, course, num_envs=1)
+        # torque control: the HIL's motors run their own PD from the CAN commands
+        self.engine = make_engine(engine, robot, course, num_envs=1,
+                                  config=EngineConfig(pd="python", threads=1))
         self.engine.reset_hanging([0], start_bars[0], start_bars[1])
         # Until the first enable the robot is held in the pose it was hung in, as the
         # operator holds the real one; a limp arm would drift out of the hanging pose.

@@ -45,6 +45,13 @@ class EngineConfig:
     #: slack (m) beyond the exact seat when testing that the bar sits inside the arc
     engaged_slack: float = 0.008
     floor: bool = True
+    #: where the 200 Hz PD runs: "engine" (inside the physics engine where the adapter
+    #: supports it: MuJoCo actuators, one batched call per policy step) or "python" (the
+    #: shared :func:`pd_torque` applied as torques each physics step; the HIL, which runs
+    #: motor-side PD from CAN commands, and the reference the engine path is tested on)
+    pd: str = "engine"
+    #: physics threads (MuJoCo's rollout pool); 0 = chosen from the free cores
+    threads: int = 0
 
     @property
     def policy_dt(self) -> float:
