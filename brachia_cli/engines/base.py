@@ -52,6 +52,9 @@ class EngineConfig:
     pd: str = "engine"
     #: physics threads (MuJoCo's rollout pool); 0 = chosen from the free cores
     threads: int = 0
+    #: worker processes, each stepping a slice of the envs in its own engine (PyBullet
+    #: has no threads of its own); 1 = in this process
+    workers: int = 1
 
     @property
     def policy_dt(self) -> float:
