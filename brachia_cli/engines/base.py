@@ -306,21 +306,7 @@ class Engine(ABC):
         hook_vel = bodies["hand_lin_vel"] + np.cross(bodies["hand_ang_vel"], offset)
         hook_quat = _quat_from_rot_batch(hand_rot.reshape(-1, 3, 3)).reshape(n, 2, 4)
 
-        touch = np.zeros((n, 2), dtype=bool)
-        force = np.zeros((n, 2, 3))
-        nb = self.bar_centre.shape[1]
-        normal = np.zeros((n, 2, nb))  # normal force per (hand, bar)
-        forearm = np.zeros((n, 2), dtype=bool)
-        hand_of = {h.link: k for k, h in enumerate(self.robot.hooks)}
-        forearm_of = {name: k for k, name in enumerate(self.robot.forearm_links)}
-        for c in self._read_contacts():
-            if c.link in hand_of:
-                k = hand_of[c.link]
-                touch[c.env, k] = True
-                force[c.env, k] += c.force
-                normal[c.env, k, c.bar] += c.normal_force
-            elif c.link in forearm_of:
-                forearm[c.env, forearm_of[c.link]] = True
+        touch, force, normal, forearm = self._contact_tables()
         engaged, bar = self._classify(hook_pos, hand_rot, normal)
         return EngineState(
             time=self._time.copy(),
@@ -340,6 +326,27 @@ class Engine(ABC):
             hook_force=force,
             forearm_touch=forearm,
         )
+
+    def _contact_tables(self):
+        """From the adapter's contact list: hand touches (N, 2), total bar force on each
+        hand (N, 2, 3), normal force per (hand, bar) (N, 2, B), forearm touches (N, 2).
+        Adapters that read contacts as arrays override this."""
+        n = self.num_envs
+        touch = np.zeros((n, 2), dtype=bool)
+        force = np.zeros((n, 2, 3))
+        normal = np.zeros((n, 2, self.bar_centre.shape[1]))
+        forearm = np.zeros((n, 2), dtype=bool)
+        hand_of = {h.link: k for k, h in enumerate(self.robot.hooks)}
+        forearm_of = {name: k for k, name in enumerate(self.robot.forearm_links)}
+        for c in self._read_contacts():
+            if c.link in hand_of:
+                k = hand_of[c.link]
+                touch[c.env, k] = True
+                force[c.env, k] += c.force
+                normal[c.env, k, c.bar] += c.normal_force
+            elif c.link in forearm_of:
+                forearm[c.env, forearm_of[c.link]] = True
+        return touch, force, normal, forearm
 
     def _classify(self, hook_pos, hand_rot, normal):
         """Engaged = a bar pushes on the hand *and* its axis lies inside the arc.

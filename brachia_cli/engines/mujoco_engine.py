@@ -2,18 +2,37 @@
 
 The robot's MuJoCo model is generated from the URDF-backed :class:`RobotModel` with
 ``MjSpec`` — never maintained by hand beside it. Armature (reflected rotor inertia) is
-MuJoCo's native joint ``armature``. PD runs outside the engine (shared
-:func:`~brachia_cli.engines.base.pd_torque`), applied through unit-gear motors whose
-``ctrlrange`` is the motor torque limit.
+MuJoCo's native joint ``armature``.
+
+Two ways to run the 200 Hz PD (``EngineConfig.pd``):
+
+- ``"engine"`` (default): the PD is a MuJoCo actuator per joint (gain kp, bias -kp q - kd
+  q-dot, force range the motor torque limit: exactly :func:`~brachia_cli.engines.base.
+  pd_torque`), and one ``mujoco.rollout`` call steps every env through the whole policy
+  period on MuJoCo's own threads. State comes back as arrays: the physics state, and
+  sensors for the hands' frames and the hook-bar contacts. Nothing runs per env in
+  Python on this path.
+- ``"python"``: the shared PD in Python, written as torques to unit-gear motors each
+  physics step (the HIL, whose motors run their own PD from CAN commands, and the
+  reference the engine path is tested against).
+
+Time convention (both modes report one instant): on the engine path every reported
+field — joints, torso, hands, contacts, torques — is the state at the start of the last
+physics step, when the last PD torque was computed (as a real robot reads its sensors
+before it commands). The next step continues from the end of the period.
 """
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
+from mujoco import rollout
 
 from brachia_cli.course.model import Course
-from brachia_cli.engines.base import Contact, Engine, EngineConfig
+from brachia_cli.errors import BrachiaError
+from brachia_cli.engines.base import Contact, Engine, EngineConfig, quat_to_rot
 from brachia_cli.robot.kinematics import quat_from_matrix
 from brachia_cli.robot.model import RobotModel
 
@@ -43,8 +62,20 @@ def _add_collision(body, col, config: EngineConfig, is_hook: bool, rgba) -> None
         g.solimp = list(config.contact.mujoco_solimp)
 
 
-def build_spec(robot: RobotModel, course: Course, config: EngineConfig) -> mujoco.MjSpec:
-    """The MuJoCo model of the robot hanging on ``course``, generated from the robot."""
+#: contact slots read per hand (the strongest contacts first); a hook on a bar has a few
+CONTACT_SLOTS = 8
+_FOUND, _FORCE, _POS = 1, 2, 16  # mjtConDataField bits of a contact sensor's data
+_REDUCE_MAXFORCE, _REDUCE_NETFORCE = 2, 3
+
+
+def build_spec(robot: RobotModel, course: Course, config: EngineConfig,
+               num_bars: int | None = None) -> mujoco.MjSpec:
+    """The MuJoCo model of the robot hanging on ``course``, generated from the robot.
+
+    Bars are static bodies under one ``course`` body, so that contact sensors can match
+    "any bar" as that subtree. ``num_bars`` pads the course with inert, invisible bars, so
+    that every env's model has the same sizes and one batched rollout steps them all.
+    """
     spec = mujoco.MjSpec()
     spec.modelname = f"{robot.name}_{course.name}"
     spec.option.timestep = config.sim_dt
@@ -58,24 +89,33 @@ def build_spec(robot: RobotModel, course: Course, config: EngineConfig) -> mujoc
     if config.floor:
         world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[50, 50, 0.1],
                        contype=WORLD_GROUP, conaffinity=ROBOT_GROUP, rgba=[0.8, 0.8, 0.75, 1])
-    for b, bar in enumerate(course.bars):
+    bars = world.add_body(name="course")
+    padded = list(course.bars)
+    if num_bars is not None and num_bars > len(padded):
+        padded += [course.bars[-1]] * (num_bars - len(padded))
+    for b, bar in enumerate(padded):
+        real = b < len(course.bars)
+        group = WORLD_GROUP if real else 0
+        alpha = 1.0 if real else 0.0
+        body = bars.add_body(name=f"bar{b}")
         c = np.asarray(bar.center)
         a = np.asarray(bar.axis)
         half = 0.5 * bar.length
-        g = world.add_geom(name=f"bar{b}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                           fromto=list(c - half * a) + list(c + half * a), size=[bar.radius, 0, 0],
-                           contype=WORLD_GROUP, conaffinity=ROBOT_GROUP, rgba=[0.6, 0.6, 0.65, 1])
+        g = body.add_geom(name=f"bar{b}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                          fromto=list(c - half * a) + list(c + half * a), size=[bar.radius, 0, 0],
+                          contype=group, conaffinity=ROBOT_GROUP if real else 0,
+                          rgba=[0.6, 0.6, 0.65, alpha])
         g.friction = [config.contact.friction, 0.005, 0.0001]
         g.solref = list(config.contact.mujoco_solref)
         g.solimp = list(config.contact.mujoco_solimp)
         caps = bar.end_caps
         for end, sign in enumerate((-1.0, 1.0)):
             p = c + sign * (half + 0.5 * caps.thickness) * a
-            world.add_geom(name=f"bar{b}_cap{end}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                           fromto=list(p - 0.5 * caps.thickness * a)
-                           + list(p + 0.5 * caps.thickness * a),
-                           size=[0.5 * caps.diameter, 0, 0], contype=WORLD_GROUP,
-                           conaffinity=ROBOT_GROUP, rgba=[0.3, 0.3, 0.35, 1])
+            body.add_geom(name=f"bar{b}_cap{end}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                          fromto=list(p - 0.5 * caps.thickness * a)
+                          + list(p + 0.5 * caps.thickness * a),
+                          size=[0.5 * caps.diameter, 0, 0], contype=group,
+                          conaffinity=ROBOT_GROUP if real else 0, rgba=[0.3, 0.3, 0.35, alpha])
 
     # the test-bench stand: a mocap body the torso can be welded to (inactive by default)
     world.add_body(name="fixture", mocap=True, pos=[0, 0, 1])
@@ -101,16 +141,56 @@ def build_spec(robot: RobotModel, course: Course, config: EngineConfig) -> mujoc
             is_hook = col.name in hook_geoms
             rgba = [0.85, 0.55, 0.1, 1] if is_hook else [0.7, 0.7, 0.72, 1]
             _add_collision(body, col, config, is_hook, rgba)
+    for joint in robot.joints:  # torque motors: the "python" PD path writes their ctrl
         limit = min(joint.effort, joint.actuator.torque)
         spec.add_actuator(name=joint.name, target=joint.name,
                           trntype=mujoco.mjtTrn.mjTRN_JOINT, gear=[1, 0, 0, 0, 0, 0],
                           ctrlrange=[-limit, limit], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE)
+    for joint, kp, kd in zip(robot.joints, robot.kp, robot.kd, strict=True):
+        # the PD as an actuator: force = kp ctrl - kp q - kd q-dot, clipped to the motor's
+        # torque limit -- pd_torque() term for term, with ctrl the target angle
+        limit = min(joint.effort, joint.actuator.torque)
+        spec.add_actuator(name=f"{joint.name}_pd", target=joint.name,
+                          trntype=mujoco.mjtTrn.mjTRN_JOINT, gear=[1, 0, 0, 0, 0, 0],
+                          gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+                          gainprm=[float(kp)] + [0.0] * 9,
+                          biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+                          biasprm=[0.0, -float(kp), -float(kd)] + [0.0] * 7,
+                          ctrllimited=mujoco.mjtLimited.mjLIMITED_FALSE,
+                          forcerange=[-limit, limit],
+                          forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE)
+    _add_sensors(spec, robot)
     weld = spec.add_equality(name="fixture", type=mujoco.mjtEq.mjEQ_WELD, name1=torso.name,
                              name2="fixture", objtype=mujoco.mjtObj.mjOBJ_BODY)
     weld.active = False
     weld.solref = [0.01, 1.0]
     weld.solimp = [0.99, 0.999, 0.001, 0.5, 2.0]
     return spec
+
+
+def _add_sensors(spec: mujoco.MjSpec, robot: RobotModel) -> None:
+    """What the engine path reads back: hand frames, hook-bar and forearm-bar contacts
+    (bars as the ``course`` subtree, so forces are those of the bars on the robot) and
+    the PD actuators' forces."""
+    S, O = mujoco.mjtSensor, mujoco.mjtObj
+    for k, hook in enumerate(robot.hooks):
+        for kind, stype in (("pos", S.mjSENS_FRAMEPOS), ("quat", S.mjSENS_FRAMEQUAT),
+                            ("linvel", S.mjSENS_FRAMELINVEL), ("angvel", S.mjSENS_FRAMEANGVEL)):
+            spec.add_sensor(name=f"hand{k}_{kind}", type=stype, objtype=O.mjOBJ_XBODY,
+                            objname=hook.link)
+        spec.add_sensor(name=f"hand{k}_net", type=S.mjSENS_CONTACT, objtype=O.mjOBJ_XBODY,
+                        objname="course", reftype=O.mjOBJ_BODY, refname=hook.link,
+                        intprm=[_FOUND | _FORCE, _REDUCE_NETFORCE, 1])
+        spec.add_sensor(name=f"hand{k}_slots", type=S.mjSENS_CONTACT, objtype=O.mjOBJ_XBODY,
+                        objname="course", reftype=O.mjOBJ_BODY, refname=hook.link,
+                        intprm=[_FOUND | _FORCE | _POS, _REDUCE_MAXFORCE, CONTACT_SLOTS])
+    for k, forearm in enumerate(robot.forearm_links):
+        spec.add_sensor(name=f"forearm{k}", type=S.mjSENS_CONTACT, objtype=O.mjOBJ_XBODY,
+                        objname="course", reftype=O.mjOBJ_BODY, refname=forearm,
+                        intprm=[_FOUND, _REDUCE_NETFORCE, 1])
+    for joint in robot.joints:
+        spec.add_sensor(name=f"{joint.name}_pd_force", type=S.mjSENS_ACTUATORFRC,
+                        objtype=O.mjOBJ_ACTUATOR, objname=f"{joint.name}_pd")
 
 
 def _set_inertial(body, link) -> None:
@@ -126,10 +206,14 @@ class MujocoEngine(Engine):
     name = "mujoco"
 
     def _build(self) -> None:
+        if self.config.pd not in ("engine", "python"):
+            raise BrachiaError(f"engine config pd: {self.config.pd!r} is not one of "
+                               "'engine', 'python'")
+        nb = max(len(c.bars) for c in self.courses)
         self.models: list[mujoco.MjModel] = []
         self.datas: list[mujoco.MjData] = []
         for course in self.courses:
-            model = build_spec(self.robot, course, self.config).compile()
+            model = build_spec(self.robot, course, self.config, num_bars=nb).compile()
             self.models.append(model)
             self.datas.append(mujoco.MjData(model))
         m = self.models[0]
@@ -140,34 +224,149 @@ class MujocoEngine(Engine):
                                for j in self.robot.joint_names])
         self._act = np.array([nid(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j)
                               for j in self.robot.joint_names])
+        self._servo = np.array([nid(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{j}_pd")
+                                for j in self.robot.joint_names])
         self._link_body = np.array([nid(m, mujoco.mjtObj.mjOBJ_BODY, link.name)
                                     for link in self.robot.links])
         self._torso = self._link_body[0]
         self._hands = np.array([nid(m, mujoco.mjtObj.mjOBJ_BODY, h.link) for h in self.robot.hooks])
         self._hook_geoms = np.array([nid(m, mujoco.mjtObj.mjOBJ_GEOM, g)
                                      for h in self.robot.hooks for g in h.collisions])
-        # geom id -> (robot link, geom name) or bar index, per env (bar counts differ)
+        # geom id -> (robot link, geom name) or bar index (the same ids in every env)
         self._geom_link = {}
         for link in self.robot.links:
             for col in link.collisions:
                 self._geom_link[nid(m, mujoco.mjtObj.mjOBJ_GEOM, col.name)] = (link.name, col.name)
-        self._geom_bar = []
+        self._geom_bar = {}
         self._bar_geoms = []
-        for model, course in zip(self.models, self.courses, strict=True):
-            table, ids = {}, []
-            for b in range(len(course.bars)):
-                for suffix in ("", "_cap0", "_cap1"):
-                    gid = nid(model, mujoco.mjtObj.mjOBJ_GEOM, f"bar{b}{suffix}")
-                    table[gid] = b
-                    ids.append(gid)
-            self._geom_bar.append(table)
-            self._bar_geoms.append(np.array(ids))
+        for b in range(nb):
+            for suffix in ("", "_cap0", "_cap1"):
+                gid = nid(m, mujoco.mjtObj.mjOBJ_GEOM, f"bar{b}{suffix}")
+                self._geom_bar[gid] = b
+                self._bar_geoms.append(gid)
+        self._bar_geoms = np.array(self._bar_geoms)
         self._nominal_inertia = m.body_inertia.copy()
         self._nominal_mass = m.body_mass.copy()
         self._force6 = np.zeros(6)
         self._vel6 = np.zeros(6)
+        self._batched = self.config.pd == "engine"
+        for model in self.models:
+            self._write_servo_gains(model, self.robot.kp, self.robot.kd)
+        if self._batched:
+            self._build_batched()
 
+    # ------------------------------------------------------------ engine PD path
+    def _build_batched(self) -> None:
+        m, n = self.models[0], self.num_envs
+        self._physics_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+        user = mujoco.mjtState
+        # what the rollout takes per env besides the physics state: the actuators' ctrl
+        # (motors at zero, servos at the targets) and the stand (weld and mocap pose)
+        self._control_spec = int(user.mjSTATE_CTRL.value | user.mjSTATE_EQ_ACTIVE.value
+                                 | user.mjSTATE_MOCAP_POS.value | user.mjSTATE_MOCAP_QUAT.value)
+        nstate = mujoco.mj_stateSize(m, self._physics_spec)
+        ncontrol = mujoco.mj_stateSize(m, self._control_spec)
+        # layout of a state vector: time, qpos, qvel, act, ... (mjtState order)
+        self._qpos0 = 1
+        self._qvel0 = 1 + m.nq
+        # layout of a control vector: ctrl (nu), eq_active (neq), mocap_pos, mocap_quat
+        self._eq0 = m.nu
+        self._mocap0 = m.nu + m.neq
+        self._physics = np.zeros((n, nstate))  # (N, nstate) where the next period starts
+        self._reported = np.zeros((n, nstate))  # (N, nstate) the instant reported
+        self._control = np.zeros((n, self.config.decimation, ncontrol))  # (N, steps, nctrl)
+        self._warmstart = np.zeros((n, m.nv))  # every period starts the solver from zero
+        self._state_out = np.zeros((n, self.config.decimation, nstate))
+        self._sensor_out = np.zeros((n, self.config.decimation, m.nsensordata))
+        self._sensors = np.zeros((n, m.nsensordata))  # (N, nsensordata) at the reported instant
+        for e, (model, data) in enumerate(zip(self.models, self.datas, strict=True)):
+            mujoco.mj_forward(model, data)
+            self._capture(e)
+            control = np.zeros(ncontrol)
+            mujoco.mj_getState(model, data, control, self._control_spec)
+            self._control[e] = control
+        self._sensor_slices = {}
+        for name in (
+            *(f"hand{k}_{f}" for k in range(2)
+              for f in ("pos", "quat", "linvel", "angvel", "net", "slots")),
+            "forearm0", "forearm1",
+        ):
+            sensor = m.sensor(name)
+            self._sensor_slices[name] = slice(int(sensor.adr[0]),
+                                              int(sensor.adr[0] + sensor.dim[0]))
+        first = m.sensor(f"{self.robot.joints[0].name}_pd_force").adr[0]
+        self._servo_force = slice(int(first), int(first) + len(self.robot.joints))
+        self.threads = resolve_threads(self.config.threads, n)
+        self._thread_datas = [mujoco.MjData(m) for _ in range(max(1, self.threads))]
+        # nthread 0 runs on the calling thread: no pool, no hand-over
+        self._roller = rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
+
+    def _capture(self, e: int) -> None:
+        """Take env ``e``'s state and sensors from its MjData (after ``mj_forward``)."""
+        model, data = self.models[e], self.datas[e]
+        mujoco.mj_getState(model, data, self._physics[e], self._physics_spec)
+        self._reported[e] = self._physics[e]
+        self._sensors[e] = data.sensordata
+
+    def _restore(self, e: int) -> None:
+        """Load env ``e``'s current state (and stand) into its MjData."""
+        model, data = self.models[e], self.datas[e]
+        mujoco.mj_setState(model, data, self._physics[e], self._physics_spec)
+        mujoco.mj_setState(model, data, self._control[e, 0], self._control_spec)
+
+    def step(self, q_target: np.ndarray | None = None):
+        if not self._batched:
+            return super().step(q_target)
+        if q_target is not None:
+            self.q_target[:] = q_target
+        self._control[:, :, self._servo] = self.q_target[:, None, :]
+        self._roller.rollout(
+            self.models, self._thread_datas, self._physics, self._control,
+            control_spec=self._control_spec, skip_checks=True,
+            nstep=self.config.decimation, initial_warmstart=self._warmstart,
+            state=self._state_out, sensordata=self._sensor_out,
+        )
+        # report the start of the last physics step: the sensors were computed there
+        if self.config.decimation > 1:
+            self._reported[:] = self._state_out[:, -2]
+        else:
+            self._reported[:] = self._physics
+        self._physics[:] = self._state_out[:, -1]
+        self._sensors[:] = self._sensor_out[:, -1]
+        self._tau = self._sensors[:, self._servo_force].copy()
+        self._time += self.config.policy_dt
+        self._state = None
+        return self.state
+
+    def _sensor(self, name: str) -> np.ndarray:
+        return self._sensors[:, self._sensor_slices[name]]
+
+    def _contact_tables(self):
+        if not self._batched:
+            return super()._contact_tables()
+        n, nb = self.num_envs, self.bar_centre.shape[1]
+        touch = np.zeros((n, 2), dtype=bool)
+        force = np.zeros((n, 2, 3))
+        normal = np.zeros((n, 2, nb))
+        forearm = np.zeros((n, 2), dtype=bool)
+        for k in range(2):
+            net = self._sensor(f"hand{k}_net")  # (N, 4): found, force of the bars (world)
+            touch[:, k] = net[:, 0] > 0
+            force[:, k] = net[:, 1:4]
+            slots = self._sensor(f"hand{k}_slots").reshape(n, CONTACT_SLOTS, 7)
+            # found, force in the contact frame (normal first), position; filled in order
+            filled = np.arange(CONTACT_SLOTS)[None, :] < slots[:, :1, 0]
+            normal[:, k] = _normal_by_bar(
+                slots[..., 1] * filled, slots[..., 4:7], self.bar_centre, self.bar_axis,
+                self.bar_half_length, self._bar_valid)
+            forearm[:, k] = self._sensor(f"forearm{k}")[:, 0] > 0
+        return touch, force, normal, forearm
+
+    # ------------------------------------------------------------------ hooks
     def _read_joints(self):
+        if self._batched:
+            s = self._reported
+            return (s[:, self._qpos0 + self._qadr].copy(), s[:, self._qvel0 + self._vadr].copy())
         q = np.stack([d.qpos[self._qadr] for d in self.datas])
         qd = np.stack([d.qvel[self._vadr] for d in self.datas])
         return q, qd
@@ -181,6 +380,8 @@ class MujocoEngine(Engine):
             mujoco.mj_step(m, d)
 
     def _read_bodies(self):
+        if self._batched:
+            return self._read_bodies_batched()
         n = self.num_envs
         out = {k: np.zeros((n, 3)) for k in ("base_pos", "base_lin_vel", "base_ang_vel")}
         out["base_quat"] = np.zeros((n, 4))
@@ -204,10 +405,28 @@ class MujocoEngine(Engine):
                 out["hand_lin_vel"][e, k] = v_com + np.cross(w, d.xpos[body] - d.xipos[body])
         return out
 
+    def _read_bodies_batched(self) -> dict[str, np.ndarray]:
+        s = self._reported
+        qpos = s[:, self._qpos0:self._qpos0 + 7]  # the free joint: torso position, quaternion
+        qvel = s[:, self._qvel0:self._qvel0 + 6]  # linear (world), angular (torso frame)
+        base_quat = qpos[:, 3:7] / np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)
+        rot = quat_to_rot(base_quat)  # (N, 3, 3)
+        hand = lambda f: np.stack([self._sensor(f"hand{k}_{f}") for k in range(2)], 1)  # noqa: E731
+        return {
+            "base_pos": qpos[:, 0:3].copy(),
+            "base_quat": base_quat,
+            "base_lin_vel": qvel[:, 0:3].copy(),
+            "base_ang_vel": np.einsum("nij,nj->ni", rot, qvel[:, 3:6]),
+            "hand_pos": hand("pos"),  # (N, 2, 3) hand frame origins
+            "hand_rot": quat_to_rot(hand("quat")),  # (N, 2, 3, 3)
+            "hand_lin_vel": hand("linvel"),  # (N, 2, 3) at the frame origin, world
+            "hand_ang_vel": hand("angvel"),
+        }
+
     def _read_contacts(self):
         contacts = []
         for e, (m, d) in enumerate(zip(self.models, self.datas, strict=True)):
-            bars = self._geom_bar[e]
+            bars = self._geom_bar
             for i in range(d.ncon):
                 c = d.contact[i]
                 g1, g2 = int(c.geom1), int(c.geom2)
@@ -236,22 +455,48 @@ class MujocoEngine(Engine):
             d.qvel[0:3] = base_lin_vel[k]
             d.qvel[3:6] = rot.T @ base_ang_vel[k]
             d.qvel[self._vadr] = qd[k]
+            if self._batched:
+                d.ctrl[self._servo] = q[k]
             mujoco.mj_forward(m, d)
+            if self._batched:  # mj_resetData also let go of the stand
+                self._capture(e)
+                mujoco.mj_getState(m, d, self._control[e, 0], self._control_spec)
+                self._control[e, 1:] = self._control[e, 0]
 
     def set_fixture(self, env_ids, enabled):
         for e in np.atleast_1d(env_ids):
             m, d = self.models[e], self.datas[e]
+            if self._batched:
+                self._restore(e)
+                mujoco.mj_forward(m, d)
             if enabled:
                 d.mocap_pos[0] = d.xpos[self._torso]
                 d.mocap_quat[0] = d.xquat[self._torso]
             d.eq_active[0] = 1 if enabled else 0
             mujoco.mj_forward(m, d)
+            if self._batched:
+                control = np.zeros(self._control.shape[2])
+                mujoco.mj_getState(m, d, control, self._control_spec)
+                self._control[e, :, self._eq0:] = control[self._eq0:]
+
+    def set_gains(self, env_ids, kp, kd) -> None:
+        super().set_gains(env_ids, kp, kd)
+        if self._batched:
+            for e in np.atleast_1d(env_ids):
+                self._write_servo_gains(self.models[e], self.kp[e], self.kd[e])
+
+    def _write_servo_gains(self, model, kp, kd) -> None:
+        """The PD actuators' gains; zero on the python path (its motors carry the PD)."""
+        on = 1.0 if self.config.pd == "engine" else 0.0
+        model.actuator_gainprm[self._servo, 0] = on * np.asarray(kp)
+        model.actuator_biasprm[self._servo, 1] = -on * np.asarray(kp)
+        model.actuator_biasprm[self._servo, 2] = -on * np.asarray(kd)
 
     def set_friction(self, env_ids, friction):
         for e, mu in zip(np.atleast_1d(env_ids), np.atleast_1d(friction), strict=True):
             m = self.models[e]
             m.geom_friction[self._hook_geoms, 0] = mu
-            m.geom_friction[self._bar_geoms[e], 0] = mu
+            m.geom_friction[self._bar_geoms, 0] = mu
 
     def set_link_masses(self, env_ids, masses):
         for e, row in zip(np.atleast_1d(env_ids), np.atleast_2d(masses), strict=True):
@@ -260,11 +505,62 @@ class MujocoEngine(Engine):
             m.body_mass[self._link_body] = row
             nominal = self._nominal_inertia[self._link_body]
             m.body_inertia[self._link_body] = nominal * scale[:, None]
-            mujoco.mj_setConst(m, self.datas[e])
+            self._set_const(e)
 
     def set_link_coms(self, env_ids, coms):
         rows_all = np.asarray(coms).reshape(-1, len(self.robot.links), 3)
         for e, rows in zip(np.atleast_1d(env_ids), rows_all, strict=True):
             m = self.models[e]
             m.body_ipos[self._link_body] = rows
-            mujoco.mj_setConst(m, self.datas[e])
+            self._set_const(e)
+
+    def _set_const(self, e: int) -> None:
+        """Recompute the model's derived constants; ``mj_setConst`` uses the MjData as
+        its workspace, so the env's state is put back after it."""
+        m, d = self.models[e], self.datas[e]
+        if self._batched:
+            self._restore(e)
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION.value
+        saved = np.zeros(mujoco.mj_stateSize(m, spec))
+        mujoco.mj_getState(m, d, saved, spec)
+        mujoco.mj_setConst(m, d)
+        mujoco.mj_setState(m, d, saved, spec)
+        mujoco.mj_forward(m, d)
+
+    @property
+    def _bar_valid(self) -> np.ndarray:
+        """(N, B) bool: the bar exists in that env's course (the rest is padding)."""
+        nb = self.bar_centre.shape[1]
+        return np.arange(nb)[None, :] < np.array([len(c.bars) for c in self.courses])[:, None]
+
+    def close(self) -> None:
+        roller = getattr(self, "_roller", None)
+        if roller is not None and roller.rollout_ is not None:
+            roller.close()
+
+
+def _normal_by_bar(normal, pos, bar_centre, bar_axis, bar_half_length, valid) -> np.ndarray:
+    """(N, B) normal force per bar from contact slots: ``normal`` (N, K) N, ``pos``
+    (N, K, 3) world. A contact belongs to the bar whose axis segment is nearest (bars
+    are 0.4 m apart and 3 cm thick; caps sit on the axis), padding bars excluded."""
+    rel = pos[:, :, None, :] - bar_centre[:, None, :, :]  # (N, K, B, 3)
+    along = np.einsum("nkbi,nbi->nkb", rel, bar_axis)
+    along = np.clip(along, -bar_half_length[:, None], bar_half_length[:, None])
+    off = rel - along[..., None] * bar_axis[:, None]
+    dist = np.einsum("nkbi,nkbi->nkb", off, off)
+    dist = np.where(valid[:, None, :], dist, np.inf)
+    nearest = dist.argmin(axis=2)  # (N, K)
+    onehot = nearest[..., None] == np.arange(bar_centre.shape[1])[None, None, :]
+    return np.einsum("nk,nkb->nb", normal, onehot.astype(normal.dtype))
+
+
+def resolve_threads(requested: int, num_envs: int) -> int:
+    """Physics threads: as asked, else one per core this process may use (at most one
+    per env). ``brachia train`` sets this together with torch's threads."""
+    if requested > 0:
+        return min(requested, max(1, num_envs))
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, num_envs))
