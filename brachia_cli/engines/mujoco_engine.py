@@ -31,8 +31,8 @@ import numpy as np
 from mujoco import rollout
 
 from brachia_cli.course.model import Course
-from brachia_cli.errors import BrachiaError
 from brachia_cli.engines.base import Contact, Engine, EngineConfig, quat_to_rot
+from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.kinematics import quat_from_matrix
 from brachia_cli.robot.model import RobotModel
 
@@ -172,25 +172,25 @@ def _add_sensors(spec: mujoco.MjSpec, robot: RobotModel) -> None:
     """What the engine path reads back: hand frames, hook-bar and forearm-bar contacts
     (bars as the ``course`` subtree, so forces are those of the bars on the robot) and
     the PD actuators' forces."""
-    S, O = mujoco.mjtSensor, mujoco.mjtObj
+    S, Obj = mujoco.mjtSensor, mujoco.mjtObj
     for k, hook in enumerate(robot.hooks):
         for kind, stype in (("pos", S.mjSENS_FRAMEPOS), ("quat", S.mjSENS_FRAMEQUAT),
                             ("linvel", S.mjSENS_FRAMELINVEL), ("angvel", S.mjSENS_FRAMEANGVEL)):
-            spec.add_sensor(name=f"hand{k}_{kind}", type=stype, objtype=O.mjOBJ_XBODY,
+            spec.add_sensor(name=f"hand{k}_{kind}", type=stype, objtype=Obj.mjOBJ_XBODY,
                             objname=hook.link)
-        spec.add_sensor(name=f"hand{k}_net", type=S.mjSENS_CONTACT, objtype=O.mjOBJ_XBODY,
-                        objname="course", reftype=O.mjOBJ_BODY, refname=hook.link,
+        spec.add_sensor(name=f"hand{k}_net", type=S.mjSENS_CONTACT, objtype=Obj.mjOBJ_XBODY,
+                        objname="course", reftype=Obj.mjOBJ_BODY, refname=hook.link,
                         intprm=[_FOUND | _FORCE, _REDUCE_NETFORCE, 1])
-        spec.add_sensor(name=f"hand{k}_slots", type=S.mjSENS_CONTACT, objtype=O.mjOBJ_XBODY,
-                        objname="course", reftype=O.mjOBJ_BODY, refname=hook.link,
+        spec.add_sensor(name=f"hand{k}_slots", type=S.mjSENS_CONTACT, objtype=Obj.mjOBJ_XBODY,
+                        objname="course", reftype=Obj.mjOBJ_BODY, refname=hook.link,
                         intprm=[_FOUND | _FORCE | _POS, _REDUCE_MAXFORCE, CONTACT_SLOTS])
     for k, forearm in enumerate(robot.forearm_links):
-        spec.add_sensor(name=f"forearm{k}", type=S.mjSENS_CONTACT, objtype=O.mjOBJ_XBODY,
-                        objname="course", reftype=O.mjOBJ_BODY, refname=forearm,
+        spec.add_sensor(name=f"forearm{k}", type=S.mjSENS_CONTACT, objtype=Obj.mjOBJ_XBODY,
+                        objname="course", reftype=Obj.mjOBJ_BODY, refname=forearm,
                         intprm=[_FOUND, _REDUCE_NETFORCE, 1])
     for joint in robot.joints:
         spec.add_sensor(name=f"{joint.name}_pd_force", type=S.mjSENS_ACTUATORFRC,
-                        objtype=O.mjOBJ_ACTUATOR, objname=f"{joint.name}_pd")
+                        objtype=Obj.mjOBJ_ACTUATOR, objname=f"{joint.name}_pd")
 
 
 def _set_inertial(body, link) -> None:
