@@ -17,6 +17,8 @@ import math
 import os
 import sys
 import tempfile
+from itertools import chain
+from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -50,16 +52,13 @@ with _quiet_stdout():
     import pybullet as pb  # noqa: E402
     from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
-from brachia_cli.engines.base import Contact, Engine  # noqa: E402
+from brachia_cli.engines.base import (  # noqa: E402
+    Contact,
+    Engine,
+    EngineState,
+    _quat_from_rot_batch,
+)
 from brachia_cli.robot.model import RobotModel  # noqa: E402
-
-
-def _xyzw_to_wxyz(q) -> np.ndarray:
-    return np.array([q[3], q[0], q[1], q[2]])
-
-
-def _wxyz_to_xyzw(q) -> list[float]:
-    return [float(q[1]), float(q[2]), float(q[3]), float(q[0])]
 
 
 def render_urdf(robot: RobotModel, masses=None, coms=None) -> str:
@@ -91,20 +90,62 @@ def render_urdf(robot: RobotModel, masses=None, coms=None) -> str:
     return etree.tostring(tree, encoding="unicode")
 
 
+def _rot_from_xyzw(orn: np.ndarray) -> np.ndarray:
+    """(M, 4) x y z w -> (M, 3, 3), the very operations of Bullet's
+    ``btMatrix3x3::setRotation`` (what ``getMatrixFromQuaternion`` runs), so that the
+    batched frames are bit-identical to PyBullet's own."""
+    x, y, z, w = orn.T
+    s = 2.0 / (x * x + y * y + z * z + w * w)
+    xs, ys, zs = x * s, y * s, z * s
+    wx, wy, wz = w * xs, w * ys, w * zs
+    xx, xy, xz = x * xs, x * ys, x * zs
+    yy, yz, zz = y * ys, y * zs, z * zs
+    return np.stack([1.0 - (yy + zz), xy - wz, xz + wy,
+                     xy + wz, 1.0 - (xx + zz), yz - wx,
+                     xz - wy, yz + wx, 1.0 - (xx + yy)], axis=-1).reshape(-1, 3, 3)
+
+
+def _floats(rows, fields, count: int) -> np.ndarray:
+    """Gather ``fields`` of every tuple in ``rows`` into a float array (count, len(fields))
+    in one pass: PyBullet answers with nested tuples, and one conversion over all envs
+    costs far less than a numpy call per env."""
+    get = itemgetter(*fields)
+    flat = chain.from_iterable(map(get, rows)) if len(fields) > 1 else map(get, rows)
+    return np.fromiter(flat, dtype=np.float64,
+                       count=count * len(fields)).reshape(count, len(fields))
+
+
+def _vectors(rows, fields, count: int, width: int = 3) -> np.ndarray:
+    """Like :func:`_floats` for tuple-valued fields: (count, len(fields), width)."""
+    get = itemgetter(*fields)
+    flat = chain.from_iterable(chain.from_iterable(map(get, rows)) if len(fields) > 1
+                               else map(get, rows))
+    return np.fromiter(flat, dtype=np.float64,
+                       count=count * len(fields) * width).reshape(count, len(fields), width)
+
+
 class PyBulletEngine(Engine):
+    """One DIRECT client per env. The hot path (``step``, ``state``) calls ``pybullet``'s
+    functions directly with ``physicsClientId`` (``BulletClient`` runs Python on every
+    attribute access), makes the one C call per env per field PyBullet requires, and
+    does all arithmetic in numpy over all envs at once."""
+
     name = "pybullet"
 
     def _build(self) -> None:
         self._tmp = tempfile.TemporaryDirectory(prefix="brachia_pb_")
-        self.clients: list[BulletClient] = []
+        self._urdf_paths: dict[bytes, str] = {}
+        self.clients: list[BulletClient] = []  # for the cold paths (and tests)
+        self._cids: list[int] = []  # the same clients' ids, for the hot path
         self.robots: list[int] = []
-        self._bar_of_body: list[dict[int, int]] = []
         self._bar_bodies: list[list[int]] = []
         self._base_com = np.zeros((self.num_envs, 3))
         self._masses = np.tile([link.mass for link in self.robot.links], (self.num_envs, 1))
         self._coms = np.tile(np.stack([link.com for link in self.robot.links]),
                              (self.num_envs, 1, 1))
         self._friction = np.full(self.num_envs, self.config.contact.friction)
+        self._fixtures: dict[int, int] = {}
+        bar_of_body: list[dict[int, int]] = []
         for e, course in enumerate(self.courses):
             with _quiet_stdout():
                 c = BulletClient(connection_mode=pb.DIRECT)
@@ -120,16 +161,23 @@ class PyBulletEngine(Engine):
                 enableFileCaching=0,
             )
             self.clients.append(c)
-            self._bar_of_body.append({})
+            self._cids.append(c._client)
+            bar_of_body.append({})
             self._bar_bodies.append([])
             if self.config.floor:
                 plane = c.createCollisionShape(pb.GEOM_PLANE)
                 floor = c.createMultiBody(0, plane)
                 c.changeDynamics(floor, -1, lateralFriction=1.0)
             for b, bar in enumerate(course.bars):
-                self._add_bar(e, b, bar)
+                self._add_bar(e, b, bar, bar_of_body[e])
             self.robots.append(-1)
             self._load_robot(e)
+        # (N, max body id + 1): the bar each body of each env belongs to, -1 if none
+        width = 1 + max((max(t) for t in bar_of_body if t), default=0)
+        self._bar_of_body = np.full((self.num_envs, width), -1, dtype=np.int64)
+        for e, table in enumerate(bar_of_body):
+            for body, b in table.items():
+                self._bar_of_body[e, body] = b
         c = self.clients[0]
         names = [c.getJointInfo(self.robots[0], i)[1].decode()
                  for i in range(c.getNumJoints(self.robots[0]))]
@@ -139,14 +187,21 @@ class PyBulletEngine(Engine):
         self._link_of_index = {-1: self.robot.torso_link}
         self._link_of_index.update({i: n for i, n in enumerate(link_names)})
         self._hand_idx = [link_names.index(h.link) for h in self.robot.hooks]
+        # PyBullet link index + 1 -> hand (0 left, 1 right) / forearm side, -1 if neither
+        self._hand_of_link = np.full(len(link_names) + 1, -1, dtype=np.int64)
+        self._forearm_of_link = np.full(len(link_names) + 1, -1, dtype=np.int64)
+        for k, h in enumerate(self.robot.hooks):
+            self._hand_of_link[link_names.index(h.link) + 1] = k
+        for k, name in enumerate(self.robot.forearm_links):
+            self._forearm_of_link[link_names.index(name) + 1] = k
 
-    def _add_bar(self, e: int, b: int, bar) -> None:
+    def _add_bar(self, e: int, b: int, bar, bar_of_body: dict[int, int]) -> None:
         c = self.clients[e]
         # shapes lie along z: turn z onto the bar axis (x by -90 deg, then yaw)
         orn = c.getQuaternionFromEuler([-math.pi / 2, 0.0, bar.yaw])
         shape = c.createCollisionShape(pb.GEOM_CAPSULE, radius=bar.radius, height=bar.length)
         body = c.createMultiBody(0, shape, basePosition=bar.center, baseOrientation=orn)
-        self._bar_of_body[e][body] = b
+        bar_of_body[body] = b
         self._bar_bodies[e].append(body)
         axis = np.asarray(bar.axis)
         caps = bar.end_caps
@@ -155,21 +210,29 @@ class PyBulletEngine(Engine):
         for sign in (-1.0, 1.0):
             pos = np.asarray(bar.center) + sign * (0.5 * bar.length + 0.5 * caps.thickness) * axis
             cap = c.createMultiBody(0, cap_shape, basePosition=list(pos), baseOrientation=orn)
-            self._bar_of_body[e][cap] = b
+            bar_of_body[cap] = b
             self._bar_bodies[e].append(cap)
         for body_id in self._bar_bodies[e][-3:]:
             # PyBullet multiplies the two bodies' coefficients: bars carry 1, hooks carry mu
             c.changeDynamics(body_id, -1, lateralFriction=1.0)
 
+    def _urdf_for(self, e: int) -> str:
+        """The rendered URDF for env ``e``'s masses and COMs, written once per distinct
+        set (every env starts nominal: one file, not one lxml render per env). A path
+        always holds the same text, so PyBullet's cache by path cannot serve stale data."""
+        key = self._masses[e].tobytes() + self._coms[e].tobytes()
+        path = self._urdf_paths.get(key)
+        if path is None:
+            path = str(Path(self._tmp.name) / f"robot_{len(self._urdf_paths)}.urdf")
+            Path(path).write_text(render_urdf(self.robot, self._masses[e], self._coms[e]))
+            self._urdf_paths[key] = path
+        return path
+
     def _load_robot(self, e: int) -> None:
         c = self.clients[e]
         if self.robots[e] >= 0:
             c.removeBody(self.robots[e])
-        # a fresh name per load: PyBullet caches files it has read by path
-        self._loads = getattr(self, "_loads", 0) + 1
-        path = Path(self._tmp.name) / f"robot_{e}_{self._loads}.urdf"
-        path.write_text(render_urdf(self.robot, self._masses[e], self._coms[e]))
-        body = c.loadURDF(str(path), basePosition=[0, 0, 1],
+        body = c.loadURDF(self._urdf_for(e), basePosition=[0, 0, 1],
                           flags=pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_MAINTAIN_LINK_ORDER)
         self.robots[e] = body
         self._base_com[e] = self._coms[e, 0]
@@ -181,82 +244,143 @@ class PyBulletEngine(Engine):
 
     # ------------------------------------------------------------------ hooks
     def _read_joints(self):
-        q = np.empty((self.num_envs, 10))
-        qd = np.empty((self.num_envs, 10))
-        for e, (c, body) in enumerate(zip(self.clients, self.robots, strict=True)):
-            states = c.getJointStates(body, self._jidx)
-            q[e] = [s[0] for s in states]
-            qd[e] = [s[1] for s in states]
-        return q, qd
+        get, jidx, n = pb.getJointStates, self._jidx, self.num_envs
+        states = [get(body, jidx, physicsClientId=c)
+                  for c, body in zip(self._cids, self.robots, strict=True)]
+        # each joint answers (q, qd, reaction wrench, applied torque): take the first two
+        qqd = _floats(chain.from_iterable(states), (0, 1), n * 10).reshape(n, 10, 2)
+        return qqd[..., 0].copy(), qqd[..., 1].copy()
 
     def _write_torques(self, tau):
-        for c, body, t in zip(self.clients, self.robots, tau, strict=True):
-            c.setJointMotorControlArray(body, self._jidx, pb.TORQUE_CONTROL, forces=t.tolist())
+        ctrl, jidx, mode = pb.setJointMotorControlArray, self._jidx, pb.TORQUE_CONTROL
+        for c, body, t in zip(self._cids, self.robots, tau.tolist(), strict=True):
+            ctrl(body, jidx, mode, forces=t, physicsClientId=c)
 
     def _step_physics(self):
-        for c in self.clients:
-            c.stepSimulation()
+        step = pb.stepSimulation
+        for c in self._cids:
+            step(physicsClientId=c)
 
     def _read_bodies(self):
-        n = self.num_envs
-        out = {k: np.zeros((n, 3)) for k in ("base_pos", "base_lin_vel", "base_ang_vel")}
-        out["base_quat"] = np.zeros((n, 4))
-        out["hand_pos"] = np.zeros((n, 2, 3))
-        out["hand_rot"] = np.zeros((n, 2, 3, 3))
-        out["hand_lin_vel"] = np.zeros((n, 2, 3))
-        out["hand_ang_vel"] = np.zeros((n, 2, 3))
-        for e, (c, body) in enumerate(zip(self.clients, self.robots, strict=True)):
-            com, orn = c.getBasePositionAndOrientation(body)
-            v_com, w = c.getBaseVelocity(body)
-            rot = np.asarray(c.getMatrixFromQuaternion(orn)).reshape(3, 3)
-            arm = rot @ self._base_com[e]
-            out["base_pos"][e] = np.asarray(com) - arm  # link origin, not the COM
-            out["base_quat"][e] = _xyzw_to_wxyz(orn)
-            out["base_ang_vel"][e] = w
-            out["base_lin_vel"][e] = np.asarray(v_com) - np.cross(w, arm)
-            links = c.getLinkStates(body, self._hand_idx, computeLinkVelocity=1,
-                                    computeForwardKinematics=1)
-            for k, ls in enumerate(links):
-                frame_pos = np.asarray(ls[4])
-                out["hand_pos"][e, k] = frame_pos
-                out["hand_rot"][e, k] = np.asarray(c.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
-                w_link = np.asarray(ls[7])
-                out["hand_ang_vel"][e, k] = w_link
-                out["hand_lin_vel"][e, k] = np.asarray(ls[6]) + np.cross(
-                    w_link, frame_pos - np.asarray(ls[0]))
-        return out
+        n, pairs = self.num_envs, list(zip(self._cids, self.robots, strict=True))
+        pose = [pb.getBasePositionAndOrientation(b, physicsClientId=c) for c, b in pairs]
+        vel = [pb.getBaseVelocity(b, physicsClientId=c) for c, b in pairs]
+        links = [pb.getLinkStates(b, self._hand_idx, computeLinkVelocity=1,
+                                  computeForwardKinematics=1, physicsClientId=c)
+                 for c, b in pairs]
+        com = _vectors(pose, (0,), n)[:, 0]  # (N, 3) torso centre of mass
+        orn = _vectors(pose, (1,), n, width=4)[:, 0]  # (N, 4) x y z w
+        v_com, w = np.moveaxis(_vectors(vel, (0, 1), n), 1, 0)  # (N, 3) each
+        rot = _rot_from_xyzw(orn)
+        arm = (rot @ self._base_com[:, :, None])[..., 0]  # (N, 3) link origin -> COM
+        # per hand: COM position, frame position, COM velocity, angular velocity
+        hand = _vectors(chain.from_iterable(links), (0, 4, 6, 7), 2 * n).reshape(n, 2, 4, 3)
+        hand_orn = _vectors(chain.from_iterable(links), (5,), 2 * n, width=4)[:, 0]
+        hand_com, hand_pos, v_hand, w_hand = np.moveaxis(hand, 2, 0)  # (N, 2, 3) each
+        return {
+            "base_pos": com - arm,  # link origin, not the COM
+            "base_quat": orn[:, [3, 0, 1, 2]],
+            "base_lin_vel": v_com - np.cross(w, arm),
+            "base_ang_vel": w,
+            "hand_pos": hand_pos,
+            "hand_rot": _rot_from_xyzw(hand_orn).reshape(n, 2, 3, 3),
+            "hand_lin_vel": v_hand + np.cross(w_hand, hand_pos - hand_com),
+            "hand_ang_vel": w_hand,
+        }
+
+    def _contact_arrays(self) -> dict[str, np.ndarray]:
+        """Every robot-bar contact of every env as flat arrays (M contacts): env, bar,
+        PyBullet link index, normal force and the force of the bar on the robot."""
+        per_env = [pb.getContactPoints(bodyA=b, physicsClientId=c)
+                   for c, b in zip(self._cids, self.robots, strict=True)]
+        points = list(chain.from_iterable(per_env))
+        m = len(points)
+        env = np.repeat(np.arange(self.num_envs), [len(p) for p in per_env])
+        ids = np.fromiter(chain.from_iterable(map(itemgetter(2, 3), points)), dtype=np.int64,
+                          count=2 * m).reshape(m, 2)  # (M, 2) body B, link A
+        body, link = ids[:, 0], ids[:, 1]
+        width = self._bar_of_body.shape[1]
+        bar = np.where(body < width, self._bar_of_body[env, np.minimum(body, width - 1)], -1)
+        # normal force, lateral friction 1 and 2, and their directions (M, 3) / (M, 3, 3)
+        mag = _floats(points, (9, 10, 12), m)
+        dirs = _vectors(points, (7, 11, 13), m)
+        # normalOnB points from the bar to the robot: the force the bar exerts on it
+        force = (mag[:, 0, None] * dirs[:, 0] + mag[:, 1, None] * dirs[:, 1]
+                 + mag[:, 2, None] * dirs[:, 2])
+        keep = bar >= 0
+        return {"env": env[keep], "bar": bar[keep], "link": link[keep],
+                "normal_force": mag[keep, 0], "force": force[keep]}
 
     def _read_contacts(self):
-        contacts = []
-        for e, (c, body) in enumerate(zip(self.clients, self.robots, strict=True)):
-            bars = self._bar_of_body[e]
-            for pt in c.getContactPoints(bodyA=body):
-                bar = bars.get(pt[2])
-                if bar is None:
-                    continue
-                link = self._link_of_index[pt[3]]
-                normal_force = float(pt[9])
-                # normalOnB points from the bar to the robot: the force the bar exerts on it
-                force = (normal_force * np.asarray(pt[7]) + pt[10] * np.asarray(pt[11])
-                         + pt[12] * np.asarray(pt[13]))
-                contacts.append(Contact(e, link, link, bar, force, normal_force))
-        return contacts
+        c = self._contact_arrays()
+        return [Contact(int(e), self._link_of_index[int(k)], self._link_of_index[int(k)],
+                        int(b), f, float(fn))
+                for e, b, k, fn, f in zip(c["env"], c["bar"], c["link"], c["normal_force"],
+                                          c["force"], strict=True)]
+
+    def _compute_state(self) -> EngineState:
+        """The base class's state, with the contacts summed by numpy over all envs
+        instead of one Python step per :class:`Contact` (the same sums, in the same
+        order: ``np.add.at`` adds sequentially)."""
+        n = self.num_envs
+        q, qd = self._read_joints()
+        bodies = self._read_bodies()
+        hand_rot = bodies["hand_rot"]  # (N, 2, 3, 3)
+        arc = np.stack([h.arc_centre for h in self.robot.hooks])  # (2, 3)
+        offset = np.einsum("nkij,kj->nki", hand_rot, arc)
+        hook_pos = bodies["hand_pos"] + offset
+        hook_vel = bodies["hand_lin_vel"] + np.cross(bodies["hand_ang_vel"], offset)
+        hook_quat = _quat_from_rot_batch(hand_rot.reshape(-1, 3, 3)).reshape(n, 2, 4)
+
+        c = self._contact_arrays()
+        hand = self._hand_of_link[c["link"] + 1]
+        side = self._forearm_of_link[c["link"] + 1]
+        on_hand, on_forearm = hand >= 0, (hand < 0) & (side >= 0)
+        env_h, hand_h = c["env"][on_hand], hand[on_hand]
+        touch = np.zeros((n, 2), dtype=bool)
+        touch[env_h, hand_h] = True
+        force = np.zeros((n, 2, 3))
+        np.add.at(force, (env_h, hand_h), c["force"][on_hand])
+        normal = np.zeros((n, 2, self.bar_centre.shape[1]))  # normal force per (hand, bar)
+        np.add.at(normal, (env_h, hand_h, c["bar"][on_hand]), c["normal_force"][on_hand])
+        forearm = np.zeros((n, 2), dtype=bool)
+        forearm[c["env"][on_forearm], side[on_forearm]] = True
+        engaged, bar = self._classify(hook_pos, hand_rot, normal)
+        return EngineState(
+            time=self._time.copy(),
+            base_pos=bodies["base_pos"],
+            base_quat=bodies["base_quat"],
+            base_lin_vel=bodies["base_lin_vel"],
+            base_ang_vel=bodies["base_ang_vel"],
+            q=q,
+            qd=qd,
+            tau=self._tau.copy(),
+            hook_pos=hook_pos,
+            hook_quat=hook_quat,
+            hook_vel=hook_vel,
+            hook_touch=touch,
+            hook_engaged=engaged,
+            hook_bar=bar,
+            hook_force=force,
+            forearm_touch=forearm,
+        )
 
     def _write_state(self, env_ids, base_pos, base_quat, base_lin_vel, base_ang_vel, q, qd):
-        for k, e in enumerate(env_ids):
-            c, body = self.clients[e], self.robots[e]
-            orn = _wxyz_to_xyzw(base_quat[k] / np.linalg.norm(base_quat[k]))
-            rot = np.asarray(c.getMatrixFromQuaternion(orn)).reshape(3, 3)
-            arm = rot @ self._base_com[e]
-            c.resetBasePositionAndOrientation(body, list(base_pos[k] + arm), orn)
-            c.resetBaseVelocity(body, list(base_lin_vel[k] + np.cross(base_ang_vel[k], arm)),
-                                list(base_ang_vel[k]))
-            for j, idx in enumerate(self._jidx):
-                c.resetJointState(body, idx, float(q[k, j]), float(qd[k, j]))
+        env_ids = np.asarray(env_ids, dtype=int)
+        orn = (base_quat / np.linalg.norm(base_quat, axis=1, keepdims=True))[:, [1, 2, 3, 0]]
+        arm = (_rot_from_xyzw(orn) @ self._base_com[env_ids, :, None])[..., 0]  # (K, 3)
+        com = (base_pos + arm).tolist()
+        v_com = (base_lin_vel + np.cross(base_ang_vel, arm)).tolist()
+        jidx = self._jidx
+        rows = zip(env_ids.tolist(), orn.tolist(), com, v_com, base_ang_vel.tolist(),
+                   q[:, :, None].tolist(), qd[:, :, None].tolist(), strict=True)
+        for e, o, p, v, w, qe, qde in rows:
+            c, body = self._cids[e], self.robots[e]
+            pb.resetBasePositionAndOrientation(body, p, o, physicsClientId=c)
+            pb.resetBaseVelocity(body, v, w, physicsClientId=c)
+            pb.resetJointStatesMultiDof(body, jidx, qe, qde, physicsClientId=c)
 
     def set_fixture(self, env_ids, enabled):
-        if not hasattr(self, "_fixtures"):
-            self._fixtures = {}
         for e in np.atleast_1d(env_ids):
             c, body = self.clients[e], self.robots[e]
             old = self._fixtures.pop(int(e), None)
@@ -306,4 +430,5 @@ class PyBulletEngine(Engine):
             except pb.error:
                 pass
         self.clients = []
+        self._cids = []
         self._tmp.cleanup()
