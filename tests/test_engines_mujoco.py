@@ -43,6 +43,7 @@ def test_actuator_pd_matches_the_python_pd_on_the_same_trajectory(robot):
 def _reference_tables(eng: MujocoEngine):
     """The per-contact tables (``Engine._contact_tables`` over ``d.contact``) and the
     per-env body reads, at the instant the engine path reports."""
+    eng.datas = [mujoco.MjData(m) for m in eng.models]
     for e, (m, d) in enumerate(zip(eng.models, eng.datas, strict=True)):
         mujoco.mj_setState(m, d, eng._reported[e], eng._physics_spec)
         mujoco.mj_setState(m, d, eng._control[e, -1], eng._control_spec)
@@ -52,6 +53,7 @@ def _reference_tables(eng: MujocoEngine):
         return Engine._contact_tables(eng), eng._read_bodies()
     finally:
         eng._batched = True
+        eng.datas = []
 
 
 def test_sensor_contacts_and_engagement_agree_with_the_per_contact_check(robot):

@@ -210,13 +210,16 @@ class MujocoEngine(Engine):
             raise BrachiaError(f"engine config pd: {self.config.pd!r} is not one of "
                                "'engine', 'python'")
         nb = max(len(c.bars) for c in self.courses)
-        self.models: list[mujoco.MjModel] = []
-        self.datas: list[mujoco.MjData] = []
-        for course in self.courses:
-            model = build_spec(self.robot, course, self.config, num_bars=nb).compile()
-            self.models.append(model)
-            self.datas.append(mujoco.MjData(model))
+        self._batched = self.config.pd == "engine"
+        self.models: list[mujoco.MjModel] = [
+            build_spec(self.robot, course, self.config, num_bars=nb).compile()
+            for course in self.courses]
         m = self.models[0]
+        # the python path keeps one MjData per env; the engine path keeps every env's
+        # state in arrays and needs only a scratch MjData (all models have one size)
+        self.datas: list[mujoco.MjData] = (
+            [] if self._batched else [mujoco.MjData(model) for model in self.models])
+        self._scratch = mujoco.MjData(m)
         nid = mujoco.mj_name2id
         self._qadr = np.array([m.jnt_qposadr[nid(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
                                for j in self.robot.joint_names])
@@ -249,7 +252,6 @@ class MujocoEngine(Engine):
         self._nominal_mass = m.body_mass.copy()
         self._force6 = np.zeros(6)
         self._vel6 = np.zeros(6)
-        self._batched = self.config.pd == "engine"
         for model in self.models:
             self._write_servo_gains(model, self.robot.kp, self.robot.kd)
         if self._batched:
@@ -258,6 +260,7 @@ class MujocoEngine(Engine):
     # ------------------------------------------------------------ engine PD path
     def _build_batched(self) -> None:
         m, n = self.models[0], self.num_envs
+        nb = self.bar_centre.shape[1]
         self._physics_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
         user = mujoco.mjtState
         # what the rollout takes per env besides the physics state: the actuators' ctrl
@@ -279,12 +282,14 @@ class MujocoEngine(Engine):
         self._state_out = np.zeros((n, self.config.decimation, nstate))
         self._sensor_out = np.zeros((n, self.config.decimation, m.nsensordata))
         self._sensors = np.zeros((n, m.nsensordata))  # (N, nsensordata) at the reported instant
-        for e, (model, data) in enumerate(zip(self.models, self.datas, strict=True)):
-            mujoco.mj_forward(model, data)
+        for e, model in enumerate(self.models):
+            mujoco.mj_resetData(model, self._scratch)
+            mujoco.mj_forward(model, self._scratch)
             self._capture(e)
-            control = np.zeros(ncontrol)
-            mujoco.mj_getState(model, data, control, self._control_spec)
-            self._control[e] = control
+            mujoco.mj_getState(model, self._scratch, self._control[e, 0], self._control_spec)
+            self._control[e, 1:] = self._control[e, 0]
+        counts = np.array([len(c.bars) for c in self.courses])
+        self._bar_valid = np.arange(nb)[None, :] < counts[:, None]  # (N, B): not padding
         self._sensor_slices = {}
         for name in (
             *(f"hand{k}_{f}" for k in range(2)
@@ -302,17 +307,26 @@ class MujocoEngine(Engine):
         self._roller = rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
 
     def _capture(self, e: int) -> None:
-        """Take env ``e``'s state and sensors from its MjData (after ``mj_forward``)."""
-        model, data = self.models[e], self.datas[e]
+        """Take env ``e``'s state and sensors from the scratch MjData (after
+        ``mj_forward``)."""
+        model, data = self.models[e], self._scratch
         mujoco.mj_getState(model, data, self._physics[e], self._physics_spec)
         self._reported[e] = self._physics[e]
         self._sensors[e] = data.sensordata
 
     def _restore(self, e: int) -> None:
-        """Load env ``e``'s current state (and stand) into its MjData."""
-        model, data = self.models[e], self.datas[e]
+        """Load env ``e``'s current state (and stand) into the scratch MjData."""
+        model, data = self.models[e], self._scratch
+        mujoco.mj_resetData(model, data)
         mujoco.mj_setState(model, data, self._physics[e], self._physics_spec)
         mujoco.mj_setState(model, data, self._control[e, 0], self._control_spec)
+        return model, data
+
+    def _env_data(self, e: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """Env ``e``'s model and an MjData holding its current state."""
+        if self._batched:
+            return self._restore(e)
+        return self.models[e], self.datas[e]
 
     def step(self, q_target: np.ndarray | None = None):
         if not self._batched:
@@ -357,7 +371,7 @@ class MujocoEngine(Engine):
             # found, force in the contact frame (normal first), position; filled in order
             filled = np.arange(CONTACT_SLOTS)[None, :] < slots[:, :1, 0]
             normal[:, k] = _normal_by_bar(
-                slots[..., 1] * filled, slots[..., 4:7], self.bar_centre, self.bar_axis,
+                slots[..., 1], slots[..., 4:7], filled, self.bar_centre, self.bar_axis,
                 self.bar_half_length, self._bar_valid)
             forearm[:, k] = self._sensor(f"forearm{k}")[:, 0] > 0
         return touch, force, normal, forearm
@@ -445,7 +459,7 @@ class MujocoEngine(Engine):
 
     def _write_state(self, env_ids, base_pos, base_quat, base_lin_vel, base_ang_vel, q, qd):
         for k, e in enumerate(env_ids):
-            m, d = self.models[e], self.datas[e]
+            m, d = self._env_data(e)
             mujoco.mj_resetData(m, d)
             d.qpos[0:3] = base_pos[k]
             d.qpos[3:7] = base_quat[k] / np.linalg.norm(base_quat[k])
@@ -465,10 +479,8 @@ class MujocoEngine(Engine):
 
     def set_fixture(self, env_ids, enabled):
         for e in np.atleast_1d(env_ids):
-            m, d = self.models[e], self.datas[e]
-            if self._batched:
-                self._restore(e)
-                mujoco.mj_forward(m, d)
+            m, d = self._env_data(e)
+            mujoco.mj_forward(m, d)
             if enabled:
                 d.mocap_pos[0] = d.xpos[self._torso]
                 d.mocap_quat[0] = d.xquat[self._torso]
@@ -517,9 +529,7 @@ class MujocoEngine(Engine):
     def _set_const(self, e: int) -> None:
         """Recompute the model's derived constants; ``mj_setConst`` uses the MjData as
         its workspace, so the env's state is put back after it."""
-        m, d = self.models[e], self.datas[e]
-        if self._batched:
-            self._restore(e)
+        m, d = self._env_data(e)
         spec = mujoco.mjtState.mjSTATE_INTEGRATION.value
         saved = np.zeros(mujoco.mj_stateSize(m, spec))
         mujoco.mj_getState(m, d, saved, spec)
@@ -527,11 +537,6 @@ class MujocoEngine(Engine):
         mujoco.mj_setState(m, d, saved, spec)
         mujoco.mj_forward(m, d)
 
-    @property
-    def _bar_valid(self) -> np.ndarray:
-        """(N, B) bool: the bar exists in that env's course (the rest is padding)."""
-        nb = self.bar_centre.shape[1]
-        return np.arange(nb)[None, :] < np.array([len(c.bars) for c in self.courses])[:, None]
 
     def close(self) -> None:
         roller = getattr(self, "_roller", None)
@@ -539,19 +544,24 @@ class MujocoEngine(Engine):
             roller.close()
 
 
-def _normal_by_bar(normal, pos, bar_centre, bar_axis, bar_half_length, valid) -> np.ndarray:
+def _normal_by_bar(normal, pos, filled, bar_centre, bar_axis, bar_half_length,
+                   valid) -> np.ndarray:
     """(N, B) normal force per bar from contact slots: ``normal`` (N, K) N, ``pos``
-    (N, K, 3) world. A contact belongs to the bar whose axis segment is nearest (bars
-    are 0.4 m apart and 3 cm thick; caps sit on the axis), padding bars excluded."""
-    rel = pos[:, :, None, :] - bar_centre[:, None, :, :]  # (N, K, B, 3)
-    along = np.einsum("nkbi,nbi->nkb", rel, bar_axis)
-    along = np.clip(along, -bar_half_length[:, None], bar_half_length[:, None])
-    off = rel - along[..., None] * bar_axis[:, None]
-    dist = np.einsum("nkbi,nkbi->nkb", off, off)
-    dist = np.where(valid[:, None, :], dist, np.inf)
-    nearest = dist.argmin(axis=2)  # (N, K)
-    onehot = nearest[..., None] == np.arange(bar_centre.shape[1])[None, None, :]
-    return np.einsum("nk,nkb->nb", normal, onehot.astype(normal.dtype))
+    (N, K, 3) world, ``filled`` (N, K) bool. A contact belongs to the bar whose axis
+    segment is nearest (bars are 0.4 m apart and 3 cm thick; the caps sit on the axis),
+    padding bars excluded. Only the filled slots are looked at."""
+    out = np.zeros(bar_centre.shape[:2])
+    env, slot = np.nonzero(filled)  # (M,) each
+    if len(env) == 0:
+        return out
+    axis = bar_axis[env]  # (M, B, 3)
+    rel = pos[env, slot][:, None, :] - bar_centre[env]
+    half = bar_half_length[env]
+    along = np.clip(np.einsum("mbi,mbi->mb", rel, axis), -half, half)
+    off = rel - along[..., None] * axis
+    dist = np.where(valid[env], np.einsum("mbi,mbi->mb", off, off), np.inf)
+    np.add.at(out, (env, dist.argmin(axis=1)), normal[env, slot])
+    return out
 
 
 def resolve_threads(requested: int, num_envs: int) -> int:
