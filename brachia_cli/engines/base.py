@@ -423,8 +423,13 @@ def torso_energy(robot: RobotModel, state: EngineState, bar_height) -> np.ndarra
 
 def make_engine(name: str, robot: RobotModel, courses, num_envs: int = 1,
                 config: EngineConfig | None = None) -> Engine:
-    """Build an engine by its plugin name (``brachia.engines`` entry points)."""
+    """Build an engine by its plugin name (``brachia.engines`` entry points); with
+    ``config.workers > 1`` its envs are split over that many worker processes."""
     cls = plugins.load("engines", name)
+    if config is not None and config.workers > 1:
+        from brachia_cli.engines.workers import WorkerEngine
+
+        return WorkerEngine(cls, robot, courses, num_envs=num_envs, config=config)
     return cls(robot, courses, num_envs=num_envs, config=config)
 
 

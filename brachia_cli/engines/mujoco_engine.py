@@ -334,12 +334,13 @@ class MujocoEngine(Engine):
         if q_target is not None:
             self.q_target[:] = q_target
         self._control[:, :, self._servo] = self.q_target[:, None, :]
-        self._roller.rollout(
-            self.models, self._thread_datas, self._physics, self._control,
-            control_spec=self._control_spec, skip_checks=True,
-            nstep=self.config.decimation, initial_warmstart=self._warmstart,
-            state=self._state_out, sensordata=self._sensor_out,
-        )
+        with self.timer.section("physics"):  # the PD runs inside
+            self._roller.rollout(
+                self.models, self._thread_datas, self._physics, self._control,
+                control_spec=self._control_spec, skip_checks=True,
+                nstep=self.config.decimation, initial_warmstart=self._warmstart,
+                state=self._state_out, sensordata=self._sensor_out,
+            )
         # report the start of the last physics step: the sensors were computed there
         if self.config.decimation > 1:
             self._reported[:] = self._state_out[:, -2]

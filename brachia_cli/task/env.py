@@ -29,6 +29,7 @@ from brachia_cli.task.observations import (
 )
 from brachia_cli.task.rewards import RewardConfig, RewardManager
 from brachia_cli.task.waypoints import WaypointTracker, phase_waypoints
+from brachia_cli.timing import OFF
 
 try:  # rsl-rl's abstract base; the task works without it for evaluation
     from rsl_rl.env import VecEnv
@@ -79,6 +80,7 @@ class BrachiationEnv(VecEnv):
         elif isinstance(courses, Course):
             courses = [courses] * num_envs
         self.engine = make_engine(engine, robot, courses, num_envs, engine_config)
+        self.timer = OFF  # brachia bench swaps in a Stopwatch (and the engine's)
         self.dt = self.engine.config.policy_dt
         self.max_episode_length = int(round(cfg.episode_s / self.dt))
         self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long)
@@ -174,20 +176,28 @@ class BrachiationEnv(VecEnv):
         target = self.default_pose + cfg.action_scale * actions
         self.q_target = torch.max(torch.min(target, self.q_upper), self.q_lower)
         state = self.engine.step(self.q_target.numpy().astype(np.float64))
-        self._ingest(state)
-        self._push_histories()
+        timer = self.timer
+        with timer.section("observations"):
+            self._ingest(state)
+            self._push_histories()
         self.episode_length_buf += 1
         self.common_step_counter += 1
-        self._update_phase()
-        self._check_termination()
-        rewards = self.reward_manager.compute(self)
+        with timer.section("waypoints"):
+            self._update_phase()
+        with timer.section("terminations"):
+            self._check_termination()
+        with timer.section("rewards"):
+            rewards = self.reward_manager.compute(self)
         dones = self.terminated | self.time_out
         extras = {"time_outs": self.time_out.clone(), "log": self._step_log()}
         done_ids = dones.nonzero(as_tuple=True)[0]
         if len(done_ids) and self.auto_reset:
-            extras["log"].update(self._episode_log(done_ids))
-            self.reset_idx(done_ids)
-        return self.get_observations(), rewards, dones, extras
+            with timer.section("resets"):
+                extras["log"].update(self._episode_log(done_ids))
+                self.reset_idx(done_ids)
+        with timer.section("observations"):
+            obs = self.get_observations()
+        return obs, rewards, dones, extras
 
     # ------------------------------------------------------------------ resets
     def reset_idx(self, env_ids: torch.Tensor) -> None:
