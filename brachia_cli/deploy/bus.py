@@ -1,77 +1,85 @@
 """The motor bus: CubeMars MIT-mode motors over python-can, in joint space.
 
 Each joint maps to a motor (CAN id, port, direction, zero offset, motor model with its
-MIT ranges) through the robot files; nothing here restates them. ``command`` sends one
-frame per motor and collects the replies (each must come back with the id it was sent
-to); missing replies, replies from the wrong id and bus errors are counted per cycle
-for the safety rules to act on.
+MIT ranges, firmware) through the robot files (:mod:`brachia_cli.deploy.hardware`);
+nothing here restates them. A *round* sends one frame per motor and collects the
+replies until every motor answered or the reply window closed, in the bus's clock
+(:mod:`brachia_cli.deploy.clock`: real time, or the HIL's lock-step simulated time).
+
+Every frame read is sorted, none is dropped unseen:
+
+* a reply (standard id = the firmware's reply id, the firmware's length, a motor id of
+  that port in its id byte) is decoded: the first per motor and round is the motor's
+  state (``kind="reply"``), another one in the same round, or a second answer to the
+  previous round read at the start of this one, is a ``"duplicate"``, the answer of a
+  motor that missed its previous round's window is ``"late"``. All of them go to
+  ``replies`` for the safety rules to check;
+* a frame with another arbitration id, an extended id or a remote request is
+  ``foreign``; one of the wrong length ``malformed``; a reply-shaped frame whose id byte
+  names no motor of that port ``wrong_id``; error frames and send/receive errors are
+  ``bus_errors``. Each is counted per round and in total, with the newest one described.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import can
 import numpy as np
 
-from brachia_cli.deploy.mit import (
-    DISABLE,
-    ENABLE,
-    MitRanges,
-    decode_reply,
-    encode_command,
-)
+from brachia_cli.deploy.clock import RealClock
+from brachia_cli.deploy.hardware import MotorSpec, motor_firmware, motor_specs
+from brachia_cli.deploy.mit import DISABLE, ENABLE, decode_reply, encode_command
 from brachia_cli.errors import BrachiaError
+
+__all__ = ["MotorBus", "MotorSpec", "MotorStates", "BusStats", "Reply", "motor_specs"]
+
+BAD_FRAME_KINDS = ("wrong_id", "duplicate", "malformed", "foreign")
 
 
 @dataclass(frozen=True)
-class MotorSpec:
-    joint: str
-    index: int  # joint index in SPEC order
-    can_id: int
-    port: str
-    direction: int
-    zero_offset: float
-    model: str
-    ranges: MitRanges
+class Reply:
+    """One decoded reply frame in joint space (direction and zero offset applied)."""
 
-
-def motor_specs(robot) -> list[MotorSpec]:
-    specs = []
-    for i, j in enumerate(robot.joints):
-        mit = j.actuator.mit
-        ranges = MitRanges(p_max=mit["p_max"], v_max=mit["v_max"], kp_max=mit["kp_max"],
-                           kd_max=mit["kd_max"], t_max=mit["t_max"])
-        specs.append(MotorSpec(j.name, i, j.can_id, j.port, j.direction, j.zero_offset,
-                               j.actuator.name, ranges))
-    return specs
+    index: int  # joint index
+    q: float
+    qd: float
+    tau: float
+    temperature: float
+    error: int
+    stamp: float  # clock time it was read
+    kind: str  # "reply" | "duplicate" | "late"
 
 
 @dataclass
 class BusStats:
-    """Counters of the last ``command`` and in total."""
+    """Counters of the last round and in total."""
 
-    missing: np.ndarray  # (10,) consecutive cycles without a reply, per joint
-    wrong_id: int = 0  # replies whose id matched no motor on that port (last cycle)
-    bus_errors: int = 0  # send/receive errors (last cycle)
-    total_missing: int = 0
-    total_wrong_id: int = 0
-    total_bus_errors: int = 0
-    total_late: int = 0  # replies that came after their round's timeout
-    last_error: str = ""
+    missing: np.ndarray  # (10,) consecutive rounds without a reply, per joint
+    bus_errors: int = 0  # error frames, send/receive errors (last round)
+    wrong_id: int = 0  # reply-shaped frames naming no motor of the port (last round)
+    duplicate: int = 0  # a second reply of one motor to one command (last round)
+    malformed: int = 0  # frames of the wrong length (last round)
+    foreign: int = 0  # frames with another arbitration id, extended or remote (last round)
+    late: int = 0  # replies after their round's window (last round; not a fault)
+    totals: dict = field(default_factory=dict)  # kind -> count over the whole run
+    last_error: str = ""  # the newest bus error
+    last_frame: dict = field(default_factory=dict)  # kind -> the newest such frame, described
+
+    def round_counts(self) -> dict:
+        return {k: getattr(self, k) for k in (*BAD_FRAME_KINDS, "late", "bus_errors")}
 
 
 @dataclass
 class MotorStates:
-    """Joint-space state from the newest reply of each motor, (10,) arrays."""
+    """Joint-space state from the newest accepted reply of each motor, (10,) arrays."""
 
     q: np.ndarray
     qd: np.ndarray
     tau: np.ndarray
     temperature: np.ndarray
     error: np.ndarray
-    stamp: np.ndarray  # time.monotonic() of each reply (nan: never)
+    stamp: np.ndarray  # clock time of each reply (nan: never)
     seen: np.ndarray = field(default=None)  # (10,) bool: replied at least once
 
 
@@ -79,9 +87,11 @@ class MotorBus:
     """MIT-mode motors on one or more CAN ports."""
 
     def __init__(self, robot, ports: list[str], interface: str = "socketcan",
-                 reply_timeout: float = 0.008, bus_factory=None):
-        self.motors = motor_specs(robot)
+                 reply_timeout: float = 0.008, bus_factory=None, clock=None):
+        self.firmware = motor_firmware(robot)
+        self.motors = motor_specs(robot, self.firmware)
         self.reply_timeout = reply_timeout
+        self.clock = clock or RealClock()
         wanted = {m.port for m in self.motors}
         missing = sorted(wanted - set(ports))
         if missing:
@@ -107,100 +117,147 @@ class MotorBus:
         self.states = MotorStates(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
                                   np.zeros(n, dtype=int), np.full(n, np.nan),
                                   np.zeros(n, dtype=bool))
-        self.stats = BusStats(missing=np.zeros(n, dtype=int))
+        self.stats = BusStats(missing=np.zeros(n, dtype=int),
+                              totals=dict.fromkeys((*BAD_FRAME_KINDS, "late", "bus_errors",
+                                                    "missing"), 0))
+        self.replies: list[Reply] = []  # every reply read in the last round
+        self.answered = np.zeros(n, dtype=bool)  # replied in the last round
         self._by_port_id = {(m.port, m.can_id): m for m in self.motors}
+        self._answered: set[tuple[str, int]] = set()
+        self._answered_before: set[tuple[str, int]] = set()
 
     # ------------------------------------------------------------------ frames
-    def _send(self, motor: MotorSpec, data: bytes) -> None:
+    def _count(self, kind: str, detail: str = "") -> None:
+        setattr(self.stats, kind, getattr(self.stats, kind) + 1)
+        self.stats.totals[kind] += 1
+        if kind == "bus_errors":
+            self.stats.last_error = detail
+        elif detail:
+            self.stats.last_frame[kind] = detail
+
+    def _send(self, motor: MotorSpec, data: bytes) -> bool:
         msg = can.Message(arbitration_id=motor.can_id, data=data, is_extended_id=False)
         try:
             self.buses[motor.port].send(msg)
+            return True
         except can.CanError as exc:
-            self.stats.bus_errors += 1
-            self.stats.total_bus_errors += 1
-            self.stats.last_error = f"{motor.port}: {exc}"
+            self._count("bus_errors", f"{motor.port}: send to id {motor.can_id}: {exc}")
+            return False
 
-    def _collect(self, expected: set[tuple[str, int]]) -> set[tuple[str, int]]:
-        """Read replies until every expected motor answered or the timeout passed."""
-        got: set[tuple[str, int]] = set()
-        deadline = time.monotonic() + self.reply_timeout
-        while expected - got:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                break
-            for port, bus in self.buses.items():
+    def _sort(self, port: str, msg: can.Message, expected: set | None) -> None:
+        """Classify one received frame; decode and record it if it is a reply."""
+        fw = self.firmware
+        data = bytes(msg.data)
+        what = f"{port}: id 0x{msg.arbitration_id:X} [{len(data)}] {data.hex(' ')}"
+        if msg.is_error_frame:
+            self._count("bus_errors", f"{port}: error frame {what}")
+            return
+        if (msg.is_remote_frame or msg.is_extended_id
+                or msg.arbitration_id != fw.reply_arbitration_id):
+            self._count("foreign", what)
+            return
+        if len(data) != fw.reply_length:
+            self._count("malformed", what)
+            return
+        key = (port, data[fw.reply_id_byte])
+        motor = self._by_port_id.get(key)
+        if motor is None:
+            self._count("wrong_id", what)
+            return
+        if expected is not None and key in expected and key not in self._answered:
+            kind = "reply"
+        elif key in self._answered or key in self._answered_before:
+            kind = "duplicate"
+        else:
+            kind = "late"
+        raw = decode_reply(data, motor.ranges)
+        i, d = motor.index, motor.direction
+        reply = Reply(i, d * (raw.position - motor.zero_offset), d * raw.velocity,
+                      d * raw.torque, float(raw.temperature_c), raw.error, self.clock.now(),
+                      kind)
+        self.replies.append(reply)
+        if kind == "reply":
+            s = self.states
+            s.q[i], s.qd[i], s.tau[i] = reply.q, reply.qd, reply.tau
+            s.temperature[i], s.error[i], s.stamp[i] = reply.temperature, reply.error, reply.stamp
+            s.seen[i] = True
+            self._answered.add(key)
+        else:
+            if kind == "late":
+                self._answered_before.add(key)  # a second late answer is a duplicate
+            self._count(kind, what)
+
+    def _read_available(self, expected: set | None) -> int:
+        """Sort every frame already received on any port; how many there were."""
+        n = 0
+        for port, bus in self.buses.items():
+            while True:
                 try:
-                    msg = bus.recv(timeout=min(remaining, 0.0005))
+                    msg = bus.recv(timeout=0.0)
                 except can.CanError as exc:
-                    self.stats.bus_errors += 1
-                    self.stats.total_bus_errors += 1
-                    self.stats.last_error = f"{port}: {exc}"
-                    continue
-                if msg is None or len(msg.data) != 8:
-                    continue
-                key = (port, msg.data[0])
-                motor = self._by_port_id.get(key)
-                if key in got:  # a second answer: a straggler from the previous round
-                    self.stats.total_late += 1
-                    continue
-                if motor is None or key not in expected:  # an id nobody was asked for
-                    self.stats.wrong_id += 1
-                    self.stats.total_wrong_id += 1
-                    continue
-                reply = decode_reply(bytes(msg.data), motor.ranges)
-                i, d = motor.index, motor.direction
-                s = self.states
-                s.q[i] = d * (reply.position - motor.zero_offset)
-                s.qd[i] = d * reply.velocity
-                s.tau[i] = d * reply.torque
-                s.temperature[i] = reply.temperature_c
-                s.error[i] = reply.error
-                s.stamp[i] = time.monotonic()
-                s.seen[i] = True
-                got.add(key)
-        return got
+                    self._count("bus_errors", f"{port}: receive: {exc}")
+                    break
+                if msg is None:
+                    break
+                n += 1
+                self._sort(port, msg, expected)
+        return n
 
-    def _drain(self) -> None:
-        """Drop replies that arrived after their round's timeout (counted as late)."""
-        for bus in self.buses.values():
-            try:
-                while bus.recv(timeout=0.0) is not None:
-                    self.stats.total_late += 1
-            except can.CanError:
-                pass
-
-    def _round(self, frames: dict[int, bytes]) -> MotorStates:
-        self.stats.wrong_id = 0
-        self.stats.bus_errors = 0
-        self._drain()
+    def _round(self, frames: dict[int, bytes], count_missing: bool = True) -> MotorStates:
+        """Send ``frames`` (joint index -> data), collect the replies."""
+        st = self.stats
+        for kind in (*BAD_FRAME_KINDS, "late", "bus_errors"):
+            setattr(st, kind, 0)
+        self.replies = []
+        self._answered = set()
+        self._read_available(None)  # what came in since the last round's window closed
         expected = set()
-        for motor in self.motors:
-            self._send(motor, frames[motor.index])
-            expected.add((motor.port, motor.can_id))
-        got = self._collect(expected)
-        for motor in self.motors:
-            if (motor.port, motor.can_id) in got:
-                self.stats.missing[motor.index] = 0
-            else:
-                self.stats.missing[motor.index] += 1
-                self.stats.total_missing += 1
+        for index, data in frames.items():
+            motor = self.motors[index]
+            if self._send(motor, data):
+                expected.add((motor.port, motor.can_id))
+        deadline = self.clock.now() + self.reply_timeout
+        while expected - self._answered and self.clock.now() < deadline:
+            if not self._read_available(expected):
+                self.clock.wait(deadline)
+        self._read_available(expected)  # whatever arrived with the last reply
+        self.answered[:] = False
+        for index in frames:
+            motor = self.motors[index]
+            if (motor.port, motor.can_id) in self._answered:
+                self.answered[index] = True
+                st.missing[index] = 0
+            elif count_missing:
+                st.missing[index] += 1
+                st.totals["missing"] += 1
+        self._answered_before = self._answered
         return self.states
 
     # ------------------------------------------------------------------ API
+    def clear(self) -> MotorStates:
+        """A zero-gain, zero-torque command to every motor before ENABLE, so that a motor
+        which applies its remembered last command on entering motor mode finds this one.
+        A motor not yet in motor mode need not answer: silence is not counted."""
+        z = np.zeros(len(self.motors))
+        return self.command(z, z, z, z, z, count_missing=False)
+
     def enable(self) -> MotorStates:
         return self._round({m.index: ENABLE for m in self.motors})
 
-    def disable(self) -> MotorStates:
-        return self._round({m.index: DISABLE for m in self.motors})
+    def disable(self, only=None) -> MotorStates:
+        """DISABLE to every motor (or the joint indices ``only``); ``answered`` says which
+        motors replied to it."""
+        indices = range(len(self.motors)) if only is None else only
+        return self._round({i: DISABLE for i in indices})
 
-    def command(self, q, qd, kp, kd, tau) -> MotorStates:
+    def command(self, q, qd, kp, kd, tau, count_missing: bool = True) -> MotorStates:
         """One MIT command per motor, joint-space arrays (10,); returns the replies."""
         frames = {}
         for m in self.motors:
             i, d = m.index, m.direction
             frames[i] = encode_command(d * q[i] + m.zero_offset, d * qd[i], kp[i], kd[i],
                                        d * tau[i], m.ranges)
-        return self._round(frames)
+        return self._round(frames, count_missing=count_missing)
 
     def zero_command(self) -> MotorStates:
         """Zero gains, zero torque: the motors hold nothing."""

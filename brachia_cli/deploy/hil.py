@@ -1,25 +1,33 @@
 """Hardware-in-the-loop simulator: the robot's motors on a python-can ``virtual`` bus.
 
-A thread plays the ten CubeMars motors: it answers every MIT frame on the same
+The HIL plays the ten CubeMars motors: it answers every MIT frame on the same
 in-process virtual channels the deploy path opens, with replies quantised by the same
-codec (16/12-bit), after a reply latency, from a MuJoCo simulation of the robot hanging
-on a course. The PD runs motor-side, as in the real motors: each motor applies
-kp (p* - p) + kd (v* - v) + t_ff from its last command, clipped to its torque limit;
-a disabled motor applies nothing. Temperatures follow a first-order thermal model.
-Fault switches (``HilFaults``) break it on purpose, for the safety tests.
+codec (16/12-bit) and laid out as the robot file's firmware says, after a reply latency,
+from a MuJoCo simulation of the robot hanging on a course. The PD runs motor-side, as in
+the real motors: each motor applies kp (p* - p) + kd (v* - v) + t_ff from its last
+command, clipped to its torque limit; a disabled motor applies nothing. Temperatures
+follow a first-order thermal model.
+
+Time comes from a clock (:mod:`brachia_cli.deploy.clock`). By default a
+:class:`SimClock`: the HIL is a device of it and runs only when the deploy loop waits,
+physics step by physics step, reply by reply, so a run is the same on an idle and on a
+loaded machine (lock-step). With ``realtime=True`` a thread runs it against the wall
+clock (the soak benchmark). Fault switches (``HilFaults``) break the motors themselves;
+faults on the wire come from an external node (:mod:`brachia_cli.deploy.inject`).
 """
 
 from __future__ import annotations
 
+import math
 import threading
-import time
 from dataclasses import dataclass, field
 
 import can
 import numpy as np
 
-from brachia_cli.deploy.bus import motor_specs
-from brachia_cli.deploy.mit import decode_command, encode_reply, is_special
+from brachia_cli.deploy.clock import RealClock, SimClock
+from brachia_cli.deploy.hardware import motor_firmware, motor_specs
+from brachia_cli.deploy.mit import FRAME_LENGTH, decode_command, encode_reply, is_special
 
 
 @dataclass
@@ -33,22 +41,27 @@ class HilFaults:
     imu_tilt_deg: float = 0.0  # the IMU reports the torso rolled by this much
     fake_velocity: dict[int, float] = field(default_factory=dict)  # CAN id -> rad/s reported
     fake_torque: dict[int, float] = field(default_factory=dict)  # CAN id -> N m reported
-    reply_latency: float = 0.0  # s, added to the in-process delay (itself ~0.5-2 ms here)
+    reply_latency: float = 0.0  # s, added to each reply's latency
     push: np.ndarray | None = None  # (3,) N on the torso, e.g. to tip it over
 
 
 AMBIENT_C = 30.0
+REPLY_LATENCY_S = 0.0001  # a motor answers 0.1 ms after a frame reached it
 
 
 class HilRobot:
-    """The robot on its course, behind a virtual CAN bus; ``start()`` runs it in real time."""
+    """The robot on its course, behind a virtual CAN bus; ``start()`` attaches it to its
+    clock (lock-step) or starts its real-time thread."""
 
     def __init__(self, robot, course, ports=None, faults: HilFaults | None = None,
-                 engine: str = "mujoco", start_bars=(0, 0)):
+                 engine: str = "mujoco", start_bars=(0, 0), clock=None,
+                 realtime: bool = False):
         from brachia_cli.engines.base import EngineConfig, make_engine
 
         self.robot = robot
-        self.motors = motor_specs(robot)
+        self.clock = clock or (RealClock() if realtime else SimClock())
+        self.firmware = motor_firmware(robot)
+        self.motors = motor_specs(robot, self.firmware)
         self.faults = faults or HilFaults()
         ports = ports or sorted({m.port for m in self.motors})
         self.buses = {p: can.Bus(interface="virtual", channel=p) for p in ports}
@@ -71,20 +84,27 @@ class HilRobot:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._imu = None
-        self._pending: list = []
+        self._pending: list = []  # (due time, port, motor), oldest first
+        self._next_step = math.inf  # clock time of the next physics step (set by start)
         self.steps = 0
-        self.frames_in = 0
+        self.frames_in = 0  # frames addressed to one of its motors
+        self.malformed = 0  # frames to one of its motors it could not read (ignored)
         q, qd = self.engine._read_joints()
         self._joints = (q[0].copy(), qd[0].copy())
-        self._sample_imu()
+        self._sample_imu(self.clock.now())
 
     # ----------------------------------------------------------------- motors
-    def _handle(self, port: str, msg: can.Message) -> None:
+    def _handle(self, port: str, msg: can.Message, now: float) -> None:
+        if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id:
+            return
         motor = self._by_id.get((port, msg.arbitration_id))
-        if motor is None:
+        if motor is None:  # other motors' replies, other nodes' frames
+            return
+        data = bytes(msg.data)
+        if len(data) != FRAME_LENGTH:  # a motor drops a frame it cannot parse
+            self.malformed += 1
             return
         self.frames_in += 1
-        data = bytes(msg.data)
         special = is_special(data)
         with self._lock:
             if special == "enable":
@@ -98,20 +118,15 @@ class HilRobot:
                 d = motor.direction
                 self.cmd[motor.index] = (d * (c.position - motor.zero_offset), d * c.velocity,
                                          c.kp, c.kd, d * c.torque_ff)
-        self._pending.append((time.monotonic() + self.faults.reply_latency, port, motor))
+        due = now + REPLY_LATENCY_S + self.faults.reply_latency
+        self._pending.append((due, port, motor))
+        self._pending.sort(key=lambda p: p[0])
 
-    def _flush_replies(self) -> None:
+    def _send_due(self, now: float) -> None:
         """Send the replies whose latency has passed (oldest first)."""
-        now = time.monotonic()
         while self._pending and self._pending[0][0] <= now:
             _, port, motor = self._pending.pop(0)
             self._reply(port, motor)
-        if self._pending:  # wait out the shortest latency, then send the rest
-            time.sleep(max(0.0, self._pending[0][0] - time.monotonic()))
-            now = time.monotonic()
-            while self._pending and self._pending[0][0] <= now:
-                _, port, motor = self._pending.pop(0)
-                self._reply(port, motor)
 
     def _reply(self, port: str, motor) -> None:
         f = self.faults
@@ -127,12 +142,12 @@ class HilRobot:
         data = encode_reply(reply_id & 0xFF, d * q[i] + motor.zero_offset, d * qd,
                             d * tau, temp, 0, motor.ranges)
         try:
-            self.buses[port].send(can.Message(arbitration_id=0, data=data,
-                                              is_extended_id=False))
+            self.buses[port].send(can.Message(arbitration_id=self.firmware.reply_arbitration_id,
+                                              data=data, is_extended_id=False))
         except can.CanError:
             pass
 
-    def _physics_step(self) -> None:
+    def _physics_step(self, now: float) -> None:
         with self._lock:
             q, qd = self.engine._read_joints()
             p, v, kp, kd, tff = self.cmd.T
@@ -153,7 +168,7 @@ class HilRobot:
         self.temperature += self.dt * (0.002 * tau**2 - 0.02 * (self.temperature - AMBIENT_C))
         self.steps += 1
         if not self.faults.imu_frozen:
-            self._sample_imu()
+            self._sample_imu(now)
 
     def _apply_push(self) -> None:
         """A force on the torso (MuJoCo's applied Cartesian force), held while set."""
@@ -166,10 +181,10 @@ class HilRobot:
         self._hold_q = np.asarray(q, dtype=float).copy()
         jq, jqd = self.engine._read_joints()
         self._joints = (jq[0].copy(), jqd[0].copy())
-        self._sample_imu()
+        self._sample_imu(self.clock.now())
 
     # -------------------------------------------------------------------- IMU
-    def _sample_imu(self) -> None:
+    def _sample_imu(self, now: float) -> None:
         from brachia_cli.deploy.imu import ImuReading
         from brachia_cli.engines.base import quat_to_rot
 
@@ -179,38 +194,52 @@ class HilRobot:
         if self.faults.imu_tilt_deg:
             half = np.radians(self.faults.imu_tilt_deg) / 2
             quat = _quat_mul(quat, np.array([np.cos(half), np.sin(half), 0.0, 0.0]))
-        self._imu = ImuReading(quat=quat, ang_vel=R.T @ b["base_ang_vel"][0],
-                               stamp=time.monotonic())
+        self._imu = ImuReading(quat=quat, ang_vel=R.T @ b["base_ang_vel"][0], stamp=now)
 
     def imu_sample(self):
         """The torso IMU's newest sample (the ``sim`` IMU plugin reads this)."""
         return self._imu
 
-    # ------------------------------------------------------------------ thread
+    # ------------------------------------------------------------- time steps
+    def poll(self, now: float) -> None:
+        """Read the frames that arrived, step physics and send the replies due by ``now``."""
+        for port, bus in self.buses.items():
+            while (msg := bus.recv(timeout=0.0)) is not None:
+                self._handle(port, msg, now)
+        while self._next_step <= now:
+            self._physics_step(self._next_step)
+            self._next_step += self.dt
+        self._send_due(now)
+
+    def next_event(self) -> float:
+        return min(self._next_step, self._pending[0][0] if self._pending else math.inf)
+
     def _run(self) -> None:
-        next_step = time.monotonic()
+        """Real-time mode: poll against the wall clock, wait for frames in between."""
+        clock = self.clock
         while not self._stop.is_set():
-            for port, bus in self.buses.items():
-                while True:
-                    msg = bus.recv(timeout=0.0)
-                    if msg is None:
-                        break
-                    self._handle(port, msg)
-            self._flush_replies()
-            now = time.monotonic()
-            if now >= next_step:
-                self._physics_step()
-                next_step += self.dt
-                if now - next_step > 0.1:  # far behind (debugger, load): don't spiral
-                    next_step = now
-            else:
+            now = clock.now()
+            if now - self._next_step > 0.1:  # far behind (debugger, load): don't spiral
+                self._next_step = now
+            try:
+                self.poll(now)
+            except can.CanError:
+                pass
+            remaining = min(self.next_event(), now + 0.0005) - clock.now()
+            if remaining > 0:
                 for port, bus in self.buses.items():
-                    msg = bus.recv(timeout=min(0.0005, next_step - now))
+                    try:
+                        msg = bus.recv(timeout=remaining / len(self.buses))
+                    except can.CanError:
+                        continue
                     if msg is not None:
-                        self._handle(port, msg)
-                self._flush_replies()
+                        self._handle(port, msg, clock.now())
 
     def start(self) -> HilRobot:
+        self._next_step = self.clock.now() + self.dt
+        if self.clock.lockstep:
+            self.clock.attach(self)
+            return self
         # Two Python threads share the GIL: hand it over every 0.2 ms, not every 5 ms,
         # so replies come back within the deploy loop's reply window.
         import sys
@@ -228,6 +257,8 @@ class HilRobot:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             sys.setswitchinterval(self._switch)
+        if self.clock.lockstep:
+            self.clock.detach(self)
         for bus in self.buses.values():
             bus.shutdown()
         self.engine.close()

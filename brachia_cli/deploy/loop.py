@@ -1,27 +1,45 @@
 """The deploy loop: the policy at 50 Hz, MIT commands at 200 Hz, every safety rule.
 
-Order of events (docs/deploy.md): confirmation -> enable (zero gains) -> pre-flight
-(every motor answers, temperatures 0-70 degC, positions inside the limits, pose near
-the hanging pose, a fresh IMU) -> soft start (gains ramp over >= 3 s toward the default
-pose) -> policy control. Any rule that fires -> damping mode (kp 0, kd > 0) for a
-moment, then disable. Ctrl-C, SIGTERM and the e-stop key are rules too. On every exit
-path the motors get a zero command, then disable. Every cycle is logged.
+Order of events (docs/deploy.md): confirmation -> clear command -> enable (zero gains)
+-> pre-flight (every motor answers in the firmware's layout, temperatures plausible,
+positions inside the limits, pose near the hanging pose, a fresh IMU) -> soft start
+(gains ramp over >= 3 s toward the default pose) -> policy control. Any rule that fires,
+the operator's stop (Ctrl-C, SIGTERM, the e-stop key) and any exception (policy, IMU,
+bus) -> damping mode for a moment -> zero command -> disable, retried until every motor's
+reply confirms it. Every cycle, the damping phase and the final state of each motor are
+logged, line by line.
+
+Time is the clock's (:mod:`brachia_cli.deploy.clock`): real time on the robot, the HIL's
+lock-step simulated time in tests, so the timing rules see the same cycle lengths
+however loaded the machine is.
 """
 
 from __future__ import annotations
 
 import json
-import math
+import os
 import queue
 import signal
-import time
+import traceback
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from brachia_cli.deploy.clock import RealClock
+from brachia_cli.deploy.safety import (
+    EXIT_NOT_DISABLED,
+    OUTCOME_EXIT,
+    FrameWatch,
+    OperatorStop,
+    ReplyCheck,
+    SafetyFault,
+    check_imu,
+)
 from brachia_cli.task.observations import actor_observation
+
+__all__ = ["DeployConfig", "DeployLoop", "KeySource", "SafetyFault", "OperatorStop"]
 
 
 @dataclass(frozen=True)
@@ -33,28 +51,30 @@ class DeployConfig:
     damping_s: float = 0.5
     temperature_min_c: float = 0.0
     temperature_max_c: float = 70.0
+    # Pre-flight: a motor at rest reads near ambient. A reading above this at start is
+    # more likely a wrong temperature offset for the firmware than a hot motor.
+    start_temperature_max_c: float = 50.0
     pose_tolerance: float = 0.6  # rad, pre-flight: |q - default pose|
     limit_margin: float = 0.02  # rad, pre-flight: inside the joint limits by this
+    position_margin: float = 0.15  # rad, every reply: inside the limits widened by this
+    jump_ratio: float = 2.0  # every reply: |dq| <= ratio * speed limit * dt + slack
+    jump_slack: float = 0.05  # rad
     velocity_ratio: float = 1.0  # fault above ratio * motor speed limit
     torque_ratio: float = 1.0  # fault above ratio * motor torque limit (measured)
+    torque_clip_margin: float = 5.0  # N m: a saturated reading the command asked for
     imu_timeout_s: float = 0.1
     max_tilt_deg: float = 75.0
     max_missing_replies: int = 3  # consecutive cycles without a reply from one motor
     max_bus_errors: int = 3  # in one cycle
+    max_bad_frames: int = 3  # wrong-id, duplicate, malformed or foreign frames (each kind)
+    bad_frame_window: int = 20  # ... within this many cycles
     overrun_s: float = 0.025  # a motor cycle (5 ms) that takes longer than this
     action_limit: float = 5.0  # |action| beyond this is out of range
+    disable_tries: int = 3  # DISABLE rounds until every motor confirmed it
+    log_fsync_cycles: int = 200  # the log is line-buffered and fsync'd this often
     phase_mode: str = "key"  # "key": the operator; "auto": alternate every auto_period_s
     auto_period_s: float = 2.5
     duration_s: float | None = None  # stop (normally) after this long under the policy
-
-
-class SafetyFault(Exception):
-    """A safety rule fired; ``rule`` names it (for the log and the exit message)."""
-
-    def __init__(self, rule: str, detail: str = ""):
-        super().__init__(f"{rule}: {detail}" if detail else rule)
-        self.rule = rule
-        self.detail = detail
 
 
 class KeySource:
@@ -79,9 +99,10 @@ class KeySource:
 class DeployLoop:
     def __init__(self, robot, policy, bus, imu, cfg: DeployConfig | None = None,
                  log_path: str | Path | None = None, keys: KeySource | None = None,
-                 dry_run: bool = False, hooks=None):
+                 dry_run: bool = False, hooks=None, clock=None):
         self.robot, self.policy, self.bus, self.imu = robot, policy, bus, imu
         self.cfg = cfg or DeployConfig()
+        self.clock = clock or getattr(bus, "clock", None) or RealClock()
         self.keys = keys or KeySource()
         self.dry_run = dry_run
         self.hooks = hooks or {}  # test hooks: "before_cycle"(loop), "policy"(obs)->act
@@ -89,83 +110,72 @@ class DeployLoop:
         self._log = None
         self.phase = 1  # the paper's hardware run starts with the right hand
         self.cycle = 0
-        self.fault: SafetyFault | None = None
+        self.fault: SafetyFault | None = None  # the rule that stopped the run, if one did
+        self.exception: BaseException | None = None  # the exception, if one did
+        self.outcome = "finished"
         self.stop_reason = "finished"
+        self.disable_confirmed: np.ndarray | None = None  # (10,) bool after run()
+        self.exit_code = 0
         self._signal: str | None = None
+        self._doing = "setup"  # what the loop is doing, for an exception's message
+        self._stage = "setup"
+        self._logged_cycle = -1
+        self._t0 = 0.0
         self.q_target = robot.default_pose.copy()
         self.action_scale = policy.action_scale if policy is not None else 0.5
         self.period = 1.0 / self.cfg.motor_hz
         self.gain_scale = 0.0
+        self.kp_cmd = np.zeros(len(robot.joints))
+        self.kd_cmd = np.zeros(len(robot.joints))
+        self._imu_reading = None
+        if bus is not None:
+            self.replies = ReplyCheck(robot, bus.motors, bus.firmware, self.cfg)
+            self.frames = FrameWatch(robot, self.cfg)
 
     # ------------------------------------------------------------------ logging
-    def _write(self, record: dict) -> None:
-        if self._log is not None:
-            self._log.write(json.dumps(record) + "\n")
-
-    def _log_cycle(self, stage: str, states, imu, t: float, kp_scale: float) -> None:
+    def _write(self, record: dict, sync: bool = False) -> None:
         if self._log is None:
             return
-        self._write({
-            "t": t, "cycle": self.cycle, "stage": stage, "phase": self.phase,
+        self._log.write(json.dumps(record) + "\n")  # line-buffered: one write per line
+        if sync:
+            os.fsync(self._log.fileno())
+
+    def _t(self) -> float:
+        return self.clock.now() - self._t0
+
+    def _log_cycle(self, stage: str, states, imu, **extra) -> None:
+        self._logged_cycle = self.cycle
+        if self._log is None:
+            return
+        st = self.bus.stats if self.bus is not None else None
+        rec = {
+            "t": self._t(), "cycle": self.cycle, "stage": stage, "phase": self.phase,
             "q": states.q.tolist(), "qd": states.qd.tolist(), "tau": states.tau.tolist(),
-            "temperature": states.temperature.tolist(), "q_target": self.q_target.tolist(),
-            "gain_scale": kp_scale,
+            "temperature": states.temperature.tolist(), "error": states.error.tolist(),
+            "q_target": self.q_target.tolist(), "gain_scale": self.gain_scale,
+            "kp": self.kp_cmd.tolist(), "kd": self.kd_cmd.tolist(),
             "imu_quat": None if imu is None else imu.quat.tolist(),
             "imu_ang_vel": None if imu is None else imu.ang_vel.tolist(),
-            "missing": self.bus.stats.missing.tolist(),
-        })
+        }
+        if st is not None:
+            rec["missing"] = st.missing.tolist()
+            rec["answered"] = self.bus.answered.tolist()
+            rec["frames"] = {k: v for k, v in st.round_counts().items() if v}
+        rec.update(extra)
+        self._write(rec, sync=self.cycle % self.cfg.log_fsync_cycles == 0)
 
     # -------------------------------------------------------------------- rules
-    def _check_bus(self) -> None:
-        st = self.bus.stats
-        if st.bus_errors >= self.cfg.max_bus_errors:
-            raise SafetyFault("bus errors", f"{st.bus_errors} in one cycle ({st.last_error})")
-        if st.wrong_id:
-            raise SafetyFault("wrong-id reply", f"{st.wrong_id} reply(ies) from an unexpected id")
-        worst = int(st.missing.argmax())
-        if st.missing[worst] >= self.cfg.max_missing_replies:
-            raise SafetyFault("missing replies",
-                              f"{self.robot.joint_names[worst]} silent for "
-                              f"{st.missing[worst]} cycles")
-
-    def _check_motors(self, states) -> None:
-        c, r = self.cfg, self.robot
-        hot = np.nonzero((states.temperature > c.temperature_max_c)
-                         | (states.temperature < c.temperature_min_c))[0]
-        if len(hot):
-            i = int(hot[0])
-            raise SafetyFault("motor temperature",
-                              f"{r.joint_names[i]} at {states.temperature[i]:.0f} degC "
-                              f"(allowed {c.temperature_min_c:.0f}-{c.temperature_max_c:.0f})")
-        fast = np.nonzero(np.abs(states.qd) > c.velocity_ratio * r.velocity_limit)[0]
-        if len(fast):
-            i = int(fast[0])
-            raise SafetyFault("velocity limit", f"{r.joint_names[i]} at {states.qd[i]:.1f} "
-                              f"rad/s (limit {r.velocity_limit[i]:.0f})")
-        strong = np.nonzero(np.abs(states.tau) > c.torque_ratio * r.torque_limit + 1e-6)[0]
-        if len(strong):
-            i = int(strong[0])
-            raise SafetyFault("torque limit", f"{r.joint_names[i]} at {states.tau[i]:.1f} N m "
-                              f"(limit {r.torque_limit[i]:.0f})")
-
-    def _check_imu(self, imu) -> None:
-        now = time.monotonic()
-        if imu is None or now - imu.stamp > self.cfg.imu_timeout_s:
-            age = "no sample" if imu is None else f"{now - imu.stamp:.3f} s old"
-            raise SafetyFault("IMU stale or missing", f"{age} (limit {self.cfg.imu_timeout_s} s)")
-        w, x, y, z = imu.quat
-        up_z = 1 - 2 * (x * x + y * y)  # torso z axis, world z component
-        tilt = math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
-        if tilt > self.cfg.max_tilt_deg:
-            raise SafetyFault("excessive tilt", f"torso {tilt:.0f} deg from upright "
-                              f"(limit {self.cfg.max_tilt_deg:.0f})")
+    def _check_round(self, command=None) -> None:
+        """The frame counters and every reply of the round just done."""
+        self.frames.check(self.bus.stats)
+        self.replies.check(self.bus.replies, self.period, command)
 
     def _check_keys_and_signals(self) -> None:
         if self._signal:
-            raise SafetyFault(self._signal, "operator stop")
+            raise OperatorStop(self._signal, "operator stop")
         for key in self.keys.poll():
             if key in ("e", "q", "\x1b"):
-                raise SafetyFault("e-stop key", repr(key))
+                raise OperatorStop("e-stop key", repr(key))
             if key == "l":
                 self.phase = 0
             elif key == "r":
@@ -174,12 +184,27 @@ class DeployLoop:
                 self.phase = 1 - self.phase
 
     def preflight(self, states, imu) -> None:
-        """Every motor answers, temperatures, positions inside limits, hanging pose."""
+        """Every motor answers in the firmware's layout, temperatures plausible,
+        positions inside limits, hanging pose, a fresh IMU."""
         r, c = self.robot, self.cfg
+        st = self.bus.stats
+        if st.totals["malformed"]:
+            raise SafetyFault("pre-flight: replies not in the firmware's layout",
+                              f"{st.last_frame['malformed']} (firmware "
+                              f"{self.bus.firmware.version} replies with "
+                              f"{self.bus.firmware.reply_length} bytes)")
         if not states.seen.all():
             silent = [r.joint_names[i] for i in np.nonzero(~states.seen)[0]]
             raise SafetyFault("pre-flight: motors not answering", ", ".join(silent))
-        self._check_motors(states)
+        self._check_round()
+        warm = np.nonzero(states.temperature > c.start_temperature_max_c)[0]
+        if len(warm):
+            i = int(warm[0])
+            raise SafetyFault("pre-flight: temperature implausible at start",
+                              f"{r.joint_names[i]} reads {states.temperature[i]:.0f} degC "
+                              f"at rest (above {c.start_temperature_max_c:.0f}); is the "
+                              f"firmware's temperature offset "
+                              f"({self.bus.firmware.temperature_offset_c}) right?")
         outside = np.nonzero((states.q < r.lower + c.limit_margin)
                              | (states.q > r.upper - c.limit_margin))[0]
         if len(outside):
@@ -193,7 +218,7 @@ class DeployLoop:
             raise SafetyFault("pre-flight: not in the hanging pose",
                               f"{r.joint_names[i]} {off[i]:.2f} rad from it "
                               f"(tolerance {c.pose_tolerance})")
-        self._check_imu(imu)
+        check_imu(imu, self.clock.now(), c)
 
     # --------------------------------------------------------------- policy
     def _observation(self, states, imu) -> torch.Tensor:
@@ -206,6 +231,7 @@ class DeployLoop:
 
     def _policy_targets(self, states, imu) -> np.ndarray:
         obs = self._observation(states, imu)
+        self._doing = "the policy"
         if "policy" in self.hooks:
             action = self.hooks["policy"](obs)
         elif self.policy is not None:
@@ -223,10 +249,17 @@ class DeployLoop:
         # per-cycle clamp to the joint limits
         return np.clip(target, self.robot.lower, self.robot.upper)
 
+    def _read_imu(self):
+        self._doing = "the IMU"
+        self._imu_reading = self.imu.read()
+        return self._imu_reading
+
     # ------------------------------------------------------------------- run
     def run(self) -> int:
-        """0: stopped normally; 1: a safety rule fired (``self.fault`` says which)."""
-        c, r = self.cfg, self.robot
+        """The exit code (``brachia_cli.deploy.safety.EXIT_*``): 0 stopped normally,
+        1 a safety rule fired, 3 an operator stop, 4 an exception; 5 if a motor never
+        confirmed its disable. ``fault``, ``exception`` and the log say more."""
+        r = self.robot
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 
         def on_signal(signum, frame):
@@ -234,102 +267,139 @@ class DeployLoop:
 
         for s in previous:
             signal.signal(s, on_signal)
+        self._t0 = self.clock.now()
         if self.log_path is not None:
             self.log_path.parent.mkdir(parents=True, exist_ok=True)
-            self._log = self.log_path.open("w")
+            self._log = self.log_path.open("w", buffering=1)  # line-buffered
+            fw = self.bus.firmware if self.bus is not None else None
             self._write({"header": True, "joint_names": list(r.joint_names),
-                         "config": asdict(c), "dry_run": self.dry_run,
+                         "config": asdict(self.cfg), "dry_run": self.dry_run,
+                         "clock": "lock-step" if self.clock.lockstep else "real time",
+                         "firmware": None if fw is None else asdict(fw),
+                         "can_ids": [j.can_id for j in r.joints],
                          "energy_reference": r.energy_reference,
-                         "torso_mass": r.torso_mass})
-        start = time.monotonic()
+                         "torso_mass": r.torso_mass}, sync=True)
+        live = False
         try:
             if self.dry_run:
                 self._dry_run()
-                return 0
-            self._warm_up()
-            states = self.bus.enable()
-            for _ in range(3):  # a frame lost at start-up is not yet a fault
-                states = self.bus.zero_command()
-                if states.seen.all():
-                    break
-            self.preflight(states, self.imu.read())
-            self._write({"event": "pre-flight passed", "t": time.monotonic() - start})
-            self._control(start)
-            return 0
+            else:
+                self._warm_up()
+                live = True
+                self._start_motors()
+                self._control()
         except SafetyFault as fault:
-            self.fault = fault
-            self.stop_reason = fault.rule
-            self._write({"event": "safety", "rule": fault.rule, "detail": fault.detail,
-                         "t": time.monotonic() - start, "cycle": self.cycle})
-            if not self.dry_run:
-                self._damp()
-            return 1
+            self._stopped_by(fault, None)
+        except Exception as exc:  # noqa: BLE001 - anything else stops the robot too
+            self._stopped_by(SafetyFault("exception", f"in {self._doing}: "
+                                         f"{type(exc).__name__}: {exc}"), exc)
+        try:
+            if live:
+                self._shutdown()
         finally:
-            if not self.dry_run:
-                try:
-                    self.bus.zero_command()
-                finally:
-                    self.bus.disable()
-                    self._write({"event": "zero command, disabled",
-                                 "t": time.monotonic() - start})
+            self.exit_code = OUTCOME_EXIT[self.outcome]
+            if self.disable_confirmed is not None and not self.disable_confirmed.all():
+                self.exit_code = EXIT_NOT_DISABLED
+            self._write({"event": "stopped", "t": self._t(), "outcome": self.outcome,
+                         "rule": None if self.fault is None else self.fault.rule,
+                         "exit_code": self.exit_code,
+                         "disable_confirmed": None if self.disable_confirmed is None
+                         else bool(self.disable_confirmed.all()),
+                         "motors": self._final_states()}, sync=True)
             for s, h in previous.items():
                 signal.signal(s, h)
             if self._log is not None:
                 self._log.close()
                 self._log = None
+        return self.exit_code
 
-    def _control(self, start: float) -> None:
-        c, r = self.cfg, self.robot
-        t0 = time.monotonic()
+    def _stopped_by(self, fault: SafetyFault, exc: BaseException | None) -> None:
+        self.fault = fault
+        self.exception = exc
+        self.outcome = "internal error" if exc is not None else fault.outcome
+        self.stop_reason = fault.rule
+        if self._logged_cycle != self.cycle and self.bus is not None and self._stage != "setup":
+            # the cycle in which the rule fired had not been logged yet: log it now
+            self._log_cycle(self._stage, self.bus.states, self._imu_reading, tripped=True)
+        self._write({"event": "safety", "rule": fault.rule, "detail": fault.detail,
+                     "outcome": self.outcome, "t": self._t(), "cycle": self.cycle,
+                     "stage": self._stage,
+                     "exception": None if exc is None else
+                     "".join(traceback.format_exception(exc)).rstrip()}, sync=True)
+
+    def _start_motors(self) -> None:
+        """Clear command, enable, zero commands until every motor answered, pre-flight."""
+        bus = self.bus
+        self._stage = "pre-flight"
+        self._doing = "the bus (clear command)"
+        bus.clear()
+        self._doing = "the bus (enable)"
+        states = bus.enable()
+        for _ in range(3):  # a frame lost at start-up is not yet a fault
+            self._doing = "the bus (zero command)"
+            states = bus.zero_command()
+            if states.seen.all():
+                break
+        imu = self._read_imu()
+        self._log_cycle("pre-flight", states, None)
+        self._doing = "pre-flight"
+        self.preflight(states, imu)
+        self._write({"event": "pre-flight passed", "t": self._t()})
+
+    def _control(self) -> None:
+        c, r, clock = self.cfg, self.robot, self.clock
+        t0 = clock.now()
         states = self.bus.states
         hold = states.q.copy()
-        next_cycle = time.monotonic()
+        next_cycle = t0
         policy_started = None
         last_auto = None
+        zeros = np.zeros(len(r.joints))
         while True:
-            cycle_start = time.monotonic()
+            cycle_start = clock.now()
+            self._doing = "a test hook"
             if "before_cycle" in self.hooks:
                 self.hooks["before_cycle"](self)
+            self._doing = "the operator keys"
             self._check_keys_and_signals()
-            imu = self.imu.read()
-            self._check_imu(imu)
+            imu = self._read_imu()
+            check_imu(imu, clock.now(), c)
             t = cycle_start - t0
             ramp = min(1.0, t / c.soft_start_s) if c.soft_start_s > 0 else 1.0
             if ramp < 1.0:  # soft start: gains ramp up, the pose blends to the default
-                stage = "soft start"
+                self._stage = "soft start"
                 self.q_target = hold + ramp * (r.default_pose - hold)
             else:
-                stage = "policy"
+                self._stage = "policy"
                 if policy_started is None:
                     policy_started = cycle_start
                     last_auto = cycle_start
                 if c.phase_mode == "auto" and cycle_start - last_auto >= c.auto_period_s:
                     self.phase = 1 - self.phase
                     last_auto = cycle_start
+                if c.duration_s is not None and cycle_start - policy_started >= c.duration_s:
+                    self._write({"event": "duration reached", "t": self._t()})
+                    return
                 if self.cycle % c.decimation == 0:
                     self.q_target = self._policy_targets(states, imu)
-                if c.duration_s is not None and cycle_start - policy_started >= c.duration_s:
-                    self._write({"event": "duration reached", "t": cycle_start - start})
-                    return
             self.gain_scale = ramp
-            zeros = np.zeros(len(r.joints))
+            self.kp_cmd, self.kd_cmd = ramp * r.kp, ramp * r.kd
             target = np.clip(self.q_target, r.lower, r.upper)
-            states = self.bus.command(target, zeros, ramp * r.kp, ramp * r.kd, zeros)
-            self._check_bus()
-            self._check_motors(states)
-            self._log_cycle(stage, states, imu, cycle_start - start, ramp)
-            self.cycle += 1
-            elapsed = time.monotonic() - cycle_start
+            self._doing = "the bus (command)"
+            states = self.bus.command(target, zeros, self.kp_cmd, self.kd_cmd, zeros)
+            elapsed = clock.now() - cycle_start
+            self._log_cycle(self._stage, states, imu, cycle_ms=elapsed * 1000)
+            self._doing = "the safety checks"
+            self._check_round((target, self.kp_cmd, self.kd_cmd))
             if elapsed > c.overrun_s:
                 raise SafetyFault("control-loop overrun",
                                   f"cycle {self.cycle} took {elapsed * 1000:.1f} ms "
                                   f"(limit {c.overrun_s * 1000:.0f} ms)")
+            self.cycle += 1
             next_cycle += self.period
-            sleep = next_cycle - time.monotonic()
-            if sleep > 0:
-                time.sleep(sleep)
-            else:
-                next_cycle = time.monotonic()
+            if next_cycle < clock.now():
+                next_cycle = clock.now()
+            clock.sleep_until(next_cycle)
 
     def _warm_up(self) -> None:
         """Run the policy a few times before the motors are live: a TorchScript model's
@@ -338,21 +408,85 @@ class DeployLoop:
             return
         from brachia_cli.task.observations import ACTOR_DIM
 
+        self._doing = "the policy (warm-up)"
         for _ in range(5):
             self.policy.act(torch.zeros(1, ACTOR_DIM))
 
-    def _damp(self) -> None:
-        """Damping mode: no stiffness, some damping, for ``damping_s``."""
-        r = self.robot
-        zeros = np.zeros(len(r.joints))
-        kd = np.full(len(r.joints), self.cfg.damping_kd)
-        end = time.monotonic() + self.cfg.damping_s
-        while time.monotonic() < end:
+    # -------------------------------------------------------------- stopping
+    def _shutdown(self) -> None:
+        """Damping (after a stop), zero command, disable until confirmed; all logged."""
+        r, bus = self.robot, self.bus
+        n = len(r.joints)
+        zeros = np.zeros(n)
+        if self.fault is not None and self._stage != "setup":
+            self._damp()
+        self.cycle += 1
+        self._stage = "zero"
+        self.kp_cmd, self.kd_cmd, self.gain_scale = zeros, zeros, 0.0
+        try:
+            states = bus.zero_command()
+            self._log_cycle("zero", states, None)
+        except Exception as exc:  # noqa: BLE001 - the disable must still be sent
+            self._write({"event": "zero command failed", "t": self._t(),
+                         "error": f"{type(exc).__name__}: {exc}"})
+        confirmed = np.zeros(n, dtype=bool)
+        for attempt in range(1, self.cfg.disable_tries + 1):
             try:
-                self.bus.command(self.bus.states.q.copy(), zeros, zeros, kd, zeros)
-            except Exception:  # noqa: BLE001 - keep damping whatever the bus does
-                pass
-            time.sleep(self.period)
+                bus.disable(only=[int(i) for i in np.nonzero(~confirmed)[0]])
+                confirmed |= bus.answered
+                error = None
+            except Exception as exc:  # noqa: BLE001 - retry, then report
+                error = f"{type(exc).__name__}: {exc}"
+            self._write({"event": "disable", "t": self._t(), "try": attempt,
+                         "confirmed": [r.joint_names[i] for i in np.nonzero(confirmed)[0]],
+                         "unconfirmed": [r.joint_names[i] for i in np.nonzero(~confirmed)[0]],
+                         "error": error}, sync=True)
+            if confirmed.all():
+                break
+        self.disable_confirmed = confirmed
+
+    def _damp(self) -> None:
+        """Damping mode: no stiffness, some damping, targets = measured pose, for
+        ``damping_s``; every cycle logged, whatever the bus does."""
+        r, clock = self.robot, self.clock
+        n = len(r.joints)
+        zeros = np.zeros(n)
+        self.kp_cmd, self.kd_cmd, self.gain_scale = zeros, np.full(n, self.cfg.damping_kd), 0.0
+        end = clock.now() + self.cfg.damping_s
+        next_cycle = clock.now()
+        errors = 0
+        while clock.now() < end:
+            self.cycle += 1
+            self._stage = "damping"
+            self.q_target = self.bus.states.q.copy()
+            try:
+                states = self.bus.command(self.q_target, zeros, zeros, self.kd_cmd, zeros)
+                self._log_cycle("damping", states, self._imu_reading)
+            except Exception as exc:  # noqa: BLE001 - keep damping whatever the bus does
+                errors += 1
+                if errors <= 3:
+                    self._write({"event": "damping command failed", "t": self._t(),
+                                 "cycle": self.cycle, "error": f"{type(exc).__name__}: {exc}"})
+            next_cycle = max(next_cycle + self.period, clock.now())
+            clock.sleep_until(next_cycle)
+
+    def _final_states(self) -> list[dict] | None:
+        if self.bus is None or self.dry_run:
+            return None
+        s, r = self.bus.states, self.robot
+        out = []
+        for m in self.bus.motors:
+            i = m.index
+            out.append({
+                "joint": r.joint_names[i], "can_id": m.can_id,
+                "disable_confirmed": None if self.disable_confirmed is None
+                else bool(self.disable_confirmed[i]),
+                "seen": bool(s.seen[i]), "q": float(s.q[i]), "qd": float(s.qd[i]),
+                "tau": float(s.tau[i]), "temperature": float(s.temperature[i]),
+                "error": int(s.error[i]),
+                "last_reply_t": None if np.isnan(s.stamp[i]) else float(s.stamp[i] - self._t0),
+            })
+        return out
 
     def _dry_run(self) -> None:
         """Everything but the motors: read the IMU, run the policy on a still robot at
@@ -364,14 +498,15 @@ class DeployLoop:
         states = MotorStates(r.default_pose.copy(), np.zeros(n), np.zeros(n),
                              np.full(n, 30.0), np.zeros(n, dtype=int), np.zeros(n),
                              np.ones(n, dtype=bool))
+        self._stage = "dry run"
         for _ in range(self.cfg.decimation * 10):
             self._check_keys_and_signals()
-            imu = self.imu.read()
-            self._check_imu(imu)
+            imu = self._read_imu()
+            check_imu(imu, self.clock.now(), self.cfg)
             self.q_target = self._policy_targets(states, imu)
-            self._log_cycle("dry run", states, imu, self.cycle * self.period, 0.0)
+            self._log_cycle("dry run", states, imu)
             self.cycle += 1
-            time.sleep(self.period)
+            self.clock.sleep(self.period)
 
 
 def _rot(q) -> np.ndarray:

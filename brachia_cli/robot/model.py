@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
@@ -95,6 +95,8 @@ class RobotModel:
     hooks: tuple[Hook, Hook]  # left, right
     forearm_links: tuple[str, str]
     energy_reference: float
+    # robot.yaml's ``motor_firmware`` as written (read and checked by brachia_cli.deploy)
+    motor_firmware: dict = field(default_factory=dict, compare=False)
 
     # --- per-joint arrays, shape (10,) in SPEC order ---------------------------------
     @cached_property
@@ -300,4 +302,5 @@ def load_robot(path: str | Path = DEFAULT_ROBOT) -> RobotModel:
         hooks=(hooks[0], hooks[1]),
         forearm_links=tuple(meta["forearm_links"]),
         energy_reference=float(meta["energy_reference"]),
+        motor_firmware=dict(meta.get("motor_firmware") or {}),
     )

@@ -43,3 +43,26 @@ forearm_links: [l_forearm, r_forearm]
 # Torso-only mechanical energy in stable two-hand hanging (paper's e_ref), J. Measured on
 # this model by `brachia physics` (docs/physics.md); the SPEC's -72 J is within 5 J of it.
 energy_reference: -72.0
+
+# The motors' firmware as the deploy path speaks it (docs/deploy.md): which version the
+# motors run, and per version the reply layout, the temperature byte's offset, the error
+# codes and any MIT ranges that differ from the actuators' `mit` above. Pre-flight checks
+# every reply against the version named in `firmware`. Check a new motor against its
+# manual and one reply on the bench before adding its version here.
+motor_firmware:
+  firmware: cubemars-mit
+  versions:
+    cubemars-mit:              # AK-series MIT mode: the reply's temperature byte is degC + 40
+      temperature_offset_c: 40
+      reply: {arbitration_id: 0, length: 8, id_byte: 0}   # id | p16 | v12 | t12 | temp | error
+      error_codes: {1: motor over-temperature, 2: over-current, 3: over-voltage,
+                    4: under-voltage, 5: encoder fault, 6: MOSFET over-temperature,
+                    7: motor stall}
+      ranges: {}               # per actuator, overrides of its `mit` ranges (none here)
+    cubemars-mit-plain-degc:   # firmware that sends the temperature byte in plain degC
+      temperature_offset_c: 0
+      reply: {arbitration_id: 0, length: 8, id_byte: 0}
+      error_codes: {1: motor over-temperature, 2: over-current, 3: over-voltage,
+                    4: under-voltage, 5: encoder fault, 6: MOSFET over-temperature,
+                    7: motor stall}
+      ranges: {}

@@ -1,0 +1,171 @@
+"""The deploy path's safety rules, each in one place, and its exit codes.
+
+A rule that fires raises :class:`SafetyFault` naming it; the deploy loop then damps,
+zeroes and disables the motors (docs/deploy.md). The rules read the loop's config
+(``DeployConfig``), the robot files' limits and the bus's replies and counters:
+
+* :class:`ReplyCheck` — every reply of every round: the motor's error byte, position
+  inside the limits plus a margin, no jump faster than the joint can move, temperature,
+  velocity and torque (on a threshold the reply's 12-bit field can report);
+* :class:`FrameWatch` — wrong-id, duplicate, malformed and foreign frames, counted over a
+  window of cycles: one stray frame is logged, frames that persist are a fault; missing
+  replies; bus errors;
+* :func:`check_imu` — a stale or missing IMU sample, excessive tilt.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from brachia_cli.deploy.mit import T_BITS, step
+
+# Exit codes of `brachia deploy` (docs/deploy.md). 2 is the CLI's setup error
+# (BrachiaError): raised before any motor is enabled.
+EXIT_OK = 0  # stopped normally (duration reached), every motor confirmed disabled
+EXIT_SAFETY_STOP = 1  # a safety rule fired
+EXIT_SETUP_ERROR = 2  # bad arguments, robot files, ports, IMU, policy: nothing enabled
+EXIT_OPERATOR_STOP = 3  # Ctrl-C, SIGTERM, the e-stop key, or the confirmation declined
+EXIT_INTERNAL_ERROR = 4  # an exception (policy, IMU, bus, code) stopped the run
+EXIT_NOT_DISABLED = 5  # the stop ran, but a motor never confirmed its disable: cut power
+
+OUTCOME_EXIT = {"finished": EXIT_OK, "safety stop": EXIT_SAFETY_STOP,
+                "operator stop": EXIT_OPERATOR_STOP, "internal error": EXIT_INTERNAL_ERROR}
+
+FRAME_RULES = {"wrong_id": "wrong-id reply", "duplicate": "duplicate replies",
+               "malformed": "malformed frames", "foreign": "foreign frames"}
+
+
+class SafetyFault(Exception):
+    """A safety rule fired; ``rule`` names it (for the log and the exit message)."""
+
+    outcome = "safety stop"
+
+    def __init__(self, rule: str, detail: str = ""):
+        super().__init__(f"{rule}: {detail}" if detail else rule)
+        self.rule = rule
+        self.detail = detail
+
+
+class OperatorStop(SafetyFault):
+    """Ctrl-C, SIGTERM or the e-stop key: stopped the same way, reported as an abort."""
+
+    outcome = "operator stop"
+
+
+class ReplyCheck:
+    """Checks every decoded reply against the robot's limits and the previous reply."""
+
+    def __init__(self, robot, motors, firmware, cfg):
+        self.robot, self.motors, self.firmware, self.cfg = robot, motors, firmware, cfg
+        n = len(motors)
+        full = np.array([m.ranges.t_max for m in motors])
+        top = full - np.array([step(-m.ranges.t_max, m.ranges.t_max, T_BITS) for m in motors])
+        limit = cfg.torque_ratio * robot.torque_limit
+        # Beyond the limit is only reportable where the reply's 12-bit field reaches past
+        # it (AK10-9: +-65 N m field, 48 N m limit). The AK70-10's field saturates at
+        # exactly its 25 N m limit: there a saturated reading (within one code of full
+        # scale) is the fault, unless the command itself asked for that much torque
+        # (then it is the motor's own clip, as in training).
+        self.torque_reportable = limit < top
+        self.torque_threshold = np.minimum(limit, top)
+        self.velocity_threshold = cfg.velocity_ratio * robot.velocity_limit
+        self.last_q = np.full(n, np.nan)
+        self.last_t = np.full(n, np.nan)
+
+    def _name(self, i: int) -> str:
+        return f"{self.robot.joint_names[i]} (CAN id {self.motors[i].can_id})"
+
+    def _torque_fault(self, i: int, rep, asked) -> bool:
+        if self.torque_reportable[i]:
+            return abs(rep.tau) > self.torque_threshold[i]
+        return (abs(rep.tau) >= self.torque_threshold[i]
+                and abs(asked(i, rep)) < self.torque_threshold[i] - self.cfg.torque_clip_margin)
+
+    def check(self, replies, period: float, command=None) -> None:
+        """Raise SafetyFault for the first reply that breaks a rule; then remember the
+        accepted replies as the reference for the next jump check.
+
+        ``command``: the round's (q target, kp, kd) arrays, for the torque the motor's PD
+        was asked for at the reply's state (None: zero gains)."""
+        c, r = self.cfg, self.robot
+
+        def asked(i, rep):
+            if command is None:
+                return 0.0
+            target, kp, kd = command
+            return kp[i] * (target[i] - rep.q) - kd[i] * rep.qd
+
+        for rep in replies:
+            i = rep.index
+            if rep.error:
+                raise SafetyFault("motor error", f"{self._name(i)} reports error {rep.error} "
+                                  f"({self.firmware.error_name(rep.error)})")
+            lo, hi = r.lower[i] - c.position_margin, r.upper[i] + c.position_margin
+            if not lo <= rep.q <= hi:
+                raise SafetyFault("position outside limits",
+                                  f"{self._name(i)} at {rep.q:+.2f} rad (limits "
+                                  f"{r.lower[i]:+.2f}..{r.upper[i]:+.2f} by "
+                                  f"{c.position_margin} rad)")
+            if rep.kind != "late" and not math.isnan(self.last_q[i]):
+                dt = max(rep.stamp - self.last_t[i], period)
+                allowed = c.jump_ratio * r.velocity_limit[i] * dt + c.jump_slack
+                jump = abs(rep.q - self.last_q[i])
+                if jump > allowed:
+                    raise SafetyFault("position jump",
+                                      f"{self._name(i)} moved {jump:.2f} rad in "
+                                      f"{dt * 1000:.1f} ms (at most {allowed:.2f} rad)")
+            if not c.temperature_min_c <= rep.temperature <= c.temperature_max_c:
+                raise SafetyFault("motor temperature",
+                                  f"{self._name(i)} at {rep.temperature:.0f} degC (allowed "
+                                  f"{c.temperature_min_c:.0f}-{c.temperature_max_c:.0f})")
+            if abs(rep.qd) > self.velocity_threshold[i]:
+                raise SafetyFault("velocity limit", f"{self._name(i)} at {rep.qd:.1f} rad/s "
+                                  f"(limit {self.velocity_threshold[i]:.0f})")
+            if self._torque_fault(i, rep, asked):
+                raise SafetyFault("torque limit", f"{self._name(i)} at {rep.tau:.2f} N m "
+                                  f"(limit {self.torque_threshold[i]:.2f}"
+                                  + ("" if self.torque_reportable[i] else
+                                     ", the reply's full scale; the command asked for "
+                                     f"{asked(i, rep):.1f}") + ")")
+        for rep in replies:
+            if rep.kind == "reply":
+                self.last_q[rep.index], self.last_t[rep.index] = rep.q, rep.stamp
+
+
+class FrameWatch:
+    """Frames that are not what a round expects, counted over the last cycles."""
+
+    def __init__(self, robot, cfg):
+        self.robot, self.cfg = robot, cfg
+        self.window = {k: deque(maxlen=cfg.bad_frame_window) for k in FRAME_RULES}
+
+    def check(self, stats) -> None:
+        c = self.cfg
+        if stats.bus_errors >= c.max_bus_errors:
+            raise SafetyFault("bus errors",
+                              f"{stats.bus_errors} in one cycle ({stats.last_error})")
+        for kind, rule in FRAME_RULES.items():
+            counts = self.window[kind]
+            counts.append(getattr(stats, kind))
+            if sum(counts) >= c.max_bad_frames:
+                raise SafetyFault(rule, f"{sum(counts)} in the last {len(counts)} cycles, "
+                                  f"newest: {stats.last_frame.get(kind, '?')}")
+        worst = int(stats.missing.argmax())
+        if stats.missing[worst] >= c.max_missing_replies:
+            raise SafetyFault("missing replies", f"{self.robot.joint_names[worst]} silent for "
+                              f"{stats.missing[worst]} cycles")
+
+
+def check_imu(imu, now: float, cfg) -> None:
+    if imu is None or now - imu.stamp > cfg.imu_timeout_s:
+        age = "no sample" if imu is None else f"{now - imu.stamp:.3f} s old"
+        raise SafetyFault("IMU stale or missing", f"{age} (limit {cfg.imu_timeout_s} s)")
+    w, x, y, z = imu.quat
+    up_z = 1 - 2 * (x * x + y * y)  # torso z axis, world z component
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
+    if tilt > cfg.max_tilt_deg:
+        raise SafetyFault("excessive tilt", f"torso {tilt:.0f} deg from upright "
+                          f"(limit {cfg.max_tilt_deg:.0f})")
