@@ -1,10 +1,11 @@
-"""Deploy: the unchanged deploy path against the HIL simulator, every safety rule by
-injecting its fault, and the setup errors that must stop before anything is enabled."""
+"""Deploy: the unchanged deploy path against the HIL simulator in lock-step simulated
+time, every safety rule by injecting its fault, and the setup errors that must stop
+before anything is enabled. Nothing here depends on the machine's speed: the HIL and the
+loop share a SimClock, so a 5 ms cycle is 5 ms however busy the cores are."""
 
 import json
 import os
 import signal
-import time
 from dataclasses import replace
 
 import can
@@ -19,12 +20,16 @@ from brachia_cli.deploy.hil import HilRobot
 from brachia_cli.deploy.imu import SimImu
 from brachia_cli.deploy.loop import DeployConfig, DeployLoop, KeySource
 from brachia_cli.deploy.mit import ENABLE, decode_command, is_special
+from brachia_cli.deploy.safety import (
+    EXIT_INTERNAL_ERROR,
+    EXIT_NOT_DISABLED,
+    EXIT_OPERATOR_STOP,
+    EXIT_SAFETY_STOP,
+)
 from brachia_cli.errors import BrachiaError
 
-# Short runs. The missing-reply rule is tested by silencing a motor; elsewhere a grace
-# of 8 cycles (160 ms) keeps in-process thread scheduling on a loaded machine (a training
-# run on every core) from firing it by chance.
-FAST = DeployConfig(soft_start_s=0.3, duration_s=0.5, damping_s=0.1, max_missing_replies=8)
+# Short runs in simulated time: 0.3 s soft start, 0.5 s of policy control.
+FAST = DeployConfig(soft_start_s=0.3, duration_s=0.5, damping_s=0.1)
 
 
 @pytest.fixture
@@ -35,13 +40,15 @@ def hil(robot):
 
 
 def deploy(robot, sim, tmp_path, cfg=FAST, hooks=None, keys=None, bus_factory=None,
-           dry_run=False):
+           dry_run=False, policy=None, imu=None, bus_robot=None):
     kwargs = {} if bus_factory is None else {"bus_factory": bus_factory}
-    bus = MotorBus(robot, ["can0"], interface="virtual", **kwargs)
-    imu = SimImu(sim)
-    imu.open()
+    bus = MotorBus(bus_robot or robot, ["can0"], interface="virtual", clock=sim.clock,
+                   **kwargs)
+    if imu is None:
+        imu = SimImu(sim)
+        imu.open()
     log = tmp_path / "log.jsonl"
-    loop = DeployLoop(robot, None, bus, imu, cfg, log_path=log, keys=keys, hooks=hooks,
+    loop = DeployLoop(robot, policy, bus, imu, cfg, log_path=log, keys=keys, hooks=hooks,
                       dry_run=dry_run)
     try:
         code = loop.run()
@@ -51,17 +58,42 @@ def deploy(robot, sim, tmp_path, cfg=FAST, hooks=None, keys=None, bus_factory=No
     return code, loop, records
 
 
-def events(records):
-    return [r for r in records if "event" in r]
+def events(records, name=None):
+    return [r for r in records if "event" in r and (name is None or r["event"] == name)]
 
 
-def assert_safe_stop(code, loop, records, sim, rule):
-    assert code == 1
+def cycles(records, stage=None):
+    return [r for r in records if "stage" in r and "q" in r
+            and (stage is None or r["stage"] == stage)]
+
+
+def assert_safe_stop(code, loop, records, sim, rule, exit_code=EXIT_SAFETY_STOP,
+                     damped=True):
+    """The rule fired, the tripping cycle is logged, then damping, zero command and a
+    disable every motor confirmed, and the HIL's motors all ended disabled."""
     assert loop.fault is not None and loop.fault.rule == rule, loop.fault
-    ev = events(records)
-    assert ev[-2]["event"] == "safety" and ev[-2]["rule"] == rule
-    assert ev[-1]["event"] == "zero command, disabled"
-    time.sleep(0.05)
+    assert code == exit_code, (code, loop.fault)
+    safety = events(records, "safety")
+    assert len(safety) == 1 and safety[0]["rule"] == rule
+    tripped = safety[0]["cycle"]
+    assert any(r["cycle"] == tripped for r in cycles(records) if r["stage"] != "damping")
+    if damped:
+        damping = cycles(records, "damping")
+        assert damping and all(r["kd"] == [FAST.damping_kd] * 10 and r["kp"] == [0.0] * 10
+                               for r in damping)
+        # 0.1 s of damping: 20 cycles at 200 Hz, fewer when a silent motor's replies
+        # are waited for (8 ms each)
+        span = damping[-1]["t"] - damping[0]["t"]
+        assert FAST.damping_s - 0.01 <= span <= FAST.damping_s
+        assert len(damping) >= 12
+    stages = [r["stage"] for r in cycles(records)]
+    assert stages[-1] == "zero"
+    last = records[-1]
+    assert last["event"] == "stopped" and last["rule"] == rule
+    assert last["exit_code"] == code
+    if code != EXIT_NOT_DISABLED:
+        assert last["disable_confirmed"] is True
+        assert all(m["disable_confirmed"] for m in last["motors"])
     assert not sim.enabled.any(), "every motor must end disabled"
 
 
@@ -77,24 +109,41 @@ def test_normal_hil_run_soft_starts_over_3s_logs_every_cycle_and_ends_disabled(
     cfg = replace(FAST, soft_start_s=3.0, duration_s=0.5)
     code, loop, records = deploy(robot, hil, tmp_path, cfg)
     assert code == 0 and loop.fault is None, loop.fault
-    cycles = [r for r in records if "cycle" in r and "stage" in r]
-    assert len(cycles) == loop.cycle  # every cycle logged
-    scale = np.array([r["gain_scale"] for r in cycles])
-    t = np.array([r["t"] for r in cycles])
+    control = [r for r in cycles(records) if r["stage"] in ("soft start", "policy")]
+    assert [r["cycle"] for r in control] == list(range(loop_cycles(control)))  # every cycle
+    scale = np.array([r["gain_scale"] for r in control])
+    t = np.array([r["t"] for r in control])
     assert scale[0] < 0.05 and scale[-1] == 1.0
     assert np.all(np.diff(scale) >= -1e-9)
     ramp_end = t[np.argmax(scale >= 1.0)] - t[0]
-    assert ramp_end >= 2.95  # gains ramp over >= 3 s
-    assert [e["event"] for e in events(records)][-1] == "zero command, disabled"
+    assert ramp_end == pytest.approx(3.0, abs=0.006)  # gains ramp over 3 s
+    assert np.diff(t).max() == pytest.approx(0.005, abs=1e-9)  # lock-step: exactly 200 Hz
+    assert not cycles(records, "damping")  # a normal stop does not damp
+    last = records[-1]
+    assert last["event"] == "stopped" and last["outcome"] == "finished"
+    assert last["exit_code"] == 0 and last["disable_confirmed"] is True
+    assert [m["joint"] for m in last["motors"]] == list(robot.joint_names)
     assert hil.torso_height > 1.0  # still hanging
     assert not hil.enabled.any()
 
 
-def test_preflight_refuses_a_silent_motor(robot, hil, tmp_path):
+def loop_cycles(control):
+    return control[-1]["cycle"] + 1
+
+
+def test_preflight_refuses_a_silent_motor_and_says_it_cannot_confirm_its_disable(
+        robot, hil, tmp_path):
     hil.faults.silent_motors.add(4)
     code, loop, records = deploy(robot, hil, tmp_path)
-    assert_safe_stop(code, loop, records, hil, "pre-flight: motors not answering")
+    assert_safe_stop(code, loop, records, hil, "pre-flight: motors not answering",
+                     exit_code=EXIT_NOT_DISABLED)
     assert "l_elbow_pitch" in loop.fault.detail
+    last = records[-1]
+    assert last["disable_confirmed"] is False
+    assert [m["joint"] for m in last["motors"] if not m["disable_confirmed"]] == \
+        ["l_elbow_pitch"]
+    tries = events(records, "disable")
+    assert len(tries) == FAST.disable_tries and tries[-1]["unconfirmed"] == ["l_elbow_pitch"]
 
 
 def test_preflight_refuses_a_hot_motor(robot, hil, tmp_path):
@@ -114,20 +163,20 @@ def test_preflight_refuses_a_pose_far_from_hanging(robot, tmp_path):
         code, loop, records = deploy(robot, sim, tmp_path)
     finally:
         sim.stop()
-    assert code == 1
+    assert code == EXIT_SAFETY_STOP
     assert loop.fault.rule == "pre-flight: position outside limits"  # 0.59 > 0.6 - 0.02
 
 
-@pytest.mark.parametrize("fault, rule", [
-    ("silent", "missing replies"),
-    ("wrong_id", "wrong-id reply"),
-    ("hot", "motor temperature"),
-    ("imu_stale", "IMU stale or missing"),
-    ("tilt", "excessive tilt"),
-    ("velocity", "velocity limit"),
-    ("torque", "torque limit"),
+@pytest.mark.parametrize("fault, rule, exit_code", [
+    ("silent", "missing replies", EXIT_NOT_DISABLED),
+    ("wrong_id", "wrong-id reply", EXIT_NOT_DISABLED),
+    ("hot", "motor temperature", EXIT_SAFETY_STOP),
+    ("imu_stale", "IMU stale or missing", EXIT_SAFETY_STOP),
+    ("tilt", "excessive tilt", EXIT_SAFETY_STOP),
+    ("velocity", "velocity limit", EXIT_SAFETY_STOP),
+    ("torque", "torque limit", EXIT_SAFETY_STOP),
 ])
-def test_each_runtime_fault_damps_then_disables(robot, hil, tmp_path, fault, rule):
+def test_each_runtime_fault_damps_then_disables(robot, hil, tmp_path, fault, rule, exit_code):
     def inject(loop):
         f = hil.faults
         if fault == "silent":
@@ -146,8 +195,24 @@ def test_each_runtime_fault_damps_then_disables(robot, hil, tmp_path, fault, rul
             f.fake_torque[9] = 60.0
 
     code, loop, records = deploy(robot, hil, tmp_path, hooks={"before_cycle": after(20, inject)})
-    assert_safe_stop(code, loop, records, hil, rule)
-    assert loop.cycle >= 20
+    assert_safe_stop(code, loop, records, hil, rule, exit_code=exit_code)
+    # the IMU fault shows in the next physics step's sample
+    expected_cycle = {"silent": 22, "wrong_id": 22, "imu_stale": 40, "tilt": 21}.get(fault, 20)
+    assert events(records, "safety")[0]["cycle"] == expected_cycle  # lock-step: exact
+
+
+def test_missing_reply_rule_waits_for_three_silent_cycles(robot, hil, tmp_path):
+    """One lost reply is not a fault; the window waits its full 8 ms for it."""
+    hooks = {"before_cycle": after(20, lambda _: hil.faults.silent_motors.add(7))}
+    unsilence = after(21, lambda _: hil.faults.silent_motors.discard(7))
+
+    def both(loop):
+        hooks["before_cycle"](loop) if loop.cycle == 20 else unsilence(loop)
+
+    code, loop, records = deploy(robot, hil, tmp_path, hooks={"before_cycle": both})
+    assert code == 0, loop.fault
+    c20 = next(r for r in cycles(records) if r["cycle"] == 20)
+    assert c20["missing"][6] == 1 and c20["cycle_ms"] == pytest.approx(8.0, abs=0.01)
 
 
 def test_targets_are_clamped_to_the_joint_limits(robot, hil, tmp_path):
@@ -161,7 +226,7 @@ def test_targets_are_clamped_to_the_joint_limits(robot, hil, tmp_path):
 
     cfg = replace(FAST, duration_s=1.0)
     code, loop, records = deploy(robot, hil, tmp_path, cfg, hooks={"policy": creeping})
-    targets = np.array([r["q_target"] for r in records if r.get("stage") == "policy"])
+    targets = np.array([r["q_target"] for r in cycles(records, "policy")])
     assert code == 0 and len(targets), loop.fault
     assert targets[:, 4].max() <= robot.upper[4] + 1e-9
 
@@ -173,12 +238,16 @@ def test_bad_policy_output_is_a_fault(robot, hil, tmp_path, bad, rule):
     action[0, 3] = bad
     code, loop, records = deploy(robot, hil, tmp_path, hooks={"policy": lambda obs: action})
     assert_safe_stop(code, loop, records, hil, rule)
+    tripped = [r for r in cycles(records) if r.get("tripped")]
+    assert len(tripped) == 1 and tripped[0]["stage"] == "policy"  # logged, never commanded
 
 
 def test_control_loop_overrun_is_a_fault(robot, hil, tmp_path):
+    """A stall of 50 ms in simulated time: the HIL's physics and IMU run on meanwhile."""
     code, loop, records = deploy(robot, hil, tmp_path,
-                                 hooks={"before_cycle": after(10, lambda _: time.sleep(0.05))})
+                                 hooks={"before_cycle": after(10, lambda lp: lp.clock.sleep(0.05))})
     assert_safe_stop(code, loop, records, hil, "control-loop overrun")
+    assert "cycle 10 took 50.1 ms" in loop.fault.detail
 
 
 def test_bus_errors_are_a_fault(robot, hil, tmp_path):
@@ -189,7 +258,7 @@ def test_bus_errors_are_a_fault(robot, hil, tmp_path):
 
         def send(self, msg):
             self.sent += 1
-            if self.sent > 150:
+            if 150 < self.sent <= 160:
                 raise can.CanError("simulated bus-off")
             self.bus.send(msg)
 
@@ -200,13 +269,12 @@ def test_bus_errors_are_a_fault(robot, hil, tmp_path):
             self.bus.shutdown()
 
     code, loop, records = deploy(robot, hil, tmp_path, bus_factory=Flaky)
-    assert code == 1 and loop.fault.rule == "bus errors"
-    assert events(records)[-1]["event"] == "zero command, disabled"
+    assert_safe_stop(code, loop, records, hil, "bus errors")
 
 
 @pytest.mark.parametrize("how, rule", [("sigint", "Ctrl-C"), ("sigterm", "SIGTERM"),
                                        ("key", "e-stop key")])
-def test_operator_stops_are_faults_too(robot, hil, tmp_path, how, rule):
+def test_operator_stops_damp_and_exit_3(robot, hil, tmp_path, how, rule):
     keys = KeySource()
 
     def stop(loop):
@@ -217,14 +285,15 @@ def test_operator_stops_are_faults_too(robot, hil, tmp_path, how, rule):
 
     code, loop, records = deploy(robot, hil, tmp_path, keys=keys,
                                  hooks={"before_cycle": after(15, stop)})
-    assert_safe_stop(code, loop, records, hil, rule)
+    assert_safe_stop(code, loop, records, hil, rule, exit_code=EXIT_OPERATOR_STOP)
+    assert records[-1]["outcome"] == "operator stop"
 
 
 def test_phase_keys_switch_the_reaching_hand(robot, hil, tmp_path):
     keys = KeySource()
     hooks = {"before_cycle": after(80, lambda _: keys.press("l"))}
     code, loop, records = deploy(robot, hil, tmp_path, keys=keys, hooks=hooks)
-    phases = [r["phase"] for r in records if "phase" in r]
+    phases = [r["phase"] for r in cycles(records)]
     assert code == 0 and phases[0] == 1 and phases[-1] == 0
 
 
@@ -237,13 +306,14 @@ def test_dry_run_sends_nothing(robot, hil, tmp_path):
 
 def test_frames_on_the_wire_follow_the_mit_layout(robot, hil):
     sniffer = can.Bus(interface="virtual", channel="can0")
-    bus = MotorBus(robot, ["can0"], interface="virtual")
+    bus = MotorBus(robot, ["can0"], interface="virtual", clock=hil.clock)
     try:
+        bus.clear()
         bus.enable()
         q = np.full(10, 0.1)
         bus.command(q, np.zeros(10), np.full(10, 5.0), np.full(10, 0.5), np.zeros(10))
         frames = []
-        while (msg := sniffer.recv(timeout=0.05)) is not None:
+        while (msg := sniffer.recv(timeout=0.0)) is not None:
             frames.append(msg)
     finally:
         bus.zero_command()
@@ -251,14 +321,15 @@ def test_frames_on_the_wire_follow_the_mit_layout(robot, hil):
         bus.close()
         sniffer.shutdown()
     sent = [m for m in frames if m.arbitration_id != 0]  # replies use id 0 + id byte
+    first = [bytes(m.data) for m in sent if m.arbitration_id == 4][:2]
+    clear = decode_command(first[0], bus.motors[3].ranges)
+    assert (clear.kp, clear.kd, clear.torque_ff) == (0.0, 0.0, pytest.approx(0, abs=0.02))
+    assert first[1] == ENABLE  # the clear command comes first, then ENABLE
     enables = [m for m in sent if bytes(m.data) == ENABLE]
     assert sorted(m.arbitration_id for m in enables) == list(range(1, 11))
-    commands = [m for m in sent if is_special(bytes(m.data)) is None][:10]
+    commands = [m for m in sent if is_special(bytes(m.data)) is None][10:20]
     right_roll = next(m for m in commands if m.arbitration_id == 6)
-    from brachia_cli.deploy.bus import motor_specs
-
-    spec = motor_specs(robot)[5]
-    cmd = decode_command(bytes(right_roll.data), spec.ranges)
+    cmd = decode_command(bytes(right_roll.data), bus.motors[5].ranges)
     assert cmd.position == pytest.approx(-0.1, abs=1e-3)  # direction -1 on the right arm
     assert cmd.kp == pytest.approx(5.0, abs=0.2) and cmd.kd == pytest.approx(0.5, abs=0.01)
 
@@ -275,6 +346,9 @@ def test_setup_errors_stop_before_anything_is_enabled(tmp_path):
     assert r.exit_code == 2 and "can1" in r.output
     r = runner.invoke(cli, ["deploy", "--port", "can0", "--yes"])
     assert r.exit_code == 2 and "--imu is required" in r.output
+    r = runner.invoke(cli, ["deploy", "--hil", "--realtime", "--fault", "malformed-frame",
+                            "--yes"])
+    assert r.exit_code == 2 and "lock-step" in r.output
 
 
 def test_missing_can_interface_is_a_one_line_error(robot):
@@ -283,14 +357,18 @@ def test_missing_can_interface_is_a_one_line_error(robot):
                  ["can7"])
 
 
-def test_hil_deploy_from_the_cli(tmp_path):
-    log = tmp_path / "run.jsonl"
+def test_hil_deploy_from_the_cli_says_hil_and_logs_under_runs(tmp_path):
+    runs = tmp_path / "runs"
     r = CliRunner().invoke(cli, ["deploy", "--hil", "--course", "hw4", "--yes", "--duration",
-                                 "0.5", "--log", str(log)])
+                                 "0.5", "--runs-dir", str(runs)])
     assert r.exit_code == 0, r.output
-    assert "motors disabled" in r.output
-    lines = log.read_text().splitlines()
-    assert json.loads(lines[0])["header"] and len(lines) > 600  # 3 s soft start at 200 Hz
+    assert "HIL" in r.output and "motors live" not in r.output
+    assert "disable confirmed by every motor" in r.output
+    logs = list((runs / "deploy").glob("hil-*.jsonl"))
+    assert len(logs) == 1
+    lines = logs[0].read_text().splitlines()
+    assert json.loads(lines[0])["header"] and len(lines) > 700  # 3 s soft start at 200 Hz
+    assert json.loads(lines[0])["clock"] == "lock-step"
 
 
 def test_deploy_log_figure_estimates_torso_energy_from_imu_and_joints(robot, hil, tmp_path):
@@ -298,8 +376,8 @@ def test_deploy_log_figure_estimates_torso_energy_from_imu_and_joints(robot, hil
 
     code, loop, records = deploy(robot, hil, tmp_path)
     assert code == 0
-    header, cycles, _ = read_log(tmp_path / "log.jsonl")
-    est = estimate_torso(robot, cycles)
+    header, cycles_, _ = read_log(tmp_path / "log.jsonl")
+    est = estimate_torso(robot, cycles_)
     # hanging still: about 0.9 m below the bar, energy near e_ref (docs/physics.md)
     assert est["pos"][0, 2] == pytest.approx(-0.9, abs=0.05)
     assert est["energy"][0] == pytest.approx(robot.energy_reference, abs=5.0)
@@ -316,10 +394,49 @@ def test_cli_fault_switches_stop_the_hil_run_safely(tmp_path, switch, rule):
     log = tmp_path / "f.jsonl"
     r = CliRunner().invoke(cli, ["deploy", "--hil", "--yes", "--duration", "3", "--fault",
                                  switch, "--log", str(log)])
-    assert r.exit_code == 1, r.output
+    assert r.exit_code == EXIT_SAFETY_STOP, r.output
     assert "safety stop" in r.output and rule in r.output
     last = [json.loads(line) for line in log.read_text().splitlines()][-1]
-    assert last["event"] == "zero command, disabled"
+    assert last["event"] == "stopped" and last["disable_confirmed"] is True
+
+
+def test_an_exception_in_the_policy_damps_disables_and_exits_4(robot, hil, tmp_path):
+    def broken(obs):
+        raise RuntimeError("the policy broke")
+
+    code, loop, records = deploy(robot, hil, tmp_path, hooks={"policy": broken})
+    assert_safe_stop(code, loop, records, hil, "exception", exit_code=EXIT_INTERNAL_ERROR)
+    safety = events(records, "safety")[0]
+    assert "in the policy: RuntimeError: the policy broke" in safety["detail"]
+    assert "Traceback" in safety["exception"] and "the policy broke" in safety["exception"]
+    assert records[-1]["outcome"] == "internal error"
+
+
+def test_an_exception_in_the_imu_damps_disables_and_exits_4(robot, hil, tmp_path):
+    class BrokenImu(SimImu):
+        def read(self):
+            if loop_ref and loop_ref[0].cycle >= 30:
+                raise OSError("serial port unplugged")
+            return super().read()
+
+    loop_ref = []
+    imu = BrokenImu(hil)
+    imu.open()
+    hook = {"before_cycle": lambda lp: loop_ref.append(lp) if not loop_ref else None}
+    code, loop, records = deploy(robot, hil, tmp_path, imu=imu, hooks=hook)
+    assert_safe_stop(code, loop, records, hil, "exception", exit_code=EXIT_INTERNAL_ERROR)
+    assert "in the IMU: OSError" in loop.fault.detail
+
+
+def test_cli_exit_code_4_on_a_crash(tmp_path, monkeypatch):
+    from brachia_cli.deploy import loop as loop_module
+
+    def crash(self):
+        raise RuntimeError("bug")
+
+    monkeypatch.setattr(loop_module.DeployLoop, "run", crash)
+    r = CliRunner().invoke(cli, ["deploy", "--hil", "--yes", "--log", str(tmp_path / "l")])
+    assert r.exit_code == EXIT_INTERNAL_ERROR and "internal error" in r.output
 
 
 @pytest.mark.parametrize("fmt", ["torchscript", "onnx"])

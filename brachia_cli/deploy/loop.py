@@ -144,7 +144,7 @@ class DeployLoop:
         return self.clock.now() - self._t0
 
     def _log_cycle(self, stage: str, states, imu, **extra) -> None:
-        self._logged_cycle = self.cycle
+        self._logged_cycle = extra.get("cycle", self.cycle)
         if self._log is None:
             return
         st = self.bus.stats if self.bus is not None else None
@@ -341,7 +341,7 @@ class DeployLoop:
             if states.seen.all():
                 break
         imu = self._read_imu()
-        self._log_cycle("pre-flight", states, None)
+        self._log_cycle("pre-flight", states, None, cycle=-1)
         self._doing = "pre-flight"
         self.preflight(states, imu)
         self._write({"event": "pre-flight passed", "t": self._t()})
