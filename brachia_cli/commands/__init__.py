@@ -1,5 +1,6 @@
 """CLI subcommands. Each module exposes one click command (or group)."""
 
+from brachia_cli.commands.bench import bench
 from brachia_cli.commands.deploy import deploy
 from brachia_cli.commands.design_course import design_course
 from brachia_cli.commands.evaluate import eval_, experiment, sim2sim
@@ -11,4 +12,4 @@ from brachia_cli.commands.render import render
 from brachia_cli.commands.train import ablate, train
 
 COMMANDS = [design_course, train, eval_, sim2sim, deploy, info, physics, plot, ablate,
-            experiment, export, render]
+            experiment, export, render, bench]

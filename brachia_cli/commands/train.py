@@ -46,6 +46,11 @@ def _report(summary: dict) -> None:
               help="keep only these WGRL terms: '+'-joined subset of pos, prog, succ; or none")
 @click.option("--engine", default="pybullet", show_default=True)
 @click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True)
+@click.option("--threads", type=click.IntRange(0), default=0, show_default=True,
+              help="cores to use (physics threads or workers, and the PPO update); "
+                   "0 = all this process may use")
+@click.option("--workers", type=click.IntRange(0), default=0, show_default=True,
+              help="engine worker processes (PyBullet); 0 = one per core")
 @click.option("--iterations", type=click.IntRange(1), default=None,
               help="total iterations (default: stage 1 + stage 2 = 4000 + 9000)")
 @click.option("--stage1-iterations", type=click.IntRange(0), default=None,
@@ -59,8 +64,9 @@ def _report(summary: dict) -> None:
 @click.option("--save-interval", type=click.IntRange(1), default=50, show_default=True)
 @click.option("--threshold-start", type=click.FloatRange(0, 1, min_open=True), default=None,
               help="initial waypoint threshold (default 0.03, the paper's)")
-def train(reward, reward_config, ablation, engine, num_envs, iterations, stage1_iterations,
-          seed, run_name, runs_dir, resume, symmetry, save_interval, threshold_start) -> None:
+def train(reward, reward_config, ablation, engine, num_envs, threads, workers, iterations,
+          stage1_iterations, seed, run_name, runs_dir, resume, symmetry, save_interval,
+          threshold_start) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E)."""
     from brachia_cli.train.run import TrainConfig
     from brachia_cli.train.run import train as run_training
@@ -88,7 +94,7 @@ def train(reward, reward_config, ablation, engine, num_envs, iterations, stage1_
         reward=reward, reward_config=reward_config, ablation=ablation, engine=engine,
         num_envs=num_envs, iterations=iterations, stage1_iterations=stage1_iterations,
         seed=seed, run_name=run_name or f"{reward}-s{seed}", runs_dir=runs_dir,
-        symmetry=symmetry, save_interval=save_interval,
+        symmetry=symmetry, save_interval=save_interval, threads=threads, workers=workers,
     )
     _report(run_training(cfg, console=console))
 

@@ -22,6 +22,7 @@ from brachia_cli.course.model import Course
 from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.kinematics import HangingPose, solve_hanging
 from brachia_cli.robot.model import RobotModel
+from brachia_cli.timing import OFF
 
 
 @dataclass(frozen=True)
@@ -133,6 +134,7 @@ class Engine(ABC):
 
         zero = link_frames(robot, np.zeros(len(robot.joints)))
         self._hook_lateral = {h.side: float(zero[h.link][1, 3]) for h in robot.hooks}
+        self.timer = OFF  # brachia bench swaps in a Stopwatch
         self._bar_tables()
         self._build()
         self._state: EngineState | None = None
@@ -260,10 +262,12 @@ class Engine(ABC):
         if q_target is not None:
             self.q_target[:] = q_target
         for _ in range(self.config.decimation):
-            q, qd = self._read_joints()
-            tau = pd_torque(self.robot, self.q_target, q, qd, self.kp, self.kd)
-            self._write_torques(tau)
-            self._step_physics()
+            with self.timer.section("pd"):
+                q, qd = self._read_joints()
+                tau = pd_torque(self.robot, self.q_target, q, qd, self.kp, self.kd)
+                self._write_torques(tau)
+            with self.timer.section("physics"):
+                self._step_physics()
             self._tau = tau
         self._time += self.config.policy_dt
         self._state = None
@@ -277,7 +281,8 @@ class Engine(ABC):
     @property
     def state(self) -> EngineState:
         if self._state is None:
-            self._state = self._compute_state()
+            with self.timer.section("read_back"):
+                self._state = self._compute_state()
         return self._state
 
     # ------------------------------------------------------------------ shared logic

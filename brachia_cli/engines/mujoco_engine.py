@@ -24,8 +24,6 @@ before it commands). The next step continues from the end of the period.
 
 from __future__ import annotations
 
-import os
-
 import mujoco
 import numpy as np
 from mujoco import rollout
@@ -568,10 +566,6 @@ def _normal_by_bar(normal, pos, filled, bar_centre, bar_axis, bar_half_length,
 def resolve_threads(requested: int, num_envs: int) -> int:
     """Physics threads: as asked, else one per core this process may use (at most one
     per env). ``brachia train`` sets this together with torch's threads."""
-    if requested > 0:
-        return min(requested, max(1, num_envs))
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(cores, num_envs))
+    from brachia_cli.threads import available_cores
+
+    return max(1, min(requested or available_cores(), num_envs))

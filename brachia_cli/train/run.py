@@ -67,6 +67,11 @@ class TrainConfig:
     symmetry: bool = False
     save_interval: int = 50
     device: str = "cpu"
+    #: cores to use (0 = all this process may use) and engine worker processes (0 = the
+    #: default plan): physics and the PPO update share them (brachia_cli/threads.py)
+    threads: int = 0
+    workers: int = 0
+    learn_threads: int = 0  # torch threads in the PPO update; 0 = half the cores
     #: start each env at a random point of its first episode (rsl-rl's
     #: ``init_at_random_ep_len``, on in Legged Gym): without it all envs time out on the
     #: same step, every 1000 steps, and the curriculum's pass counts drop to zero together
@@ -111,6 +116,7 @@ def _atomic_text(path: Path, text: str) -> None:
 
 
 def build_env(cfg: TrainConfig, robot=None):
+    from brachia_cli.engines.base import EngineConfig
     from brachia_cli.robot.model import load_robot
     from brachia_cli.task.env import BrachiationEnv
     from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
@@ -118,9 +124,17 @@ def build_env(cfg: TrainConfig, robot=None):
     robot = robot or load_robot()
     rewards = load_reward_config(cfg.reward_config or DEFAULT_REWARDS, cfg.reward, cfg.ablation)
     task = replace(cfg.task, seed=cfg.seed)
+    plan = thread_plan(cfg)
+    engine_config = EngineConfig(threads=plan.physics_threads, workers=plan.workers)
     env = BrachiationEnv(robot, rewards, task, num_envs=cfg.num_envs, engine=cfg.engine,
-                         device=cfg.device)
+                         engine_config=engine_config, device=cfg.device)
     return env, rewards
+
+
+def thread_plan(cfg: TrainConfig):
+    from brachia_cli.threads import plan_threads
+
+    return plan_threads(cfg.engine, cfg.num_envs, cfg.threads, cfg.workers, cfg.learn_threads)
 
 
 def runner_config(cfg: TrainConfig) -> dict:
@@ -189,11 +203,16 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         "kp": env.robot.kp.tolist(), "kd": env.robot.kd.tolist(),
         "torque_limit": env.robot.torque_limit.tolist(),
         "joint_names": list(env.robot.joint_names),
+        "threads": thread_plan(cfg).to_dict(),  # how the cores were shared (no effect on
+        # the numbers: the engines are deterministic over threads and workers)
     }
     _atomic_text(out / "config.yaml", yaml.safe_dump(config_record, sort_keys=False))
 
     with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the networks
         runner = OnPolicyRunner(env, runner_config(cfg), log_dir=str(out), device=cfg.device)
+    from brachia_cli.threads import split_update_threads
+
+    split_update_threads(runner, thread_plan(cfg))
     state = {"completed": -1, "start": time.time()}
 
     def save(path: Path | None = None) -> None:

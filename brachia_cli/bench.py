@@ -1,0 +1,301 @@
+"""``brachia bench``: how fast each engine steps, runs the task and trains, on this machine.
+
+For each case (engine, number of envs, workers/threads) three rates are measured, in
+one fresh process per case so that peak memory and thread pools are the case's own:
+
+- ``bare``: the engine alone on the training courses — every env hanging, targets held,
+  ``Engine.step`` (PD, physics, state read-back) and nothing of the task. The ceiling.
+- ``task``: ``BrachiationEnv.step`` with uniform random actions: the bare step plus
+  observations, waypoints, terminations, rewards and resets.
+- ``train``: rsl-rl's ``OnPolicyRunner`` iterations (rollout of 24 steps with policy
+  inference and storage, then the PPO update), samples/s as ``brachia train`` reports.
+
+Every rate is env-steps (samples) per wall-clock second over all envs. A time breakdown
+per section of the step comes from :mod:`brachia_cli.timing`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import platform
+import resource
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass
+
+from brachia_cli.errors import BrachiaError
+
+#: sections of one step, in the order the tables list them
+SECTIONS = ("pd", "physics", "read_back", "observations", "waypoints", "terminations",
+            "rewards", "resets")
+
+
+@dataclass(frozen=True)
+class BenchCase:
+    engine: str = "mujoco"
+    num_envs: int = 256
+    workers: int = 0  # engine worker processes; 0 = the default plan (threads.py)
+    threads: int = 0  # cores to use; 0 = all this process may use
+    learn_threads: int = 0  # torch threads in the PPO update; 0 = the default plan
+    steps: int = 100  # policy steps timed for bare and task (after warm-up)
+    iterations: int = 3  # training iterations timed (after one warm-up iteration)
+    seed: int = 0
+
+    @property
+    def label(self) -> str:
+        return (f"{self.engine} n={self.num_envs} w={self.workers} t={self.threads} "
+                f"learn={self.learn_threads}")
+
+
+def _peak_rss_mb() -> float:
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return (own + children) / 1024.0  # ru_maxrss is in KiB on Linux
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")  # pragma: no cover
+
+
+def run_case(case: BenchCase) -> dict:
+    """Measure one case in this process; returns the record documented in
+    docs/results/bench.md (keys)."""
+    import torch
+
+    from brachia_cli.threads import plan_threads, split_update_threads
+    from brachia_cli.timing import Stopwatch
+    from brachia_cli.train.run import TrainConfig, build_env, runner_config
+
+    plan = plan_threads(case.engine, case.num_envs, case.threads, case.workers,
+                        case.learn_threads)
+    torch.set_num_threads(plan.torch_collect)
+    torch.manual_seed(case.seed)
+    cfg = TrainConfig(engine=case.engine, num_envs=case.num_envs, seed=case.seed,
+                      threads=case.threads, workers=plan.workers,
+                      learn_threads=plan.torch_learn, run_name="bench")
+    rss0 = _rss_mb()
+    t0 = time.perf_counter()
+    env, _ = build_env(cfg)
+    build_s = time.perf_counter() - t0
+    rss_env = _rss_mb() - rss0
+    n, steps = case.num_envs, case.steps
+    engine = env.engine
+    watch = Stopwatch()
+    engine.timer = watch
+    env.timer = watch
+    record: dict = {"case": asdict(case), "plan": plan.to_dict(), "build_s": build_s,
+                    "env_memory_mb": rss_env, "memory_per_env_mb": rss_env / n}
+
+    # (a) bare engine: targets held where the robots hang
+    held = engine.q_target.copy()
+    for _ in range(3):
+        engine.step(held)
+    watch.reset()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        engine.step(held)
+    bare_s = time.perf_counter() - t0
+    record["bare"] = {"env_steps_per_s": n * steps / bare_s,
+                      "seconds": dict(watch.seconds)}
+    physics_s = watch.seconds.get("physics", 0.0) + watch.seconds.get("pd", 0.0)
+    record["bare"]["physics_only_env_steps_per_s"] = n * steps / max(physics_s, 1e-12)
+
+    # (b) the task with random actions
+    env.reset_idx(torch.arange(n))
+    gen = torch.Generator().manual_seed(case.seed)
+    actions = lambda: 2 * torch.rand(n, env.num_actions, generator=gen) - 1  # noqa: E731
+    for _ in range(3):
+        env.step(actions())
+    watch.reset()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.step(actions())
+    task_s = time.perf_counter() - t0
+    record["task"] = {"env_steps_per_s": n * steps / task_s, "seconds": dict(watch.seconds)}
+    record["task"]["seconds"]["other"] = task_s - sum(watch.seconds.values())
+
+    # (c) training: the runner's own collect and learn times
+    from rsl_rl.runners import OnPolicyRunner
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        runner = OnPolicyRunner(env, runner_config(cfg), log_dir=None, device="cpu")
+    split_update_threads(runner, plan)
+    times: list[tuple[float, float, dict]] = []
+
+    def log(it, start_it, total_it, collect_time, learn_time, **kwargs):
+        times.append((collect_time, learn_time, dict(watch.seconds)))
+        watch.reset()
+
+    runner.logger.log = log
+    runner.save = lambda path, infos=None: None
+    watch.reset()
+    runner.learn(case.iterations + 1)
+    timed = times[1:]  # the first iteration warms up
+    collect = sum(t[0] for t in timed)
+    learn = sum(t[1] for t in timed)
+    samples = n * cfg.ppo.num_steps_per_env * len(timed)
+    env_seconds: dict[str, float] = {}
+    for _, _, secs in timed:
+        for key, value in secs.items():
+            env_seconds[key] = env_seconds.get(key, 0.0) + value
+    stepping = sum(env_seconds.values())
+    record["train"] = {
+        "samples_per_s": samples / (collect + learn),
+        "collect_s": collect, "update_s": learn,
+        "update_ms_per_sample": 1e3 * learn / samples,
+        "seconds": {**env_seconds, "inference_and_storage": max(collect - stepping, 0.0),
+                    "update": learn},
+    }
+    record["ratios"] = {
+        "task_over_bare": record["task"]["env_steps_per_s"] / record["bare"]["env_steps_per_s"],
+        "train_over_task": record["train"]["samples_per_s"] / record["task"]["env_steps_per_s"],
+    }
+    env.close()
+    record["peak_memory_mb"] = _peak_rss_mb()
+    return record
+
+
+def run_isolated(case: BenchCase, timeout: float | None = None) -> dict:
+    """``run_case`` in a fresh Python process (own peak memory, own thread pools)."""
+    cmd = [sys.executable, "-m", "brachia_cli.bench", json.dumps(asdict(case))]
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        raise BrachiaError(f"bench case {case.label}: no result after {timeout:.0f} s") from exc
+    if out.returncode != 0:
+        tail = (out.stderr.strip().splitlines() or ["(no output)"])[-1]
+        raise BrachiaError(f"bench case {case.label} failed: {tail}")
+    for line in reversed(out.stdout.splitlines()):
+        if line.startswith("{"):
+            return json.loads(line)
+    raise BrachiaError(f"bench case {case.label}: printed no result")
+
+
+def machine() -> dict:
+    from brachia_cli.threads import available_cores
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:  # pragma: no cover
+        pass
+    mem_gb = float("nan")
+    try:
+        with open("/proc/meminfo") as f:
+            mem_gb = int(f.readline().split()[1]) / 1024**2
+    except (OSError, ValueError, IndexError):  # pragma: no cover
+        pass
+    try:
+        load = list(__import__("os").getloadavg())
+    except OSError:  # pragma: no cover
+        load = []
+    return {"cpu": cpu, "cores": available_cores(), "memory_gb": round(mem_gb, 1),
+            "python": platform.python_version(), "platform": platform.platform(),
+            "load_average_at_start": load}
+
+
+def versions() -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {}
+    for pkg in ("mujoco", "pybullet", "torch", "rsl-rl-lib", "numpy"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = None
+    return out
+
+
+def markdown(report: dict) -> str:
+    """The table ``docs/results/bench.md`` holds."""
+    lines = [
+        "# Bench: engine ceiling, task and training rates",
+        "",
+        f"- command: `{report['command']}`",
+        f"- commit: `{report['commit']}`, date {report['date']}",
+        f"- machine: {report['machine']['cpu']}, {report['machine']['cores']} cores, "
+        f"{report['machine']['memory_gb']} GB; load average at start "
+        f"{', '.join(f'{x:.2f}' for x in report['machine']['load_average_at_start'])}",
+        f"- versions: {', '.join(f'{k} {v}' for k, v in report['versions'].items())}",
+        "",
+        "Rates are env-steps (policy steps of 4 x 5 ms, one per env) per second over all "
+        "envs; `train` is samples/s including the PPO update, as `brachia train` reports "
+        "it. `bare` is `Engine.step` with held targets (PD, physics, state read-back); "
+        "`physics` is the bare rate counting only the physics (and PD) time. Each case "
+        "ran in a fresh process; memory is that process's peak RSS (workers included).",
+        "",
+        "| engine | envs | workers | threads (physics/learn) | bare | physics | task "
+        "| train | task/bare | train/task | update ms/sample | peak MB | MB/env |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in report["results"]:
+        if "error" in r:
+            c = r["case"]
+            lines.append(f"| {c['engine']} | {c['num_envs']} | {c['workers']} | "
+                         f"{c['threads']} | failed: {r['error']} |||||||||")
+            continue
+        c, p = r["case"], r["plan"]
+        lines.append(
+            f"| {c['engine']} | {c['num_envs']} | {p['workers']} | "
+            f"{p['physics_threads']}/{p['torch_learn']} | "
+            f"{r['bare']['env_steps_per_s']:.0f} | "
+            f"{r['bare']['physics_only_env_steps_per_s']:.0f} | "
+            f"{r['task']['env_steps_per_s']:.0f} | {r['train']['samples_per_s']:.0f} | "
+            f"{r['ratios']['task_over_bare']:.0%} | {r['ratios']['train_over_task']:.0%} | "
+            f"{r['train']['update_ms_per_sample']:.3f} | {r['peak_memory_mb']:.0f} | "
+            f"{r['memory_per_env_mb']:.2f} |")
+    lines += ["", "## Where the time goes", "",
+              "Seconds per 1000 env-steps, by section of the step, in the task run "
+              "(random actions) and in training (per sample; `inference_and_storage` is "
+              "the rollout's policy forward pass and rsl-rl's storage, `update` the PPO "
+              "update). Sections are charged their own time only.", ""]
+    keys = list(SECTIONS) + ["other"]
+    lines.append("| case | phase | " + " | ".join(keys + ["inference_and_storage", "update"])
+                 + " |")
+    lines.append("|---|---|" + "---|" * (len(keys) + 2))
+    for r in report["results"]:
+        if "error" in r:
+            continue
+        c = r["case"]
+        label = f"{c['engine']} {c['num_envs']} w{r['plan']['workers']}"
+        task_samples = c["num_envs"] * c["steps"] / 1000.0
+        train_samples = c["num_envs"] * 24 * c["iterations"] / 1000.0
+        for phase, secs, per in (("task", r["task"]["seconds"], task_samples),
+                                 ("train", r["train"]["seconds"], train_samples)):
+            cells = [f"{secs.get(k, 0.0) / per:.3f}" if k in secs else "-"
+                     for k in keys + ["inference_and_storage", "update"]]
+            lines.append(f"| {label} | {phase} | " + " | ".join(cells) + " |")
+    lines += ["", "JSON keys: see `docs/bench.md`.", ""]
+    return "\n".join(lines)
+
+
+def expand(engines, num_envs, workers, threads, steps, iterations,
+           learn_threads=(0,)) -> list[BenchCase]:
+    """Every combination, engines outermost."""
+    return [BenchCase(engine=engine, num_envs=n, workers=w, threads=threads,
+                      learn_threads=lt, steps=steps, iterations=iterations)
+            for engine in engines for n in num_envs for w in workers for lt in learn_threads]
+
+
+def _main() -> None:  # the isolated child: one case in, one JSON line out
+    case = BenchCase(**json.loads(sys.argv[1]))
+    with contextlib.redirect_stdout(sys.stderr):
+        record = run_case(case)
+    print(json.dumps(record), flush=True)
+
+
+if __name__ == "__main__":
+    _main()
+
+

@@ -1,0 +1,103 @@
+"""``brachia bench``: parsing and the table; the measuring is in brachia_cli.bench."""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+from dataclasses import asdict
+from datetime import datetime, timezone
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from brachia_cli import plugins
+from brachia_cli.errors import BrachiaError
+
+console = Console()
+
+
+@click.command("bench")
+@click.option("--engine", "engines", multiple=True, default=("mujoco", "pybullet"),
+              show_default=True, help="engine plugin(s) (repeatable)")
+@click.option("--num-envs", "num_envs", multiple=True, type=click.IntRange(1),
+              default=(64, 256), show_default=True, help="env counts (repeatable)")
+@click.option("--workers", "workers", multiple=True, type=click.IntRange(0), default=(0,),
+              show_default=True,
+              help="engine worker processes (repeatable); 0 = the default plan")
+@click.option("--threads", type=click.IntRange(0), default=0, show_default=True,
+              help="cores to use; 0 = all this process may use")
+@click.option("--learn-threads", "learn_threads", multiple=True, type=click.IntRange(0),
+              default=(0,), show_default=True,
+              help="torch threads in the PPO update (repeatable); 0 = the default plan")
+@click.option("--steps", type=click.IntRange(1), default=100, show_default=True,
+              help="policy steps timed for the bare and task rates")
+@click.option("--iterations", type=click.IntRange(1), default=3, show_default=True,
+              help="training iterations timed (after one warm-up)")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False),
+              help="write every figure as JSON here (keys: docs/bench.md)")
+@click.option("--out", "md_path", type=click.Path(dir_okay=False),
+              help="write the markdown table here (e.g. docs/results/bench.md)")
+@click.option("--timeout", type=click.FloatRange(1), default=1800.0, show_default=True,
+              help="seconds one case may take")
+def bench(engines, num_envs, workers, threads, learn_threads, steps, iterations, json_path,
+          md_path, timeout) -> None:
+    """Measure, per engine and env count: the bare engine's ceiling, the task's
+    env-steps/s with random actions, training samples/s with PPO updates, their ratios,
+    peak memory and where the time goes. Each case runs in a fresh process."""
+    from brachia_cli import bench as lib
+    from brachia_cli.commands.physics import _commit
+
+    available = plugins.available("engines")
+    for engine in engines:
+        if engine not in available:
+            raise BrachiaError(f"unknown --engine {engine!r}; choices: {', '.join(available)}")
+    cases = lib.expand(engines, num_envs, workers, threads, steps, iterations, learn_threads)
+    report = {
+        "command": "brachia bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1
+        else "brachia bench",
+        "commit": _commit(),
+        "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "machine": lib.machine(),
+        "versions": lib.versions(),
+        "results": [],
+    }
+    table = Table(title="brachia bench (env-steps/s; train: samples/s)")
+    for col in ("engine", "envs", "workers/learn", "bare", "task", "train", "task/bare",
+                "train/task", "peak MB"):
+        table.add_column(col, justify="right" if col != "engine" else "left")
+    with console.status("") as status:
+        for i, case in enumerate(cases, 1):
+            status.update(f"case {i}/{len(cases)}: {case.label}")
+            try:
+                r = lib.run_isolated(case, timeout=timeout)
+            except BrachiaError as exc:
+                report["results"].append({"case": asdict(case), "error": str(exc)})
+                console.print(f"[red]{exc}[/]", highlight=False)
+                continue
+            report["results"].append(r)
+            table.add_row(case.engine, str(case.num_envs),
+                          f"{r['plan']['workers']}/{r['plan']['torch_learn']}",
+                          f"{r['bare']['env_steps_per_s']:.0f}",
+                          f"{r['task']['env_steps_per_s']:.0f}",
+                          f"{r['train']['samples_per_s']:.0f}",
+                          f"{r['ratios']['task_over_bare']:.0%}",
+                          f"{r['ratios']['train_over_task']:.0%}",
+                          f"{r['peak_memory_mb']:.0f}")
+            if not console.is_terminal:
+                console.print(f"case {i}/{len(cases)} {case.label}: task "
+                              f"{r['task']['env_steps_per_s']:.0f}/s, train "
+                              f"{r['train']['samples_per_s']:.0f}/s", highlight=False)
+    console.print(table)
+    if json_path:
+        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(json_path).write_text(json.dumps(report, indent=1) + "\n")
+        console.print(f"wrote {json_path}")
+    if md_path:
+        Path(md_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(md_path).write_text(lib.markdown(report))
+        console.print(f"wrote {md_path}")
+    if all("error" in r for r in report["results"]):
+        raise SystemExit(1)

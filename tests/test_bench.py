@@ -1,0 +1,76 @@
+"""``brachia bench`` and the thread plan it measures (no timing is asserted here)."""
+
+import json
+from types import SimpleNamespace
+
+import pytest
+import torch
+from click.testing import CliRunner
+
+from brachia_cli import threads
+from brachia_cli.cli import cli
+from brachia_cli.errors import BrachiaError
+
+
+def test_mujoco_gets_the_cores_for_physics_and_half_for_the_update(monkeypatch):
+    monkeypatch.setattr(threads, "available_cores", lambda: 4)
+    plan = threads.plan_threads("mujoco", num_envs=256)
+    assert (plan.physics_threads, plan.workers, plan.torch_collect, plan.torch_learn) == (
+        4, 1, 1, 2)
+    assert threads.plan_threads("mujoco", 256, threads=1).physics_threads == 1
+    assert threads.plan_threads("mujoco", 2).physics_threads == 2  # no more threads than envs
+
+
+def test_pybullet_splits_its_envs_over_worker_processes(monkeypatch):
+    monkeypatch.setattr(threads, "available_cores", lambda: 2)
+    plan = threads.plan_threads("pybullet", num_envs=256)
+    assert (plan.physics_threads, plan.workers, plan.torch_learn) == (1, 2, 1)
+    assert threads.plan_threads("pybullet", 256, workers=1).workers == 1
+    assert threads.plan_threads("pybullet", 8).workers == 1  # too few to pay for a worker
+    assert threads.plan_threads("pybullet", 256, workers=3, learn_threads=2).torch_learn == 2
+
+
+def test_negative_counts_are_refused():
+    with pytest.raises(BrachiaError, match="none may be negative"):
+        threads.plan_threads("mujoco", 64, threads=-1)
+
+
+def test_the_update_runs_with_learn_threads_and_collection_with_one():
+    seen = []
+    runner = SimpleNamespace(alg=SimpleNamespace(update=lambda: seen.append(
+        torch.get_num_threads())))
+    before = torch.get_num_threads()
+    try:
+        threads.split_update_threads(runner, threads.ThreadPlan(2, 1, 1, 2))
+        assert torch.get_num_threads() == 1
+        runner.alg.update()
+        assert seen == [2] and torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_bench_command_writes_its_table_and_json(tmp_path):
+    out_json, out_md = tmp_path / "bench.json", tmp_path / "bench.md"
+    result = CliRunner().invoke(cli, [
+        "bench", "--engine", "mujoco", "--num-envs", "4", "--steps", "3", "--iterations", "1",
+        "--threads", "1", "--json", str(out_json), "--out", str(out_md)],
+        catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    report = json.loads(out_json.read_text())
+    assert set(report) >= {"command", "commit", "date", "machine", "versions", "results"}
+    (r,) = report["results"]
+    assert r["case"]["engine"] == "mujoco" and r["case"]["num_envs"] == 4
+    for phase, key in (("bare", "env_steps_per_s"), ("task", "env_steps_per_s"),
+                       ("train", "samples_per_s")):
+        assert r[phase][key] > 0
+    assert set(r["task"]["seconds"]) >= {"physics", "read_back", "observations", "rewards"}
+    assert r["train"]["seconds"]["update"] > 0 and r["peak_memory_mb"] > 0
+    assert 0 < r["ratios"]["task_over_bare"] and 0 < r["ratios"]["train_over_task"]
+    md = out_md.read_text()
+    assert "| mujoco | 4 | 1 | 1/1 |" in md and report["commit"] in md
+
+
+def test_bench_names_an_unknown_engine():
+    result = CliRunner().invoke(cli, ["bench", "--engine", "bullet3"])
+    assert result.exit_code == 2
+    assert "unknown --engine 'bullet3'" in result.output
