@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import can
 
 from brachia_cli.deploy.hardware import motor_firmware, motor_specs
-from brachia_cli.deploy.mit import decode_command, encode_reply, is_special
+from brachia_cli.deploy.mit import decode_command, decode_reply, encode_reply, is_special
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,7 @@ class FaultInjector:
         self.bus = can.Bus(interface="virtual", channel=channel)
         self.wire: list[WireFrame] = []
         self.rounds = 0  # frames seen addressed to the first motor: one per round
+        self.last_reply: dict[int, bytes] = {}  # motor id byte -> its newest reply seen
         self._cues: list[_Cue] = []
         self._due: list[tuple[float, can.Message]] = []
 
@@ -62,12 +63,28 @@ class FaultInjector:
         return can.Message(arbitration_id=self.firmware.reply_arbitration_id, data=data,
                            is_extended_id=False)
 
+    def echo(self, joint: int, **changes):
+        """A frame made when the cue fires: motor ``joint``'s newest reply seen on the
+        wire, with ``changes`` (q, qd, tau, temperature_c, error; joint space)."""
+        m = self.motors[joint]
+
+        def make():
+            old = decode_reply(self.last_reply[m.can_id], m.ranges)
+            d = m.direction
+            fields = {"q": d * old.position - m.zero_offset * d, "qd": d * old.velocity,
+                      "tau": d * old.torque, "temperature_c": old.temperature_c,
+                      "error": old.error}
+            return self.reply(joint, **{**fields, **changes})
+
+        return make
+
     def frame(self, arbitration_id: int, data: bytes, extended: bool = False):
         return can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=extended)
 
     def at_round(self, n: int, *frames, delay: float = 0.00005, every_round: bool = False):
-        """Send ``frames`` ``delay`` s after the n-th round's first frame (before the
-        motors' 0.1 ms replies by default), and on every later round if asked."""
+        """Send ``frames`` (messages, or callables making one) ``delay`` s after the n-th
+        round's first frame (before the motors' 0.1 ms replies by default), and on every
+        later round if asked."""
         self._cues.append(_Cue(n, list(frames), delay, every_round))
         return self
 
@@ -77,6 +94,9 @@ class FaultInjector:
         while (msg := self.bus.recv(timeout=0.0)) is not None:
             data = bytes(msg.data)
             self.wire.append(WireFrame(now, msg.arbitration_id, data, msg.is_extended_id))
+            if (msg.arbitration_id == self.firmware.reply_arbitration_id
+                    and len(data) == self.firmware.reply_length):
+                self.last_reply[data[self.firmware.reply_id_byte]] = data
             if msg.arbitration_id == first_id and not msg.is_extended_id:
                 self.rounds += 1
                 for cue in self._cues:
@@ -86,7 +106,7 @@ class FaultInjector:
                 self._due.sort(key=lambda d: d[0])
         while self._due and self._due[0][0] <= now:
             _, msg = self._due.pop(0)
-            self.bus.send(msg)
+            self.bus.send(msg() if callable(msg) else msg)
 
     def next_event(self) -> float:
         return self._due[0][0] if self._due else math.inf
