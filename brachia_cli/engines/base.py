@@ -359,26 +359,28 @@ class Engine(ABC):
         In the hook's plane (the hand's xz plane) the bar axis must be within the seat
         distance (inner radius - bar radius, plus slack) of the arc centre, and not below
         the arc's open lower half. Contact alone is not engagement: the back of a hook
-        resting on a bar touches it without holding it.
+        resting on a bar touches it without holding it. Only (hand, bar) pairs in contact
+        are looked at.
         """
-        # vector from arc centre to the closest point of each bar axis: (N, 2, B, 3)
-        rel = hook_pos[:, :, None, :] - self.bar_centre[:, None, :, :]
-        along = np.einsum("nkbi,nbi->nkb", rel, self.bar_axis)
-        along = np.clip(along, -self.bar_half_length[:, None], self.bar_half_length[:, None])
-        closest = self.bar_centre[:, None] + along[..., None] * self.bar_axis[:, None]
-        d_world = closest - hook_pos[:, :, None, :]
-        d_hand = np.einsum("nkji,nkbj->nkbi", hand_rot, d_world)  # R^T d
-        planar = np.hypot(d_hand[..., 0], d_hand[..., 2])
-        seat = self.robot.hooks[0].inner_radius - self.bar_radius[:, None, :]
-        inside = (planar <= seat + self.config.engaged_slack) & (
-            d_hand[..., 2] >= -self.bar_radius[:, None, :]
-        )
-        pushing = normal >= self.config.engaged_force
-        held = inside & pushing
+        env, hand, bar = np.nonzero(normal > 0)  # (M,) each: the pairs in contact
+        held = np.zeros(normal.shape, dtype=bool)
+        if len(env):
+            axis, centre = self.bar_axis[env, bar], self.bar_centre[env, bar]  # (M, 3)
+            half = self.bar_half_length[env, bar]
+            point = hook_pos[env, hand]  # (M, 3) arc centres
+            along = np.clip(np.einsum("mi,mi->m", point - centre, axis), -half, half)
+            d_world = centre + along[:, None] * axis - point  # arc centre -> bar axis
+            d_hand = np.einsum("mji,mj->mi", hand_rot[env, hand], d_world)  # R^T d
+            radius = self.bar_radius[env, bar]
+            seat = self.robot.hooks[0].inner_radius - radius
+            inside = (np.hypot(d_hand[:, 0], d_hand[:, 2]) <= seat + self.config.engaged_slack) \
+                & (d_hand[:, 2] >= -radius)
+            held[env, hand, bar] = inside & (normal[env, hand, bar] >= self.config.engaged_force)
         engaged = held.any(axis=2)
         score = np.where(held, normal, np.where(normal > 0, normal * 1e-6, -1.0))
-        bar = np.where(score.max(axis=2) >= 0, score.argmax(axis=2), -1)
-        return engaged, bar
+        best = score.argmax(axis=2)
+        bar_held = np.where(np.take_along_axis(score, best[..., None], 2)[..., 0] >= 0, best, -1)
+        return engaged, bar_held
 
 
 def _bar_point(bar) -> np.ndarray:

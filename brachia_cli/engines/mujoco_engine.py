@@ -357,23 +357,16 @@ class MujocoEngine(Engine):
     def _contact_tables(self):
         if not self._batched:
             return super()._contact_tables()
-        n, nb = self.num_envs, self.bar_centre.shape[1]
-        touch = np.zeros((n, 2), dtype=bool)
-        force = np.zeros((n, 2, 3))
-        normal = np.zeros((n, 2, nb))
-        forearm = np.zeros((n, 2), dtype=bool)
-        for k in range(2):
-            net = self._sensor(f"hand{k}_net")  # (N, 4): found, force of the bars (world)
-            touch[:, k] = net[:, 0] > 0
-            force[:, k] = net[:, 1:4]
-            slots = self._sensor(f"hand{k}_slots").reshape(n, CONTACT_SLOTS, 7)
-            # found, force in the contact frame (normal first), position; filled in order
-            filled = np.arange(CONTACT_SLOTS)[None, :] < slots[:, :1, 0]
-            normal[:, k] = _normal_by_bar(
-                slots[..., 1], slots[..., 4:7], filled, self.bar_centre, self.bar_axis,
-                self.bar_half_length, self._bar_valid)
-            forearm[:, k] = self._sensor(f"forearm{k}")[:, 0] > 0
-        return touch, force, normal, forearm
+        n = self.num_envs
+        net = np.stack([self._sensor(f"hand{k}_net") for k in range(2)], 1)  # (N, 2, 4)
+        # found, force in the world frame (of the bars on the hand)
+        slots = np.stack([self._sensor(f"hand{k}_slots") for k in range(2)], 1).reshape(
+            n, 2, CONTACT_SLOTS, 7)  # found, force in the contact frame (normal first), pos
+        filled = np.arange(CONTACT_SLOTS) < slots[:, :, :1, 0]  # (N, 2, K) in force order
+        normal = _normal_by_bar(slots[..., 1], slots[..., 4:7], filled, self.bar_centre,
+                                self.bar_axis, self.bar_half_length, self._bar_valid)
+        forearm = np.stack([self._sensor(f"forearm{k}")[:, 0] > 0 for k in range(2)], 1)
+        return net[..., 0] > 0, net[..., 1:4].copy(), normal, forearm
 
     # ------------------------------------------------------------------ hooks
     def _read_joints(self):
@@ -545,21 +538,21 @@ class MujocoEngine(Engine):
 
 def _normal_by_bar(normal, pos, filled, bar_centre, bar_axis, bar_half_length,
                    valid) -> np.ndarray:
-    """(N, B) normal force per bar from contact slots: ``normal`` (N, K) N, ``pos``
-    (N, K, 3) world, ``filled`` (N, K) bool. A contact belongs to the bar whose axis
-    segment is nearest (bars are 0.4 m apart and 3 cm thick; the caps sit on the axis),
-    padding bars excluded. Only the filled slots are looked at."""
-    out = np.zeros(bar_centre.shape[:2])
-    env, slot = np.nonzero(filled)  # (M,) each
+    """(N, 2, B) normal force per (hand, bar) from contact slots: ``normal`` (N, 2, K) N,
+    ``pos`` (N, 2, K, 3) world, ``filled`` (N, 2, K) bool. A contact belongs to the bar
+    whose axis segment is nearest (bars are 0.4 m apart and 3 cm thick; the caps sit on
+    the axis), padding bars excluded. Only the filled slots are looked at."""
+    out = np.zeros((bar_centre.shape[0], 2, bar_centre.shape[1]))
+    env, hand, slot = np.nonzero(filled)  # (M,) each
     if len(env) == 0:
         return out
     axis = bar_axis[env]  # (M, B, 3)
-    rel = pos[env, slot][:, None, :] - bar_centre[env]
+    rel = pos[env, hand, slot][:, None, :] - bar_centre[env]
     half = bar_half_length[env]
     along = np.clip(np.einsum("mbi,mbi->mb", rel, axis), -half, half)
     off = rel - along[..., None] * axis
     dist = np.where(valid[env], np.einsum("mbi,mbi->mb", off, off), np.inf)
-    np.add.at(out, (env, dist.argmin(axis=1)), normal[env, slot])
+    np.add.at(out, (env, hand, dist.argmin(axis=1)), normal[env, hand, slot])
     return out
 
 

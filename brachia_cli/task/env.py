@@ -270,7 +270,11 @@ class BrachiationEnv(VecEnv):
         self.hook_engaged = torch.as_tensor(s.hook_engaged)
         self.hook_bar = torch.as_tensor(s.hook_bar).long()
         self.forearm_touch = torch.as_tensor(s.forearm_touch)
-        self.ang_vel_b, self.gravity_b = imu_signals(self.base_quat, self.base_ang_vel)
+        # rotations once per step; observations, waypoints and rewards read them
+        self.base_rot = quat_to_rot(self.base_quat)  # (N, 3, 3)
+        self.hook_rot = quat_to_rot(self.hook_quat)  # (N, 2, 3, 3) hand orientations
+        self.ang_vel_b, self.gravity_b = imu_signals(self.base_quat, self.base_ang_vel,
+                                                     self.base_rot)
         self.qdd = (self.qd - self.last_qd) / self.dt
         self.last_qd = self.qd
         n = torch.arange(self.num_envs)
@@ -280,8 +284,8 @@ class BrachiationEnv(VecEnv):
             torso_energy(self.robot, s, centre[:, 2].numpy()), dtype=torch.float32)
         # orientations relative to the support bar's frame (x forward, y along the bar)
         frame = torch.stack([fwd, axis, torch.tensor([0.0, 0.0, 1.0]).expand_as(fwd)], -1)
-        base_local = frame.transpose(1, 2) @ quat_to_rot(self.base_quat)
-        hand_local = frame.transpose(1, 2)[:, None] @ quat_to_rot(self.hook_quat)
+        base_local = frame.transpose(1, 2) @ self.base_rot
+        hand_local = frame.transpose(1, 2)[:, None] @ self.hook_rot
         self.base_tilt = torch.hypot(*_roll_yaw(base_local))
         self.hook_roll_yaw = torch.stack(_roll_yaw(hand_local), -1)  # (N, 2, 2)
         self.base_lateral = ((self.base_pos - centre) * axis).sum(-1)
@@ -302,7 +306,7 @@ class BrachiationEnv(VecEnv):
         hook = self.hook_pos[n, self.phase]
         if self.task_cfg.waypoints.reference == "hook":
             return hook
-        hand_rot = quat_to_rot(self.hook_quat[n, self.phase])  # the hand's orientation
+        hand_rot = self.hook_rot[n, self.phase]  # the hand's orientation
         return hook - (hand_rot @ self.arc_centre[self.phase][..., None])[..., 0]
 
     def _start_phase(self, env_ids) -> None:
@@ -362,7 +366,7 @@ class BrachiationEnv(VecEnv):
         self.imu_history = torch.cat([self.imu_history[:, 1:], imu[:, None]], 1)
 
     def _critic_observation(self) -> torch.Tensor:
-        R = quat_to_rot(self.base_quat)  # (N, 3, 3)
+        R = self.base_rot  # (N, 3, 3)
         to_torso = lambda v: torch.einsum("nji,n...j->n...i", R, v)  # noqa: E731
         hook_pos = to_torso(self.hook_pos - self.base_pos[:, None])
         hook_force = to_torso(self.hook_force)

@@ -41,9 +41,11 @@ def quat_to_rot(q: torch.Tensor) -> torch.Tensor:
     )
 
 
-def imu_signals(base_quat: torch.Tensor, base_ang_vel_world: torch.Tensor):
-    """Torso-frame angular velocity (N, 3) and gravity direction (N, 3)."""
-    R = quat_to_rot(base_quat)
+def imu_signals(base_quat: torch.Tensor, base_ang_vel_world: torch.Tensor,
+                base_rot: torch.Tensor | None = None):
+    """Torso-frame angular velocity (N, 3) and gravity direction (N, 3); ``base_rot``
+    (N, 3, 3) is the torso's rotation when the caller has it already."""
+    R = quat_to_rot(base_quat) if base_rot is None else base_rot
     ang_vel = torch.einsum("nji,nj->ni", R, base_ang_vel_world)
     down = torch.tensor([0.0, 0.0, -1.0], dtype=R.dtype, device=R.device)
     gravity = torch.einsum("nji,j->ni", R, down)
