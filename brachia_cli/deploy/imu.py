@@ -75,7 +75,7 @@ class ImuReading:
 
     quat: np.ndarray  # (4,) w x y z, torso orientation in the world, z up
     ang_vel: np.ndarray  # (3,) rad/s, torso frame
-    stamp: float  # time.monotonic() seconds when the sample was taken
+    stamp: float  # clock seconds when the sample was taken (monotonic; the HIL: its clock)
 
     def __post_init__(self) -> None:
         # Own copies: a simulator may reuse its arrays for the next sample. (Not made
