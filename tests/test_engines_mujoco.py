@@ -139,3 +139,23 @@ def test_unknown_pd_mode_is_a_clear_error(robot):
 
     with pytest.raises(BrachiaError, match="pd: 'matlab'"):
         make_engine("mujoco", robot, resolve_course("hw4"), config=EngineConfig(pd="matlab"))
+
+
+def test_training_env_is_the_same_on_one_and_two_physics_threads():
+    import torch
+
+    from brachia_cli.train.run import TrainConfig, build_env
+
+    observations = []
+    for threads in (1, 2):
+        torch.manual_seed(3)  # the observation noise
+        env, _ = build_env(TrainConfig(engine="mujoco", num_envs=6, threads=threads, seed=3))
+        assert env.engine.threads == threads
+        gen = torch.Generator().manual_seed(0)
+        rows = []
+        for _ in range(30):
+            obs, rew, done, _ = env.step(2 * torch.rand(6, 10, generator=gen) - 1)
+            rows.append(torch.cat([obs["policy"], obs["critic"], rew[:, None]], 1))
+        observations.append(torch.stack(rows))
+        env.close()
+    torch.testing.assert_close(observations[0], observations[1], rtol=0, atol=0)
