@@ -6,15 +6,19 @@ every step (``step`` returns it), as training does.
 
     python scripts/bench_pybullet_dev.py --envs 64 256 --workers 1 2 --steps 50
 
-Memory is VmRSS of this process plus its worker processes (from /proc), measured after
-the build and after stepping; the per-env figure is the growth over the empty process
-divided by the env count. Not a test; ``brachia bench`` is the user-facing benchmark.
+Each configuration runs in a fresh process. Memory is VmRSS of that process plus its
+worker processes (from /proc); the per-env figure is the growth over the process before
+the engine was built, divided by the env count (worker interpreters
+included). Not a test; ``brachia bench`` is the user-facing benchmark.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -85,18 +89,28 @@ def main() -> None:
     ap.add_argument("--warmup", type=int, default=5)
     ap.add_argument("--repeats", type=int, default=1, help="best of this many runs")
     ap.add_argument("--course", default="hw4")
+    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.one:  # a single configuration, in a fresh process so that memory is its own
+        print(json.dumps(bench(args.envs[0], args.workers[0], args.steps, args.warmup,
+                               args.course)))
+        return
     print(f"{'envs':>5} {'workers':>7} {'env-steps/s':>12} {'build s':>8} {'RSS MiB':>8} "
           f"{'MiB/env':>8} {'engaged':>7}")
     for n in args.envs:
         for w in args.workers:
-            runs = [bench(n, w, args.steps, args.warmup, args.course)
-                    for _ in range(args.repeats)]
+            runs = []
+            for _ in range(args.repeats):
+                out = subprocess.run(
+                    [sys.executable, __file__, "--one", "--envs", str(n), "--workers", str(w),
+                     "--steps", str(args.steps), "--warmup", str(args.warmup),
+                     "--course", args.course],
+                    check=True, capture_output=True, text=True).stdout
+                runs.append(json.loads(out.strip().splitlines()[-1]))
             r = max(runs, key=lambda r: r["env_steps_per_s"])
             print(f"{r['envs']:>5} {r['workers']:>7} {r['env_steps_per_s']:>12.0f} "
                   f"{r['build_s']:>8.1f} {r['rss_mib']:>8.0f} {r['rss_per_env_mib']:>8.2f} "
                   f"{r['engaged']:>7.2f}", flush=True)
-
 
 if __name__ == "__main__":
     main()

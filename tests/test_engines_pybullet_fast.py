@@ -179,3 +179,13 @@ def test_robots_with_the_same_inertials_share_one_rendered_urdf(engine, robot):
     masses[:, 0] += 1.0
     engine.set_link_masses([1, 2], masses)
     assert len(engine._urdf_paths) == 2
+
+
+def test_a_fall_ends_at_rest_on_the_floor_slab(engine):
+    pose = engine.hanging_pose(0, 0, 0)
+    engine.reset([0], (pose.base_pos + [3.0, 0.0, 0.0])[None], pose.base_quat[None],
+                 pose.q[None])  # 3 m beside the bars: nothing to hook
+    for _ in range(100):
+        s = engine.step()
+    assert 0.05 < s.base_pos[0, 2] < 0.5  # on the floor (top face z = 0), not through it
+    assert np.abs(s.base_lin_vel[0]).max() < 1e-3

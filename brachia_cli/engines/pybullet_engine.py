@@ -60,6 +60,9 @@ from brachia_cli.engines.base import (  # noqa: E402
 )
 from brachia_cli.robot.model import RobotModel  # noqa: E402
 
+#: floor slab half extents (m): far wider than any course, thick enough not to tunnel
+_FLOOR_HALF = (50.0, 50.0, 0.5)
+
 
 def render_urdf(robot: RobotModel, masses=None, coms=None) -> str:
     """The robot URDF with per-link masses/COMs and armature folded into link inertia."""
@@ -165,8 +168,10 @@ class PyBulletEngine(Engine):
             bar_of_body.append({})
             self._bar_bodies.append([])
             if self.config.floor:
-                plane = c.createCollisionShape(pb.GEOM_PLANE)
-                floor = c.createMultiBody(0, plane)
+                # a static box, top face at z = 0, not a GEOM_PLANE: a plane body costs
+                # ~6 MiB per client in PyBullet (measured), a box nothing measurable
+                slab = c.createCollisionShape(pb.GEOM_BOX, halfExtents=list(_FLOOR_HALF))
+                floor = c.createMultiBody(0, slab, basePosition=[0.0, 0.0, -_FLOOR_HALF[2]])
                 c.changeDynamics(floor, -1, lateralFriction=1.0)
             for b, bar in enumerate(course.bars):
                 self._add_bar(e, b, bar, bar_of_body[e])

@@ -45,6 +45,7 @@ from brachia_cli.course.model import Course
 from brachia_cli.engines.base import Engine, EngineConfig, EngineState
 from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.model import RobotModel
+from brachia_cli.timing import OFF
 
 _STEP, _CALL, _CLOSE = b"S", b"C", b"X"  # parent -> worker
 _OK, _RESULT, _ERROR = b"", b"R", b"E"  # worker -> parent
@@ -351,9 +352,11 @@ class WorkerEngine(Engine):
             raise BrachiaError(f"step on a closed {self.name} engine")
         if q_target is not None:
             self._commands["q_target"][:] = q_target
-        for w in range(len(self._conns)):
-            self._send(w, _STEP, "step")
-        self._gather("step")
+        # the workers run the PD, the physics and their own read-back: one section here
+        with getattr(self, "timer", OFF).section("physics"):
+            for w in range(len(self._conns)):
+                self._send(w, _STEP, "step")
+            self._gather("step")
         self._state = None
         return self.state
 
