@@ -55,8 +55,6 @@ with _quiet_stdout():
 from brachia_cli.engines.base import (  # noqa: E402
     Contact,
     Engine,
-    EngineState,
-    _quat_from_rot_batch,
 )
 from brachia_cli.robot.model import RobotModel  # noqa: E402
 
@@ -323,20 +321,11 @@ class PyBulletEngine(Engine):
                 for e, b, k, fn, f in zip(c["env"], c["bar"], c["link"], c["normal_force"],
                                           c["force"], strict=True)]
 
-    def _compute_state(self) -> EngineState:
-        """The base class's state, with the contacts summed by numpy over all envs
-        instead of one Python step per :class:`Contact` (the same sums, in the same
-        order: ``np.add.at`` adds sequentially)."""
+    def _contact_tables(self):
+        """The base class's contact tables, summed by numpy over all envs instead of one
+        Python step per :class:`Contact` (the same sums, in the same order:
+        ``np.add.at`` adds sequentially)."""
         n = self.num_envs
-        q, qd = self._read_joints()
-        bodies = self._read_bodies()
-        hand_rot = bodies["hand_rot"]  # (N, 2, 3, 3)
-        arc = np.stack([h.arc_centre for h in self.robot.hooks])  # (2, 3)
-        offset = np.einsum("nkij,kj->nki", hand_rot, arc)
-        hook_pos = bodies["hand_pos"] + offset
-        hook_vel = bodies["hand_lin_vel"] + np.cross(bodies["hand_ang_vel"], offset)
-        hook_quat = _quat_from_rot_batch(hand_rot.reshape(-1, 3, 3)).reshape(n, 2, 4)
-
         c = self._contact_arrays()
         hand = self._hand_of_link[c["link"] + 1]
         side = self._forearm_of_link[c["link"] + 1]
@@ -350,25 +339,7 @@ class PyBulletEngine(Engine):
         np.add.at(normal, (env_h, hand_h, c["bar"][on_hand]), c["normal_force"][on_hand])
         forearm = np.zeros((n, 2), dtype=bool)
         forearm[c["env"][on_forearm], side[on_forearm]] = True
-        engaged, bar = self._classify(hook_pos, hand_rot, normal)
-        return EngineState(
-            time=self._time.copy(),
-            base_pos=bodies["base_pos"],
-            base_quat=bodies["base_quat"],
-            base_lin_vel=bodies["base_lin_vel"],
-            base_ang_vel=bodies["base_ang_vel"],
-            q=q,
-            qd=qd,
-            tau=self._tau.copy(),
-            hook_pos=hook_pos,
-            hook_quat=hook_quat,
-            hook_vel=hook_vel,
-            hook_touch=touch,
-            hook_engaged=engaged,
-            hook_bar=bar,
-            hook_force=force,
-            forearm_touch=forearm,
-        )
+        return touch, force, normal, forearm
 
     def _write_state(self, env_ids, base_pos, base_quat, base_lin_vel, base_ang_vel, q, qd):
         env_ids = np.asarray(env_ids, dtype=int)
