@@ -56,6 +56,9 @@ class EngineConfig:
     #: worker processes, each stepping a slice of the envs in its own engine (PyBullet
     #: has no threads of its own); 1 = in this process
     workers: int = 1
+    #: PyBullet: envs sharing one physics client (each in its own far-apart patch of the
+    #: world). A client costs ~28 MiB before anything is loaded into it.
+    pybullet_envs_per_client: int = 1
 
     @property
     def policy_dt(self) -> float:
