@@ -25,14 +25,15 @@ import os
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import torch
-
-from brachia_cli.engines.base import EngineConfig
 from brachia_cli.errors import BrachiaError
-from brachia_cli.policy import Policy
 from brachia_cli.task.config import TaskConfig
-from brachia_cli.task.observations import ACTOR_DIM, ACTOR_LAYOUT
+
+if TYPE_CHECKING:  # torch and the engines load inside the functions (a light `brachia`)
+    import torch
+
+    from brachia_cli.policy import Policy
 
 #: export format -> file suffix of its model
 FORMATS = {"torchscript": ".pt", "onnx": ".onnx"}
@@ -82,6 +83,9 @@ def export_policy(policy: Policy, out: str | Path, fmt: str, robot=None) -> Path
 
 
 def _sidecar(policy: Policy, robot, out: Path, fmt: str) -> dict:
+    from brachia_cli.engines.base import EngineConfig
+    from brachia_cli.task.observations import ACTOR_DIM, ACTOR_LAYOUT
+
     task = policy.train_config.get("task", {})
     num_actions = len(robot.joint_names)
     return {
@@ -106,6 +110,8 @@ def _sidecar(policy: Policy, robot, out: Path, fmt: str) -> dict:
 
 
 def _write_torchscript(actor: torch.nn.Module, path: Path) -> None:
+    import torch
+
     model = actor.as_jit().to("cpu").eval()
     with _quiet_torch():
         scripted = torch.jit.script(model)
@@ -113,6 +119,8 @@ def _write_torchscript(actor: torch.nn.Module, path: Path) -> None:
 
 
 def _write_onnx(actor: torch.nn.Module, path: Path) -> None:
+    import torch
+
     # rsl-rl-lib 5.5.1 takes ``verbose``; 5.5.2 dropped it (and prints nothing)
     kwargs = {"verbose": False} if "verbose" in inspect.signature(actor.as_onnx).parameters else {}
     model = actor.as_onnx(**kwargs).to("cpu").eval()

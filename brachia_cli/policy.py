@@ -1,7 +1,8 @@
 """Loading a trained policy from a brachia checkpoint, safely and with clear errors.
 
-A policy is named by a checkpoint file, a run directory (its ``checkpoints/latest.pt``)
-or a run name under ``runs/``. Checkpoints are read with ``torch.load(weights_only=True)``
+A policy is named by a checkpoint file, a run directory, a run name or a shipped policy
+name, found by :func:`brachia_cli.runs.resolve_checkpoint` (which owns the run layout).
+Checkpoints are read with ``torch.load(weights_only=True)``
 (no pickled code runs) and checked against the robot: joint names and order, and the
 observation layout, must match, or loading stops with one line saying what differs.
 """
@@ -16,22 +17,10 @@ import torch
 from tensordict import TensorDict
 
 from brachia_cli.errors import BrachiaError
+from brachia_cli.runs import resolve_checkpoint
 from brachia_cli.task.observations import ACTOR_DIM
 
 CHECKPOINT_FORMAT = "brachia-checkpoint-1"
-
-
-def resolve_checkpoint(policy: str | Path, runs_dir: str | Path = "runs") -> Path:
-    path = Path(policy)
-    candidates = [path, path / "checkpoints" / "latest.pt",
-                  Path(runs_dir) / str(policy) / "checkpoints" / "latest.pt"]
-    for c in candidates:
-        if c.is_file():
-            return c
-    raise BrachiaError(
-        f"no policy {str(policy)!r}: not a checkpoint file, a run directory with "
-        f"checkpoints/latest.pt, or a run name under {runs_dir}/"
-    )
 
 
 @dataclass
@@ -50,26 +39,37 @@ class Policy:
 
 
 def load_checkpoint(path: Path) -> dict:
+    import warnings
+
+    unreadable = f"{path}: not a readable brachia checkpoint"
     try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch's notes on pickle protocols of foreign files
+            warnings.simplefilter("ignore")
+            ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except FileNotFoundError as exc:
         raise BrachiaError(f"{path}: no such checkpoint") from exc
     except pickle.UnpicklingError as exc:
         if "Unsupported global" in str(exc):
             raise BrachiaError(
-                f"{path}: not a readable brachia checkpoint: it contains pickled objects, "
+                f"{unreadable}: it contains pickled objects, "
                 "refused because loading them could run code (weights_only)"
             ) from exc
-        raise BrachiaError(f"{path}: not a readable brachia checkpoint (not a torch file)") from exc
-    except Exception as exc:  # torch raises several types for corrupt or foreign files
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise BrachiaError(f"{path}: not a readable brachia checkpoint ({first})") from exc
+        raise BrachiaError(f"{unreadable} (not a torch file)") from exc
+    except EOFError as exc:
+        raise BrachiaError(f"{unreadable} (the file ends early: truncated?)") from exc
+    except Exception as exc:  # noqa: BLE001 - torch raises many types (and internal
+        # messages such as "pop from empty list") for corrupt or foreign files
+        zip_damage = "zip archive" in str(exc)
+        raise BrachiaError(
+            f"{unreadable} ({'truncated or damaged' if zip_damage else 'corrupt or not a'} "
+            f"torch file)"
+        ) from exc
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
         raise BrachiaError(f"{path}: not a brachia checkpoint (format {CHECKPOINT_FORMAT})")
     return ckpt
 
 
-def load_policy(policy: str | Path, robot, runs_dir: str | Path = "runs") -> Policy:
+def load_policy(policy: str | Path, robot, runs_dir: str | Path | None = None) -> Policy:
     """Load the actor of a brachia checkpoint for ``robot``."""
     from rsl_rl.models import MLPModel
 
@@ -158,7 +158,7 @@ def load_exported_policy(path: Path, robot) -> ExportedPolicy:
     return ExportedPolicy(path, sidecar, run)
 
 
-def load_deploy_policy(policy: str | Path, robot, runs_dir: str | Path = "runs"):
+def load_deploy_policy(policy: str | Path, robot, runs_dir: str | Path | None = None):
     """A checkpoint (file, run directory, run name) or a model exported by ``brachia
     export`` (recognised by its ``<model>.json`` sidecar)."""
     path = Path(policy)

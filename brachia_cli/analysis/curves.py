@@ -31,10 +31,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg  # no global backend
 from matplotlib.figure import Figure
 
 from brachia_cli.errors import BrachiaError
+from brachia_cli.runs import CONFIG_FILE, METRICS_FILE, resolve_run  # noqa: F401 - re-exported
 
-METRICS_FILE = "metrics.jsonl"
-CONFIG_FILE = "config.yaml"
-RUNS_DIR = Path("runs")
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 #: Axis labels for the metrics the trainer logs; any other numeric key is labelled by name.
@@ -102,19 +100,6 @@ class CurvesPlot:
 
 
 # --------------------------------------------------------------------------- reading runs
-
-
-def resolve_run(name_or_path: str | Path, runs_dir: str | Path = RUNS_DIR) -> Path:
-    """A run directory given as a path, or as a run name looked up under ``runs_dir``."""
-    path = Path(name_or_path)
-    if path.is_dir():
-        return path
-    candidate = Path(runs_dir) / path
-    if candidate.is_dir():
-        return candidate
-    raise BrachiaError(
-        f"run {str(name_or_path)!r}: no such run directory (looked at {path} and {candidate})"
-    )
 
 
 def load_metrics(run_dir: str | Path) -> list[dict]:

@@ -11,7 +11,6 @@ from rich.table import Table
 from brachia_cli import plugins
 from brachia_cli.course.io import parse_param_value, save_course
 from brachia_cli.course.model import Course
-from brachia_cli.course.render import path_distances, render_course_png
 from brachia_cli.course.resolve import (
     COURSE_SUFFIXES,
     generate_course,
@@ -32,6 +31,8 @@ def parse_param(text: str) -> tuple[str, object]:
 
 def _summary(course: Course, source: str) -> Table:
     heights = [bar.center[2] for bar in course.bars]
+    from brachia_cli.course.render import path_distances
+
     distances = path_distances(course)
     steps = distances[1:] - distances[:-1]
     table = Table(title=f"course {course.name!r}", show_header=False, title_justify="left")
@@ -134,6 +135,8 @@ def design_course(
         course = resolve_course(check)
         console.print(_summary(course, check))
         if png and not no_png:
+            from brachia_cli.course.render import render_course_png
+
             render_course_png(course, png)
             console.print(f"drew {png}")
         console.print(f"[green]ok[/]: {check} is a valid course")
@@ -155,6 +158,8 @@ def design_course(
     save_course(course, output)
     written = [str(output)]
     if not no_png:
+        from brachia_cli.course.render import render_course_png
+
         picture = png or output.with_suffix(".png")
         render_course_png(course, picture)
         written.append(str(picture))

@@ -6,8 +6,7 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from brachia_cli import plugins
-from brachia_cli.robot.model import DEFAULT_ROBOT, load_robot
+from brachia_cli import DEFAULT_ROBOT, plugins
 
 console = Console()
 
@@ -23,6 +22,7 @@ def info() -> None:
 def info_robot(robot_path: str) -> None:
     """Joints (SPEC order), limits, gains, actuators and link masses."""
     from brachia_cli.robot.kinematics import link_frames
+    from brachia_cli.robot.model import load_robot
 
     robot = load_robot(robot_path)
     joints = Table(title=f"{robot.name}: joints (action/observation order)")

@@ -8,8 +8,6 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from brachia_cli.analysis.curves import plot_curriculum, plot_learning_curves, resolve_run
-
 console = Console()
 
 _OUTPUT = click.Path(dir_okay=False, path_type=Path)
@@ -66,6 +64,9 @@ def curves(
     """
     if no_bars and bars_at is not None:
         raise click.UsageError("--at picks the right panel's iteration; drop it or --no-bars")
+    from brachia_cli.analysis.curves import plot_learning_curves
+    from brachia_cli.runs import resolve_run
+
     result = plot_learning_curves(
         [resolve_run(run) for run in runs],
         output,
@@ -96,7 +97,8 @@ def curves(
 def curriculum(run: str, output: Path) -> None:
     """Waypoint pass rates and thresholds vs iteration for one run (the WGRL curriculum),
     and a summary of the run's figures."""
-    from brachia_cli.analysis.curves import summarize_run
+    from brachia_cli.analysis.curves import plot_curriculum, summarize_run
+    from brachia_cli.runs import resolve_run
 
     run_dir = resolve_run(run)
     path = plot_curriculum(run_dir, output)

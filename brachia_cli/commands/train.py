@@ -12,8 +12,7 @@ from rich.console import Console
 
 from brachia_cli import plugins
 from brachia_cli.errors import BrachiaError
-from brachia_cli.task.config import TaskConfig
-from brachia_cli.task.rewards import R_POS_VARIANTS
+from brachia_cli.task.config import R_POS_VARIANTS, TaskConfig
 
 console = Console()
 

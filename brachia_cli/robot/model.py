@@ -17,10 +17,8 @@ import yaml
 import yourdfpy
 from lxml import etree
 
-from brachia_cli import ROBOTS_DIR
+from brachia_cli import DEFAULT_ROBOT, ROBOTS_DIR  # noqa: F401 - re-exported
 from brachia_cli.errors import BrachiaError
-
-DEFAULT_ROBOT = ROBOTS_DIR / "mevita_dual_arm" / "robot.yaml"
 
 #: SPEC joint order (action and observation order everywhere).
 JOINT_NAMES = tuple(

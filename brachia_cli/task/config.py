@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+#: the r_pos variants of the paper's Table II (a to d), as --reward names
+R_POS_VARIANTS = ("wgrl-a", "wgrl-b", "wgrl-c", "wgrl-d")
+
 
 @dataclass(frozen=True)
 class WaypointConfig:

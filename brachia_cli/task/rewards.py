@@ -17,9 +17,9 @@ import yaml
 
 from brachia_cli import plugins
 from brachia_cli.errors import BrachiaError
+from brachia_cli.task.config import R_POS_VARIANTS
 
 DEFAULT_REWARDS = Path(__file__).resolve().parent / "configs" / "wgrl.yaml"
-R_POS_VARIANTS = ("wgrl-a", "wgrl-b", "wgrl-c", "wgrl-d")
 #: the three WGRL terms of Eq. (1), for the paper's on/off ablation
 WGRL_TERMS = {"pos": "wgrl_position", "prog": "wgrl_progress", "succ": "wgrl_success"}
 

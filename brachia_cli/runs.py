@@ -1,0 +1,195 @@
+"""The run layout, in one place: how a training run is written and how a policy is found.
+
+A run directory, as ``brachia train`` writes it (``runs/<name>/``)::
+
+    config.yaml          everything needed to reproduce the run
+    metrics.jsonl        one line per iteration
+    checkpoints/         model_<iteration>.pt and latest.pt (always the newest)
+    events.out.tfevents.*
+    results/             what eval, sim2sim and experiment write about this policy
+
+The runs committed under ``docs/results/runs/`` use the older layout, ``latest.pt`` at the
+run's root; both are read. A shipped policy is a run directory under ``policies/<name>/``
+(its checkpoint inside, either layout); ``policies/default/`` is the default one.
+
+``--policy`` is resolved in this order, the first match wins:
+
+1. an existing checkpoint file, or a run directory (either layout);
+2. a run name, under ``--runs-dir`` if given, else under each of ``$BRACHIA_RUNS``
+   (``os.pathsep``-separated), ``./runs``, the repository's ``runs/`` and the committed
+   ``docs/results/runs/``;
+3. a shipped policy name, ``policies/<name>/``.
+
+Results are written under the run (``results/``), or where ``--out`` says. The committed
+runs and the shipped policies are part of the repository and never written to: their
+results go to ``<runs dir>/<name>/`` (``$BRACHIA_RUNS`` or ``./runs``) instead.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from brachia_cli import PROJECT_ROOT
+from brachia_cli.errors import BrachiaError
+
+RUNS_ENV = "BRACHIA_RUNS"
+CONFIG_FILE = "config.yaml"
+METRICS_FILE = "metrics.jsonl"
+CHECKPOINT_DIR = "checkpoints"
+LATEST = "latest.pt"
+RESULTS_DIR = "results"
+#: runs committed with the repository (older layout: latest.pt at the run root)
+COMMITTED_RUNS = PROJECT_ROOT / "docs" / "results" / "runs"
+#: shipped policies, one run directory each
+POLICIES_DIR = PROJECT_ROOT / "policies"
+DEFAULT_POLICY = "default"
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def default_runs_dir(runs_dir: str | Path | None = None) -> Path:
+    """Where new runs (and results of read-only runs) go: ``runs_dir`` if given, else the
+    first entry of ``$BRACHIA_RUNS``, else ``./runs``."""
+    if runs_dir:
+        return Path(runs_dir)
+    env = [p for p in os.environ.get(RUNS_ENV, "").split(os.pathsep) if p]
+    return Path(env[0]) if env else Path("runs")
+
+
+def checkpoint_dir(run: Path) -> Path:
+    return Path(run) / CHECKPOINT_DIR
+
+
+def latest_checkpoint(run: Path) -> Path:
+    """Where training writes the newest checkpoint of ``run``."""
+    return checkpoint_dir(run) / LATEST
+
+
+def iteration_checkpoint(run: Path, iteration: int) -> Path:
+    return checkpoint_dir(run) / f"model_{iteration}.pt"
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def search_path(runs_dir: str | Path | None = None) -> list[Path]:
+    """The folders a run name is looked up in, in order (see the module doc)."""
+    if runs_dir:
+        return [Path(runs_dir)]
+    env = [Path(p) for p in os.environ.get(RUNS_ENV, "").split(os.pathsep) if p]
+    folders, seen = [], set()
+    for folder in [*env, Path("runs"), PROJECT_ROOT / "runs", COMMITTED_RUNS]:
+        key = folder.resolve()
+        if key not in seen:
+            seen.add(key)
+            folders.append(folder)
+    return folders
+
+
+def checkpoint_in(run: Path) -> Path | None:
+    """The newest checkpoint of a run directory in either layout, None if it has none."""
+    for candidate in (latest_checkpoint(run), Path(run) / LATEST):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def is_run_dir(path: Path) -> bool:
+    path = Path(path)
+    return path.is_dir() and any(
+        (path / name).exists() for name in (CONFIG_FILE, METRICS_FILE, CHECKPOINT_DIR, LATEST)
+    )
+
+
+def _named_run(name: str, runs_dir: str | Path | None) -> Path | None:
+    if Path(name).name != name:  # a path, not a name
+        return None
+    for folder in search_path(runs_dir):
+        if is_run_dir(folder / name):
+            return folder / name
+    return None
+
+
+def resolve_run(name_or_path: str | Path, runs_dir: str | Path | None = None) -> Path:
+    """A run directory given as a path, or a run name looked up along :func:`search_path`."""
+    path = Path(name_or_path)
+    if path.is_dir():
+        return path
+    found = _named_run(str(name_or_path), runs_dir)
+    if found is not None:
+        return found
+    looked = ", ".join(f"{folder}/" for folder in search_path(runs_dir))
+    raise BrachiaError(f"run {str(name_or_path)!r}: no such run directory (looked at {path} "
+                       f"and under {looked})")
+
+
+def shipped_policy(name: str) -> Path | None:
+    """The checkpoint of the shipped policy ``name`` (``policies/<name>/``), if shipped."""
+    if Path(name).name != name:
+        return None
+    folder = POLICIES_DIR / name
+    return checkpoint_in(folder) if folder.is_dir() else None
+
+
+def resolve_checkpoint(policy: str | Path, runs_dir: str | Path | None = None) -> Path:
+    """The checkpoint file ``policy`` names (see the module doc for the order)."""
+    path = Path(policy)
+    if path.is_file():
+        return path
+    name = str(policy)
+    run = path if path.is_dir() else _named_run(name, runs_dir)
+    if run is not None:
+        found = checkpoint_in(run)
+        if found is None:
+            raise BrachiaError(f"run {run}: no checkpoint in it (looked for "
+                               f"{CHECKPOINT_DIR}/{LATEST} and {LATEST})")
+        return found
+    found = shipped_policy(name)
+    if found is not None:
+        return found
+    if name == DEFAULT_POLICY:
+        raise BrachiaError(f"no policy {name!r}: brachia ships no default policy yet "
+                           f"({POLICIES_DIR}/{name}/ is missing); give a checkpoint file, "
+                           "a run directory or a run name")
+    looked = ", ".join(f"{folder}/" for folder in search_path(runs_dir))
+    raise BrachiaError(
+        f"no policy {name!r}: not a checkpoint file, a run directory, a run name under "
+        f"{looked} or a shipped policy under {POLICIES_DIR}/"
+    )
+
+
+def run_of_checkpoint(checkpoint: Path) -> Path:
+    """The run directory a checkpoint belongs to (``run/checkpoints/x.pt`` or
+    ``run/latest.pt``); a checkpoint outside any run belongs to its folder."""
+    checkpoint = Path(checkpoint)
+    folder = checkpoint.parent
+    if folder.name == CHECKPOINT_DIR:
+        return folder.parent
+    return folder
+
+
+def is_read_only(path: Path) -> bool:
+    """Inside the repository's committed runs or shipped policies (never written to)."""
+    resolved = Path(path).resolve()
+    return any(resolved.is_relative_to(root.resolve()) for root in (COMMITTED_RUNS,
+                                                                    POLICIES_DIR))
+
+
+def writable_run_dir(checkpoint: Path, runs_dir: str | Path | None = None) -> Path:
+    """The folder that outputs about ``checkpoint``'s policy go to: its run, or for a
+    committed run or shipped policy a folder of the same name under the runs dir."""
+    run = run_of_checkpoint(checkpoint)
+    if is_read_only(run):
+        return default_runs_dir(runs_dir) / run.name
+    return run
+
+
+def results_dir(checkpoint: Path, out: str | Path | None = None,
+                runs_dir: str | Path | None = None) -> Path:
+    """Where eval, sim2sim and experiment write: ``out`` if given, else the run's
+    ``results/`` (see :func:`writable_run_dir`)."""
+    if out:
+        return Path(out)
+    return writable_run_dir(checkpoint, runs_dir) / RESULTS_DIR
