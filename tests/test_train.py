@@ -76,7 +76,8 @@ def test_bad_reward_and_engine_list_the_choices(tmp_path):
     assert result.exit_code == 2
     assert "choices: wgrl-a, wgrl-b, wgrl-c, wgrl-d" in result.output
     result = run("train", "--engine", "ode", "--runs-dir", str(tmp_path))
-    assert result.exit_code == 2 and "mujoco, pybullet" in result.output
+    assert result.exit_code == 2 and "'mujoco', 'pybullet'" in result.output
+    assert "[mujoco|pybullet]" in run("train", "--help").output  # the choices, not TEXT
     bad = tmp_path / "rewards.yaml"
     bad.write_text("format: brachia-rewards\nversion: 1\nterms:\n  spin: {weight: [1, 1]}\n")
     result = run("train", "--reward-config", str(bad), "--runs-dir", str(tmp_path))
@@ -161,3 +162,44 @@ def test_episodes_start_at_random_points_unless_configured_off(tmp_path, monkeyp
     distinct = len(set(seen["lengths"].tolist()))
     assert (distinct > 4) if random_start else (distinct <= 2), seen["lengths"]
     assert TrainConfig.from_dict({"seed": 0}).random_episode_start is False  # old configs
+
+
+def test_piped_training_prints_plain_progress_lines_with_the_numbers(tmp_path):
+    result = run("train", "--num-envs", "2", "--engine", "mujoco", "--iterations", "3",
+                 "--runs-dir", str(tmp_path), "--run-name", "p", "--log-every", "2")
+    assert result.exit_code == 0, result.output
+    lines = [line for line in result.output.splitlines() if line.startswith("p it ")]
+    assert [line.split()[2] for line in lines] == ["1/3", "3/3"]  # first, then every 2, last
+    for key in ("stage 1", "samples/s", "reward", "bars", "pass w1-w5", "ETA"):
+        assert key in lines[-1], lines[-1]
+
+
+def test_interrupt_before_the_first_iteration_saves_nothing(tmp_path, monkeypatch):
+    from rsl_rl.runners import OnPolicyRunner
+
+    def interrupted(self, *args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(OnPolicyRunner, "learn", interrupted)
+    result = run("train", "--num-envs", "2", "--engine", "mujoco", "--iterations", "3",
+                 "--runs-dir", str(tmp_path), "--run-name", "early")
+    assert result.exit_code == 130
+    assert "before the first iteration: nothing saved" in result.output
+    assert list((tmp_path / "early" / "checkpoints").iterdir()) == []  # no model_-1.pt
+
+
+def test_resuming_a_finished_run_says_so_without_building_the_environment(tmp_path,
+                                                                         monkeypatch):
+    args = ["--runs-dir", str(tmp_path)]
+    assert run("train", "--num-envs", "2", "--engine", "mujoco", "--iterations", "1",
+               "--run-name", "done", *args).exit_code == 0
+
+    def no_env(*a, **k):
+        raise AssertionError("the environment was built")
+
+    monkeypatch.setattr("brachia_cli.train.run.build_env", no_env)
+    result = run("train", "--resume", "done", *args)
+    assert result.exit_code == 0, result.output
+    assert "is finished: 1/1 iterations" in result.output and "--iterations" in result.output
+    result = run("train", "--resume", str(tmp_path / "done"), "--iterations", "1")  # a path
+    assert result.exit_code == 0 and "is finished" in result.output

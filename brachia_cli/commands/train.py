@@ -26,14 +26,35 @@ def _check_choices(reward: str, engine: str) -> None:
 
 
 def _report(summary: dict) -> None:
+    done, total = summary["completed_iterations"], summary["total_iterations"]
+    run = Path(summary["run_dir"])
+    if summary.get("finished_before"):
+        console.print(f"{run} is finished: {done}/{total} iterations; to train on, give "
+                      f"[bold]--iterations[/] more than {done}", soft_wrap=True, highlight=False)
+        return
+    if summary["checkpoint"] is None:
+        console.print(f"interrupted before the first iteration: nothing saved; start again "
+                      f"with another --run-name or delete {run}", soft_wrap=True,
+                      highlight=False)
+        raise SystemExit(130)
     state = "interrupted, saved" if summary["interrupted"] else "finished"
     console.print(
-        f"{state}: {summary['completed_iterations']}/{summary['total_iterations']} iterations; "
-        f"checkpoint {summary['checkpoint']}; resume with "
-        f"[bold]brachia train --resume {Path(summary['run_dir']).name}[/]", soft_wrap=True
+        f"{state}: {done}/{total} iterations; checkpoint {summary['checkpoint']}; resume with "
+        f"[bold]brachia train --resume {run.name}[/]", soft_wrap=True
     )
     if summary["interrupted"]:
         raise SystemExit(130)
+
+
+def _engine_option(default: str):
+    """``--engine`` with the installed engine plugins as its choices (shown in --help)."""
+    return click.option("--engine", type=click.Choice(plugins.available("engines")),
+                        default=default, show_default=True, help="physics engine plugin")
+
+
+_LOG_EVERY = click.option(
+    "--log-every", type=click.IntRange(1), default=10, show_default=True,
+    help="when the output is not a terminal: a progress line every N iterations")
 
 
 @click.command("train")
@@ -43,7 +64,7 @@ def _report(summary: dict) -> None:
               help="reward YAML (default: the bundled Table III weights)")
 @click.option("--ablation", default=None,
               help="keep only these WGRL terms: '+'-joined subset of pos, prog, succ; or none")
-@click.option("--engine", default="pybullet", show_default=True)
+@_engine_option("pybullet")
 @click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True)
 @click.option("--threads", type=click.IntRange(0), default=0, show_default=True,
               help="cores to use (physics threads or workers, and the PPO update); "
@@ -55,23 +76,38 @@ def _report(summary: dict) -> None:
 @click.option("--stage1-iterations", type=click.IntRange(0), default=None,
               help="iterations of stage 1 (default from the reward config: 4000)")
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--run-name", default=None, help="run directory name under --runs-dir")
-@click.option("--runs-dir", default="runs", show_default=True)
+@click.option("--run-name", default=None, help="run directory name under --runs-dir "
+              "(default REWARD-sSEED)")
+@click.option("--runs-dir", default=None,
+              help="where runs are written (default: $BRACHIA_RUNS, else ./runs)")
 @click.option("--resume", "resume", default=None, metavar="RUN",
-              help="continue RUN (a name under --runs-dir) where it stopped")
+              help="continue RUN (a run directory, or a name under --runs-dir) where it "
+                   "stopped")
 @click.option("--symmetry", is_flag=True, help="left/right mirror data augmentation")
 @click.option("--save-interval", type=click.IntRange(1), default=50, show_default=True)
 @click.option("--threshold-start", type=click.FloatRange(0, 1, min_open=True), default=None,
               help="initial waypoint threshold (default 0.03, the paper's)")
+@_LOG_EVERY
 def train(reward, reward_config, ablation, engine, num_envs, threads, workers, iterations,
           stage1_iterations, seed, run_name, runs_dir, resume, symmetry, save_interval,
-          threshold_start) -> None:
-    """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E)."""
+          threshold_start, log_every) -> None:
+    """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
+
+    The cores are shared between the physics and the PPO update by brachia itself
+    (`--threads`, `--workers`; no OMP_NUM_THREADS needed). A run is written to
+    RUNS_DIR/RUN_NAME (see brachia_cli/runs.py for the layout)."""
+    from brachia_cli import runs
     from brachia_cli.train.run import TrainConfig
     from brachia_cli.train.run import train as run_training
 
+    runs_dir = str(runs.default_runs_dir(runs_dir))
     if resume:
-        config_file = Path(runs_dir) / resume / "config.yaml"
+        run = Path(resume) if Path(resume).is_dir() else Path(runs_dir) / resume
+        if runs.is_read_only(run):
+            raise BrachiaError(f"--resume {resume}: {run} is committed with brachia and not "
+                               "trained on; copy it under runs/ first")
+        runs_dir, resume = str(run.parent), run.name
+        config_file = run / runs.CONFIG_FILE
         if not config_file.exists():
             raise BrachiaError(f"--resume {resume}: no run at {config_file.parent}")
         try:
@@ -82,7 +118,7 @@ def train(reward, reward_config, ablation, engine, num_envs, threads, workers, i
         cfg = replace(cfg, runs_dir=runs_dir)
         if iterations is not None:
             cfg = replace(cfg, iterations=iterations)
-        _report(run_training(cfg, resume=True, console=console))
+        _report(run_training(cfg, resume=True, console=console, log_every=log_every))
         return
     _check_choices(reward, engine)
     task = TaskConfig()
@@ -95,7 +131,7 @@ def train(reward, reward_config, ablation, engine, num_envs, threads, workers, i
         seed=seed, run_name=run_name or f"{reward}-s{seed}", runs_dir=runs_dir,
         symmetry=symmetry, save_interval=save_interval, threads=threads, workers=workers,
     )
-    _report(run_training(cfg, console=console))
+    _report(run_training(cfg, console=console, log_every=log_every))
 
 
 ABLATIONS = {
@@ -112,15 +148,19 @@ ABLATIONS = {
 @click.option("--seeds", type=click.IntRange(1), default=3, show_default=True)
 @click.option("--iterations", type=click.IntRange(1), default=8000, show_default=True)
 @click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True)
-@click.option("--engine", default="pybullet", show_default=True)
-@click.option("--runs-dir", default="runs", show_default=True)
-def ablate(study, seeds, iterations, num_envs, engine, runs_dir) -> None:
+@_engine_option("pybullet")
+@click.option("--runs-dir", default=None,
+              help="where runs are written (default: $BRACHIA_RUNS, else ./runs)")
+@_LOG_EVERY
+def ablate(study, seeds, iterations, num_envs, engine, runs_dir, log_every) -> None:
     """The paper's ablations, one command each: `rpos` (the four r_pos variants) or
     `wgrl-terms` (the eight on/off combinations of r_pos, r_prog, r_succ), over seeds.
     Then draw them with `brachia plot curves`."""
+    from brachia_cli import runs
     from brachia_cli.train.run import TrainConfig
     from brachia_cli.train.run import train as run_training
 
+    runs_dir = str(runs.default_runs_dir(runs_dir))
     _check_choices("wgrl-d", engine)
     names = []
     for variant in ABLATIONS[study]:
@@ -130,7 +170,7 @@ def ablate(study, seeds, iterations, num_envs, engine, runs_dir) -> None:
             cfg = TrainConfig(engine=engine, num_envs=num_envs, iterations=iterations,
                               seed=seed, run_name=name, runs_dir=runs_dir, **variant)
             console.print(f"[bold]{name}[/]")
-            _report(run_training(cfg, console=console))
+            _report(run_training(cfg, console=console, log_every=log_every))
             names.append(name)
     console.print(
         "draw: brachia plot curves "

@@ -2,11 +2,11 @@
 
 ``train(cfg)`` builds the task on an engine, runs stage 1 (WGRL-dominated weights) then
 stage 2 (success and energy), with asymmetric actor-critic (the critic also sees the
-privileged group). A run lives in ``runs/<name>/``: ``config.yaml`` (everything needed
-to reproduce it), ``metrics.jsonl`` (one line per iteration), ``checkpoints/``
-(atomically written; ``latest.pt`` is always the newest) and tensorboard event files.
-Ctrl-C or SIGTERM saves and exits; ``--resume`` continues the iteration count, stage,
-curriculum thresholds, optimiser and random state.
+privileged group). A run lives in ``runs/<name>/`` (the layout is brachia_cli/runs.py's):
+``config.yaml`` (everything needed to reproduce it), ``metrics.jsonl`` (one line per
+iteration), ``checkpoints/`` (atomically written; ``latest.pt`` is always the newest) and
+tensorboard event files. Ctrl-C or SIGTERM saves and exits; ``--resume`` continues the
+iteration count, stage, curriculum thresholds, optimiser and random state.
 """
 
 from __future__ import annotations
@@ -24,9 +24,10 @@ import numpy as np
 import torch
 import yaml
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from brachia_cli import runs
 from brachia_cli.errors import BrachiaError
+from brachia_cli.progress import report_progress
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import ACTOR_DIM, CRITIC_DIM
 
@@ -172,28 +173,53 @@ class _Interrupted(Exception):
     pass
 
 
+def _load_latest(latest: Path) -> dict:
+    try:
+        loaded = torch.load(latest, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - any failure: not a checkpoint we can resume
+        raise BrachiaError(f"{latest}: not a readable brachia checkpoint") from exc
+    if not isinstance(loaded, dict) or loaded.get("format") != CHECKPOINT_FORMAT:
+        raise BrachiaError(f"{latest}: not a brachia checkpoint")
+    return loaded
+
+
 def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None,
-          quiet: bool = False) -> dict:
-    """Run (or resume) a training run; returns a summary dict."""
+          quiet: bool = False, log_every: int = 10) -> dict:
+    """Run (or resume) a training run; returns a summary dict.
+
+    Progress: a rich line on a terminal; otherwise a plain line every ``log_every``
+    iterations (and the first and last).
+    """
     from rsl_rl.runners import OnPolicyRunner
+
+    from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
 
     console = console or Console()
     out = run_dir(cfg)
-    ckpt_dir = out / "checkpoints"
-    latest = ckpt_dir / "latest.pt"
+    ckpt_dir = runs.checkpoint_dir(out)
+    latest = runs.latest_checkpoint(out)
+    loaded = None
     if resume:
         if not latest.exists():
             raise BrachiaError(f"{out}: no checkpoint to resume from (expected {latest})")
     elif out.exists() and any(out.iterdir()):
         raise BrachiaError(f"{out} already exists; pick another --run-name or --resume it")
+    rewards = load_reward_config(cfg.reward_config or DEFAULT_REWARDS, cfg.reward, cfg.ablation)
+    stage1 = cfg.stage1_iterations if cfg.stage1_iterations is not None \
+        else rewards.stage_iterations[0]
+    total = cfg.iterations if cfg.iterations is not None else sum(rewards.stage_iterations)
+    if resume:  # a finished run says so before the environment is built
+        loaded = _load_latest(latest)
+        done = int(loaded["iter"]) + 1
+        if done >= total:
+            return {"run_dir": str(out), "completed_iterations": done,
+                    "total_iterations": total, "interrupted": False, "finished_before": True,
+                    "checkpoint": str(latest)}
     ckpt_dir.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
 
     env, rewards = build_env(cfg)
-    stage1 = cfg.stage1_iterations if cfg.stage1_iterations is not None \
-        else rewards.stage_iterations[0]
-    total = cfg.iterations if cfg.iterations is not None else sum(rewards.stage_iterations)
     config_record = cfg.to_dict()
     config_record["rewards"] = rewards.to_dict()
     config_record["resolved"] = {
@@ -206,7 +232,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         "threads": thread_plan(cfg).to_dict(),  # how the cores were shared (no effect on
         # the numbers: the engines are deterministic over threads and workers)
     }
-    _atomic_text(out / "config.yaml", yaml.safe_dump(config_record, sort_keys=False))
+    _atomic_text(out / runs.CONFIG_FILE, yaml.safe_dump(config_record, sort_keys=False))
 
     with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the networks
         runner = OnPolicyRunner(env, runner_config(cfg), log_dir=str(out), device=cfg.device)
@@ -225,14 +251,11 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
                       "joint_names": list(env.robot.joint_names),
                       "train_config": config_record},
         })
-        _atomic_torch_save(saved, ckpt_dir / f"model_{it}.pt")
+        _atomic_torch_save(saved, runs.iteration_checkpoint(out, it))
         _atomic_torch_save(saved, latest)
 
     start_it = 0
     if resume:
-        loaded = torch.load(latest, map_location="cpu", weights_only=True)
-        if loaded.get("format") != CHECKPOINT_FORMAT:
-            raise BrachiaError(f"{latest}: not a brachia checkpoint")
         runner.alg.load(loaded, None, True)
         env.load_state_dict(loaded["infos"]["env"])
         torch.set_rng_state(loaded["infos"]["torch_rng"])
@@ -241,21 +264,14 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     runner.current_learning_iteration = start_it
     env.set_stage(1 if start_it < stage1 else 2)
     remaining = total - start_it
-    metrics_file = (out / "metrics.jsonl").open("a")
+    metrics_file = (out / runs.METRICS_FILE).open("a")
 
     # rsl-rl's logger writes tensorboard and prints a block per iteration; keep the
-    # tensorboard part, replace the printing with one rich progress line.
+    # tensorboard part, replace the printing with brachia's progress (brachia_cli/progress.py)
     original_log = runner.logger.log
     original_init = runner.logger.init_logging_writer
-    progress = Progress(
-        TextColumn("[bold]{task.fields[stage]}[/]"), BarColumn(),
-        TextColumn("it {task.completed:.0f}/{task.total:.0f}"),
-        TextColumn("{task.fields[sps]} samples/s"), TextColumn("bars {task.fields[bars]}"),
-        TextColumn("wp {task.fields[wp]}"), TimeElapsedColumn(), TimeRemainingColumn(),
-        console=console, disable=quiet,
-    )
-    bar = progress.add_task("train", total=total, completed=start_it, stage=f"stage {1}",
-                            sps="-", bars="-", wp="-")
+    progress = report_progress(console, cfg.run_name, total, unit="it", completed=start_it,
+                               every=log_every, quiet=quiet)
 
     def log(it, start_it, total_it, collect_time, learn_time, **kwargs):
         with contextlib.redirect_stdout(io.StringIO()):
@@ -278,8 +294,13 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         }
         metrics_file.write(json.dumps(record) + "\n")
         metrics_file.flush()
-        progress.update(bar, completed=it + 1, stage=f"stage {stage}", sps=f"{sps:.0f}",
-                        bars=f"{bars_now:.2f}", wp=" ".join(f"{r:.2f}" for r in rates))
+        reward = record["mean_reward"]
+        reporter.update(it + 1, {
+            "stage": str(stage), "samples/s": f"{sps:.0f}",
+            "reward": "-" if reward is None else f"{reward:.2f}",
+            "bars": f"{bars_now:.2f}",
+            "pass w1-w5": " ".join(f"{r:.2f}" for r in rates),
+        })
         if it + 1 == stage1:
             env.set_stage(2)
         if (it + 1) % cfg.save_interval == 0:
@@ -302,7 +323,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     previous = {s: signal.signal(s, on_sigterm) for s in (signal.SIGTERM, signal.SIGINT)}
     interrupted = False
     try:
-        with progress:
+        with progress as reporter:
             if remaining > 0:
                 runner.learn(remaining, init_at_random_ep_len=cfg.random_episode_start)
     except (KeyboardInterrupt, _Interrupted):
@@ -310,12 +331,13 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-        save()
+        if state["completed"] >= 0:  # nothing to save before the first iteration
+            save()
         metrics_file.close()
         if runner.logger.writer is not None:
             runner.logger.writer.flush()
         env.close()
     summary = {"run_dir": str(out), "completed_iterations": state["completed"] + 1,
                "total_iterations": total, "interrupted": interrupted,
-               "checkpoint": str(latest)}
+               "checkpoint": str(latest) if latest.exists() else None}
     return summary
