@@ -92,8 +92,11 @@ def make_eval_env(policy, robot, course: Course, engine: str, episodes: int, sec
 
 
 def run_episodes(env, policy, course: Course, max_steps: int | None = None,
-                 traces: bool = False, actions_fn=None) -> dict:
-    """Step every env until its episode ends; returns per-episode metrics (and traces)."""
+                 traces: bool = False, actions_fn=None, on_step=None) -> dict:
+    """Step every env until its episode ends; returns per-episode metrics (and traces).
+
+    ``on_step(step, max_steps, episodes_done, bars_so_far)``, if given, is called after
+    every step (for progress)."""
     n = env.num_envs
     max_steps = max_steps or env.max_episode_length
     distances = torch.as_tensor(_course_distances(course), dtype=torch.float32)
@@ -111,7 +114,7 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
     rows = torch.arange(n)
     record: list[dict] = []
     obs = env.get_observations()
-    for _ in range(max_steps):
+    for step in range(max_steps):
         target = env.target_bar.clone()
         if actions_fn is not None:
             actions = actions_fn(env)
@@ -149,6 +152,8 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
             })
         fell |= live & env.terminated
         finished |= dones
+        if on_step is not None:
+            on_step(step + 1, max_steps, int(finished.sum()), int(env.bars_reached.sum()))
         if finished.all():
             break
     dt = env.dt
@@ -196,12 +201,14 @@ def summarize(episodes: list[EpisodeMetrics]) -> dict:
 
 def evaluate(policy, robot, course: Course, engine: str = "mujoco", episodes: int = 10,
              seconds: float = 60.0, seed: int = 0, randomize: bool = True,
-             trace_dir: Path | None = None, engine_config=None) -> dict:
-    """Run ``episodes`` trials of ``policy`` on ``course``; metrics and optional traces."""
+             trace_dir: Path | None = None, engine_config=None, on_step=None) -> dict:
+    """Run ``episodes`` trials of ``policy`` on ``course``; metrics and optional traces
+    (``on_step``: see :func:`run_episodes`)."""
     env = make_eval_env(policy, robot, course, engine, episodes, seconds, seed, randomize,
                         engine_config)
     try:
-        result = run_episodes(env, policy, course, traces=trace_dir is not None)
+        result = run_episodes(env, policy, course, traces=trace_dir is not None,
+                              on_step=on_step)
     finally:
         env.close()
     report = {"course": course.name, "engine": engine, "seconds": seconds, "seed": seed,

@@ -106,8 +106,12 @@ def trained_side(policy, engine) -> Side | None:
 
 def sim2sim(policy, robot, course, train_engine: str = "pybullet",
             other_engine: str | None = None, episodes: int = 5, seconds: float = 30.0,
-            seed: int = 0, engine_configs=(None, None), sides_hook=None) -> dict:
-    """Run ``policy`` in both engines; refuse if they disagree; report the gap."""
+            seed: int = 0, engine_configs=(None, None), sides_hook=None,
+            on_step=None) -> dict:
+    """Run ``policy`` in both engines; refuse if they disagree; report the gap.
+
+    ``on_step(engine, step, max_steps, episodes_done, bars_so_far)``, if given, is called
+    after every step of the trials (for progress)."""
     other_engine = other_engine or ("mujoco" if train_engine == "pybullet" else "pybullet")
     envs = [make_eval_env(policy, robot, course, eng, episodes, seconds, seed, True, cfg)
             for eng, cfg in zip((train_engine, other_engine), engine_configs, strict=True)]
@@ -131,7 +135,11 @@ def sim2sim(policy, robot, course, train_engine: str = "pybullet",
         divergence = _first_reach_divergence(envs, policy, course)
         for env in envs:
             env.reset_idx(torch.arange(env.num_envs))
-        results = [run_episodes(env, policy, course) for env in envs]
+        results = [
+            run_episodes(env, policy, course, on_step=None if on_step is None else
+                         (lambda *a, name=name: on_step(name, *a)))
+            for env, name in zip(envs, (train_engine, other_engine), strict=True)
+        ]
     finally:
         for env in envs:
             env.close()

@@ -70,6 +70,17 @@ def plan_threads(engine: str, num_envs: int, threads: int = 0, workers: int = 0,
                       torch_collect=1, torch_learn=learn)
 
 
+def plan_evaluation(engine: str, num_envs: int, threads: int = 0) -> ThreadPlan:
+    """The plan for evaluation (eval, sim2sim, experiment: no PPO update), applied to torch
+    now: the physics gets the cores, torch one thread (the policy's forward pass is tiny
+    and torch's spinning threads would take the cores from the physics)."""
+    import torch
+
+    plan = plan_threads(engine, num_envs, threads)
+    torch.set_num_threads(plan.torch_collect)
+    return plan
+
+
 @contextlib.contextmanager
 def torch_threads(n: int):
     """Run the block with ``n`` torch threads, then put the previous count back."""

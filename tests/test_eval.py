@@ -164,3 +164,73 @@ def test_bad_policy_and_impossible_course_are_one_line_errors(checkpoint, tmp_pa
     result = run("eval", "--policy", str(checkpoint), "--course", str(tmp_path / "low.yaml"))
     assert result.exit_code == 2 and "cannot start on bar 0" in result.output
     assert result.output.count("\n") <= 3  # one message, wrapped at most
+
+
+def test_eval_writes_its_report_under_the_run_with_progress_lines(checkpoint):
+    result = run("eval", "--policy", str(checkpoint), "--course", "hw4", "--episodes", "2",
+                 "--seconds", "1")
+    assert result.exit_code == 0, result.output
+    report = checkpoint / "results" / "eval_hw4_mujoco.json"
+    assert json.loads(report.read_text())["total"]["episodes"] == 2
+    assert str(report) in result.output
+    lines = [line for line in result.output.splitlines() if line.startswith("eval hw4")]
+    assert lines and "step 50/50" in lines[-1] and "episodes 2/2" in lines[-1]
+    assert "bars so far" in lines[-1] and "ETA" in lines[-1]
+
+
+def test_the_episode_table_fits_80_columns_with_whole_headers(checkpoint, tmp_path,
+                                                              monkeypatch):
+    from brachia_cli.commands import evaluate as commands
+
+    monkeypatch.setattr(commands.console, "width", 80)
+    result = run("eval", "--policy", str(checkpoint), "--course", "hw4", "--episodes", "1",
+                 "--seconds", "0.5", "--out", str(tmp_path))
+    assert result.exit_code == 0, result.output
+    header = next(line for line in result.output.splitlines() if " ep " in line)
+    for _, name in commands.EPISODE_COLUMNS:
+        assert f" {name} " in header, header
+    assert "…" not in result.output
+    assert (tmp_path / "eval_hw4_mujoco.json").is_file()  # --out: the folder
+
+
+def test_experiment_on_a_committed_run_leaves_the_repository_untouched(checkpoint, tmp_path,
+                                                                       monkeypatch):
+    import shutil
+
+    from brachia_cli import runs
+
+    committed = tmp_path / "committed"
+    shutil.copytree(checkpoint, committed / "old")  # the committed layout: latest.pt at root
+    shutil.move(committed / "old" / "checkpoints" / "latest.pt", committed / "old" / "latest.pt")
+    shutil.rmtree(committed / "old" / "checkpoints")
+    shutil.rmtree(committed / "old" / "results", ignore_errors=True)
+    before = sorted(p.relative_to(committed) for p in committed.rglob("*"))
+    monkeypatch.setattr(runs, "COMMITTED_RUNS", committed)
+    monkeypatch.setenv(runs.RUNS_ENV, str(tmp_path / "mine"))
+    monkeypatch.chdir(tmp_path)
+    result = run("experiment", "hw4", "--policy", "old")
+    assert result.exit_code == 0, result.output
+    assert sorted(p.relative_to(committed) for p in committed.rglob("*")) == before
+    assert (tmp_path / "mine" / "old" / "results" / "experiment_hw4.json").is_file()
+
+
+def test_sim2sim_ends_with_one_pass_or_fail_line(checkpoint, tmp_path):
+    result = run("sim2sim", "--policy", str(checkpoint), "--course", "hw4", "--episodes", "1",
+                 "--seconds", "0.5", "--out", str(tmp_path))
+    last = result.output.strip().splitlines()[-1]
+    report = json.loads((tmp_path / "sim2sim_hw4.json").read_text())
+    assert last.startswith("PASS: " if report["passed"] else "FAIL: "), last
+    assert "mujoco vs pybullet" in last
+
+
+def test_a_truncated_checkpoint_is_one_line_without_torch_internals(checkpoint, tmp_path):
+    data = (checkpoint / "checkpoints" / "latest.pt").read_bytes()
+    for size in (0, 10, len(data) // 2):
+        cut = tmp_path / f"cut{size}.pt"
+        cut.write_bytes(data[:size])
+        result = run("eval", "--policy", str(cut))
+        lines = result.output.strip().splitlines()
+        assert result.exit_code == 2 and len(lines) == 1, result.output
+        assert "not a readable brachia checkpoint" in lines[0]
+        for leak in ("pop from", "miniz", "EOFError", "Error)"):
+            assert leak not in lines[0], lines[0]

@@ -1,4 +1,8 @@
-"""``brachia eval``, ``brachia sim2sim`` and ``brachia experiment``."""
+"""``brachia eval``, ``brachia sim2sim`` and ``brachia experiment``.
+
+Each writes its report as JSON under the policy's run (``<run>/results/``), or into
+``--out DIR``, or to ``--json FILE``; a committed run or shipped policy is never written
+to (brachia_cli/runs.py says where its results go instead)."""
 
 from __future__ import annotations
 
@@ -12,47 +16,63 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from brachia_cli import plugins
+from brachia_cli.commands.options import engine_option, runs_dir_option, threads_option
 from brachia_cli.errors import BrachiaError
 
 console = Console()
+
+#: the per-episode table's columns: (report key, header), short enough for 80 columns
+EPISODE_COLUMNS = [("episode", "ep"), ("bars_reached", "bars"), ("reach_attempts", "reaches"),
+                   ("reach_successes", "ok"), ("reach_success_rate", "rate"),
+                   ("regrasps", "regrasps"), ("fell", "fell"), ("distance_m", "dist m"),
+                   ("time_per_bar_s", "s/bar")]
+EPISODE_LEGEND = ("bars: bars reached; reaches: reach attempts; ok: successful reaches; "
+                  "rate: ok / reaches; s/bar: time per bar")
 
 
 def _fmt(v) -> str:
     if v is None:
         return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
     if isinstance(v, float):
         return f"{v:.3g}"
     return str(v)
 
 
-def _check_engine(engine: str) -> None:
-    engines = plugins.available("engines")
-    if engine not in engines:
-        raise BrachiaError(f"unknown --engine {engine!r}; choices: {', '.join(engines)}")
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
 
 
-def _write_json(path: str | None, report: dict) -> None:
-    if not path:
-        return
+def _write_json(path: Path, report: dict) -> None:
     from brachia_cli.commands.physics import _commit
 
     report = {"command": "brachia " + " ".join(sys.argv[1:]), "commit": _commit(),
               "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
               "machine": f"{platform.node()} {platform.machine()}", **report}
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(report, indent=2, default=str) + "\n")
-    console.print(f"wrote {path}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(report, indent=2, default=str) + "\n")
+    except OSError as exc:
+        raise BrachiaError(f"{path}: cannot write the report ({exc.strerror or exc})") from exc
+    console.print(f"wrote {path}", highlight=False, soft_wrap=True)
+
+
+def _report_path(pol, json_path: str | None, out: str | None, runs_dir: str | None,
+                 name: str) -> Path:
+    from brachia_cli.runs import results_dir
+
+    if json_path:
+        return Path(json_path)
+    return results_dir(pol.path, out, runs_dir) / f"{_safe(name)}.json"
 
 
 def _episode_table(report: dict, title: str) -> Table:
-    table = Table(title=title)
-    cols = ["episode", "bars_reached", "reach_attempts", "reach_successes", "reach_success_rate",
-            "regrasps", "fell", "distance_m", "time_per_bar_s"]
-    for c in cols:
-        table.add_column(c.replace("_", " "), justify="right")
+    table = Table(title=title, caption=EPISODE_LEGEND, caption_justify="left")
+    for _, header in EPISODE_COLUMNS:
+        table.add_column(header, justify="right", no_wrap=True)
     for e in report["per_episode"]:
-        table.add_row(*[_fmt(e[c]) for c in cols])
+        table.add_row(*[_fmt(e[key]) for key, _ in EPISODE_COLUMNS])
     return table
 
 
@@ -66,63 +86,114 @@ def _total_table(totals: dict[str, dict], title: str) -> Table:
     return table
 
 
-def _load(policy: str, course: str, runs_dir: str):
+def _load(policy: str, course: str, runs_dir: str | None):
     from brachia_cli.course.resolve import resolve_course
     from brachia_cli.policy import load_policy
     from brachia_cli.robot.model import load_robot
 
     robot = load_robot()
-    return robot, load_policy(policy, robot, runs_dir), resolve_course(course)
+    pol = load_policy(policy, robot, runs_dir)
+    console.print(f"policy {pol.path} (iteration {pol.iteration})", highlight=False,
+                  soft_wrap=True)
+    return robot, pol, resolve_course(course)
+
+
+def _engine_config(engine: str, episodes: int, threads: int):
+    """Threads for evaluation: the physics gets the cores, torch one thread."""
+    from brachia_cli.engines.base import EngineConfig
+    from brachia_cli.threads import plan_evaluation
+
+    plan = plan_evaluation(engine, episodes, threads)
+    return EngineConfig(threads=plan.physics_threads, workers=plan.workers)
+
+
+def _episode_progress(reporter, label: str = "", offset: int = 0, episodes: int = 0):
+    """An ``on_step`` callback feeding ``reporter``: episodes done, bars so far."""
+    def on_step(step, max_steps, done, bars):
+        fields = {"engine": label} if label else {}
+        fields.update({"episodes": f"{done}/{episodes}", "bars so far": str(bars)})
+        reporter.update(offset + step, fields)
+    return on_step
+
+
+def _steps(seconds: float) -> int:
+    from brachia_cli.engines.base import EngineConfig
+
+    return max(1, int(round(seconds / EngineConfig().policy_dt)))
 
 
 @click.command("eval")
-@click.option("--policy", required=True, help="checkpoint file, run directory or run name")
+@click.option("--policy", required=True,
+              help="checkpoint file, run directory, run name or shipped policy name")
 @click.option("--course", default="flat400", show_default=True, help="course name or file")
 @click.option("--episodes", type=click.IntRange(1), default=10, show_default=True)
 @click.option("--seconds", type=click.FloatRange(0.1), default=60.0, show_default=True,
               help="time limit per episode")
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--engine", default="mujoco", show_default=True)
+@engine_option("mujoco")
 @click.option("--no-randomize", is_flag=True, help="identical trials (no physical randomisation)")
-@click.option("--json", "json_path", help="write the report here")
+@click.option("--out", "out_dir", help="folder for the report (default: <run>/results/)")
+@click.option("--json", "json_path", help="write the report to exactly this file")
 @click.option("--traces", "trace_dir", help="write one trace .npz per episode into this folder")
-@click.option("--runs-dir", default="runs", show_default=True)
-def eval_(policy, course, episodes, seconds, seed, engine, no_randomize, json_path, trace_dir,
-          runs_dir) -> None:
+@threads_option()
+@runs_dir_option()
+def eval_(policy, course, episodes, seconds, seed, engine, no_randomize, out_dir, json_path,
+          trace_dir, threads, runs_dir) -> None:
     """Evaluate a policy on a course: bars reached, reach attempts and success rate,
-    re-grasps after a miss, falls, distance travelled, time per bar."""
-    from brachia_cli.evaluate import evaluate
+    re-grasps after a miss, falls, distance travelled, time per bar.
 
-    _check_engine(engine)
+    Episodes run side by side; the report goes to <run>/results/eval_COURSE_ENGINE.json."""
+    from brachia_cli.evaluate import evaluate
+    from brachia_cli.progress import report_progress
+
     robot, pol, crs = _load(policy, course, runs_dir)
-    with console.status(f"{episodes} episodes on {crs.name} in {engine}"):
+    path = _report_path(pol, json_path, out_dir, runs_dir, f"eval_{crs.name}_{engine}")
+    config = _engine_config(engine, episodes, threads)
+    steps = _steps(seconds)
+    with report_progress(console, f"eval {crs.name} in {engine}", steps, unit="step",
+                         every=max(1, steps // 10)) as reporter:
         report = evaluate(pol, robot, crs, engine, episodes, seconds, seed,
-                          randomize=not no_randomize, trace_dir=trace_dir)
+                          randomize=not no_randomize, trace_dir=trace_dir,
+                          engine_config=config,
+                          on_step=_episode_progress(reporter, episodes=episodes))
     report["policy"] = str(pol.path)
     console.print(_episode_table(report, f"{crs.name} in {engine}: per episode"))
     console.print(_total_table({engine: report["total"]}, "total"))
-    _write_json(json_path, report)
+    _write_json(path, report)
 
 
 @click.command("sim2sim")
-@click.option("--policy", required=True, help="checkpoint file, run directory or run name")
+@click.option("--policy", required=True,
+              help="checkpoint file, run directory, run name or shipped policy name")
 @click.option("--course", default="flat400", show_default=True)
 @click.option("--episodes", type=click.IntRange(1), default=5, show_default=True)
 @click.option("--seconds", type=click.FloatRange(0.1), default=30.0, show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--json", "json_path", help="write the report here")
-@click.option("--runs-dir", default="runs", show_default=True)
-def sim2sim(policy, course, episodes, seconds, seed, json_path, runs_dir) -> None:
+@click.option("--out", "out_dir", help="folder for the report (default: <run>/results/)")
+@click.option("--json", "json_path", help="write the report to exactly this file")
+@threads_option()
+@runs_dir_option()
+def sim2sim(policy, course, episodes, seconds, seed, out_dir, json_path, threads,
+            runs_dir) -> None:
     """Run the policy in its training engine and in the other one, side by side; refuse
-    if they disagree on joint order, units, quaternions, timing or gains. Exit 1 when a
-    measured gap exceeds its bound (docs/sim2sim.md)."""
+    if they disagree on joint order, units, quaternions, timing or gains. Ends with one
+    PASS or FAIL line; exit 1 when a measured gap exceeds its bound (docs/sim2sim.md)."""
+    from brachia_cli.progress import report_progress
     from brachia_cli.sim2sim import sim2sim as run
 
     robot, pol, crs = _load(policy, course, runs_dir)
+    path = _report_path(pol, json_path, out_dir, runs_dir, f"sim2sim_{crs.name}")
     train_engine = pol.train_config.get("engine", "pybullet")
-    with console.status(f"sim2sim on {crs.name}"):
-        report = run(pol, robot, crs, train_engine, episodes=episodes, seconds=seconds,
-                     seed=seed)
+    other = "mujoco" if train_engine == "pybullet" else "pybullet"
+    configs = tuple(_engine_config(e, episodes, threads) for e in (train_engine, other))
+    steps = _steps(seconds)
+    with report_progress(console, f"sim2sim {crs.name}", 2 * steps, unit="step",
+                         every=max(1, steps // 5)) as reporter:
+        progress = {e: _episode_progress(reporter, e, k * steps, episodes)
+                    for k, e in enumerate((train_engine, other))}
+        report = run(pol, robot, crs, train_engine, other, episodes=episodes, seconds=seconds,
+                     seed=seed, engine_configs=configs,
+                     on_step=lambda engine, *a: progress[engine](*a))
     report["policy"] = str(pol.path)
     checks = Table(title="start-up agreement")
     checks.add_column("check")
@@ -140,9 +211,20 @@ def sim2sim(policy, course, episodes, seconds, seed, json_path, runs_dir) -> Non
                                             else "[red]FAIL[/]")
         gap.add_row(k, _fmt(v), _fmt(bound), verdict)
     console.print(gap)
-    _write_json(json_path, report)
+    _write_json(path, report)
+    console.print(_verdict_line(report), highlight=False, soft_wrap=True)
     if not report["passed"]:
         sys.exit(1)
+
+
+def _verdict_line(report: dict) -> str:
+    engines = " vs ".join(report["engines"])
+    if report["passed"]:
+        return (f"[bold green]PASS[/]: {engines} on {report['course']}: every gap within "
+                f"its bound ({len(report['bounds'])} bounds)")
+    over = [f"{k} {_fmt(report['gap'][k])} > {_fmt(b)}" for k, b in report["bounds"].items()
+            if not report["verdicts"][k]]
+    return f"[bold red]FAIL[/]: {engines} on {report['course']}: " + "; ".join(over)
 
 
 #: the paper's Sim-to-Sim experiments (Sec. V-A) and the hardware course (Sec. V-B)
@@ -162,21 +244,33 @@ EXPERIMENTS = {
 
 @click.command("experiment")
 @click.argument("name", type=click.Choice(sorted(EXPERIMENTS)))
-@click.option("--policy", required=True, help="checkpoint file, run directory or run name")
-@click.option("--engine", default="mujoco", show_default=True)
+@click.option("--policy", required=True,
+              help="checkpoint file, run directory, run name or shipped policy name")
+@engine_option("mujoco")
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--json", "json_path", help="default: docs/results/experiment_<name>.json")
-@click.option("--runs-dir", default="runs", show_default=True)
-def experiment(name, policy, engine, seed, json_path, runs_dir) -> None:
-    """One of the paper's experiments, as one command (trial counts as in the paper)."""
-    from brachia_cli.evaluate import evaluate
+@click.option("--out", "out_dir", help="folder for the report (default: <run>/results/)")
+@click.option("--json", "json_path", help="write the report to exactly this file")
+@threads_option()
+@runs_dir_option()
+def experiment(name, policy, engine, seed, out_dir, json_path, threads, runs_dir) -> None:
+    """One of the paper's experiments, as one command (trial counts as in the paper).
 
-    _check_engine(engine)
+    The report goes to <run>/results/experiment_NAME.json (never into docs/ unless
+    --json says so)."""
+    from brachia_cli.evaluate import evaluate
+    from brachia_cli.progress import report_progress
+
     spec = EXPERIMENTS[name]
     robot, pol, crs = _load(policy, spec["course"], runs_dir)
-    with console.status(f"experiment {name}: {spec['episodes']} episodes in {engine}"):
-        report = evaluate(pol, robot, crs, engine, spec["episodes"], spec["seconds"], seed)
+    path = _report_path(pol, json_path, out_dir, runs_dir, f"experiment_{name}")
+    config = _engine_config(engine, spec["episodes"], threads)
+    steps = _steps(spec["seconds"])
+    with report_progress(console, f"experiment {name} in {engine}", steps, unit="step",
+                         every=max(1, steps // 10)) as reporter:
+        report = evaluate(pol, robot, crs, engine, spec["episodes"], spec["seconds"], seed,
+                          engine_config=config,
+                          on_step=_episode_progress(reporter, episodes=spec["episodes"]))
     report.update({"experiment": name, "paper": spec["paper"], "policy": str(pol.path)})
     console.print(_episode_table(report, f"experiment {name} ({crs.name}, {engine})"))
     console.print(_total_table({engine: report["total"]}, f"total; paper: {spec['paper']}"))
-    _write_json(json_path or f"docs/results/experiment_{name}.json", report)
+    _write_json(path, report)

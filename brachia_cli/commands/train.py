@@ -11,6 +11,7 @@ import yaml
 from rich.console import Console
 
 from brachia_cli import plugins
+from brachia_cli.commands.options import engine_option
 from brachia_cli.errors import BrachiaError
 from brachia_cli.task.config import R_POS_VARIANTS, TaskConfig
 
@@ -46,12 +47,6 @@ def _report(summary: dict) -> None:
         raise SystemExit(130)
 
 
-def _engine_option(default: str):
-    """``--engine`` with the installed engine plugins as its choices (shown in --help)."""
-    return click.option("--engine", type=click.Choice(plugins.available("engines")),
-                        default=default, show_default=True, help="physics engine plugin")
-
-
 _LOG_EVERY = click.option(
     "--log-every", type=click.IntRange(1), default=10, show_default=True,
     help="when the output is not a terminal: a progress line every N iterations")
@@ -64,7 +59,7 @@ _LOG_EVERY = click.option(
               help="reward YAML (default: the bundled Table III weights)")
 @click.option("--ablation", default=None,
               help="keep only these WGRL terms: '+'-joined subset of pos, prog, succ; or none")
-@_engine_option("pybullet")
+@engine_option("pybullet")
 @click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True)
 @click.option("--threads", type=click.IntRange(0), default=0, show_default=True,
               help="cores to use (physics threads or workers, and the PPO update); "
@@ -148,7 +143,7 @@ ABLATIONS = {
 @click.option("--seeds", type=click.IntRange(1), default=3, show_default=True)
 @click.option("--iterations", type=click.IntRange(1), default=8000, show_default=True)
 @click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True)
-@_engine_option("pybullet")
+@engine_option("pybullet")
 @click.option("--runs-dir", default=None,
               help="where runs are written (default: $BRACHIA_RUNS, else ./runs)")
 @_LOG_EVERY

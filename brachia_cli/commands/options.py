@@ -1,0 +1,25 @@
+"""Options shared by several commands (parsing only)."""
+
+from __future__ import annotations
+
+import click
+
+from brachia_cli import plugins
+
+
+def engine_option(default: str, help: str = "physics engine plugin"):
+    """``--engine`` with the installed engine plugins as its choices (shown in --help)."""
+    return click.option("--engine", type=click.Choice(plugins.available("engines")),
+                        default=default, show_default=True, help=help)
+
+
+def threads_option(what: str = "the physics"):
+    return click.option("--threads", type=click.IntRange(0), default=0, show_default=True,
+                        help=f"cores for {what}; 0 = all this process may use (torch gets "
+                             "one thread: no OMP_NUM_THREADS needed)")
+
+
+def runs_dir_option():
+    return click.option("--runs-dir", default=None,
+                        help="look run names up here only (default: $BRACHIA_RUNS, ./runs, "
+                             "the repository's runs/ and docs/results/runs/)")
