@@ -230,3 +230,18 @@ def test_cli_bad_run_exits_2_with_one_line(runs, tmp_path, invoke):
     assert len(result.output.strip().splitlines()) == 1
     assert "metrics.jsonl: missing" in result.output
     assert "Traceback" not in result.output
+
+
+def test_the_deploy_log_figure_has_a_legend_for_both_panels(robot):
+    from brachia_cli.analysis.deploy_log import deploy_log_figure
+
+    cycles = [{"t": 0.02 * i, "q": list(robot.default_pose), "imu_quat": [1.0, 0, 0, 0],
+               "phase": int(i >= 50)} for i in range(100)]
+    events = [{"event": "safety", "t": 1.5, "rule": "tilt"}]
+    fig = deploy_log_figure({"header": True}, cycles, events, robot, "synthetic")
+    top = [ax.get_legend() for ax in fig.axes[:2] if ax.get_legend() is not None]
+    assert len(top) == 1  # one legend for the twin axes of the top panel
+    assert {t.get_text() for t in top[0].get_texts()} == {
+        "torso x (forward)", "torso pitch", "safety stop", "phase switch"}
+    bottom = {t.get_text() for t in fig.axes[2].get_legend().get_texts()}
+    assert {"torso energy", "e_ref", "phase switch"} <= bottom

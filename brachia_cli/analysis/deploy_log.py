@@ -83,11 +83,10 @@ def estimate_torso(robot, cycles: list[dict], cutoff_hz: float = 5.0) -> dict:
             "phase": np.array([c["phase"] for c in cycles])}
 
 
-def plot_deploy_log(log: str | Path, out: str | Path, robot=None) -> Path:
-    from brachia_cli.robot.model import load_robot
-
-    robot = robot or load_robot()
-    header, cycles, events = read_log(log)
+def deploy_log_figure(header: dict, cycles: list[dict], events: list[dict], robot,
+                      title: str) -> Figure:
+    """Top: torso forward position and pitch (twin axes, one legend for both), safety
+    stops; bottom: torso energy against e_ref; dotted lines where the phase switches."""
     est = estimate_torso(robot, cycles)
     fig = Figure(figsize=(9, 6))
     FigureCanvasAgg(fig)
@@ -97,24 +96,37 @@ def plot_deploy_log(log: str | Path, out: str | Path, robot=None) -> Path:
     ax2 = ax1.twinx()
     ax2.plot(est["t"], est["pitch_deg"], color="tab:orange", label="torso pitch")
     ax2.set_ylabel("pitch (deg)")
-    ax1.set_title(f"deploy log {Path(log).name}: estimated from IMU and joint angles")
-    for e in events:
-        if e["event"] == "safety":
-            ax1.axvline(e["t"], color="red", lw=1)
-            ax1.annotate(e["rule"], (e["t"], ax1.get_ylim()[1]), color="red", fontsize=8,
-                         va="top")
+    ax1.set_title(f"deploy log {title}: estimated from IMU and joint angles")
+    stops = [e for e in events if e["event"] == "safety"]
+    for k, e in enumerate(stops):
+        ax1.axvline(e["t"], color="red", lw=1, label="safety stop" if k == 0 else None)
+        ax1.annotate(e["rule"], (e["t"], ax1.get_ylim()[1]), color="red", fontsize=8,
+                     va="top")
     ax3 = fig.add_subplot(2, 1, 2, sharex=ax1)
     ax3.plot(est["t"], est["energy"], color="tab:green", label="torso energy")
     ax3.axhline(header.get("energy_reference", robot.energy_reference), ls="--", color="k",
                 label="e_ref")
     ax3.set_xlabel("time (s)")
     ax3.set_ylabel("energy (J)")
-    ax3.legend(loc="upper right")
+    edges = np.flatnonzero(np.diff(est["phase"])) + 1
     for ax in (ax1, ax3):
         ax.grid(alpha=0.3)
-        edges = np.flatnonzero(np.diff(est["phase"])) + 1
-        for k in edges:
-            ax.axvline(est["t"][k], color="0.6", lw=0.8, ls=":")
+        for n, k in enumerate(edges):
+            ax.axvline(est["t"][k], color="0.6", lw=0.8, ls=":",
+                       label="phase switch" if n == 0 else None)
+    handles, labels = ax1.get_legend_handles_labels()
+    twin_handles, twin_labels = ax2.get_legend_handles_labels()
+    ax2.legend(handles + twin_handles, labels + twin_labels, loc="upper left", fontsize=8)
+    ax3.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
+    return fig
+
+
+def plot_deploy_log(log: str | Path, out: str | Path, robot=None) -> Path:
+    from brachia_cli.robot.model import load_robot
+
+    robot = robot or load_robot()
+    header, cycles, events = read_log(log)
+    fig = deploy_log_figure(header, cycles, events, robot, Path(log).name)
     fig.savefig(out, dpi=120)
     return Path(out)

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 from rich.console import Console
 
+from brachia_cli.commands.options import runs_dir_option
 from brachia_cli.export import FORMATS, default_export_path, export_policy, sidecar_path
 
 console = Console()
@@ -18,7 +19,7 @@ console = Console()
     "policy_name",
     required=True,
     metavar="RUN_OR_CHECKPOINT",
-    help="Checkpoint file, run directory (its checkpoints/latest.pt) or run name under --runs-dir.",
+    help="Checkpoint file, run directory, run name or shipped policy name.",
 )
 @click.option(
     "--format", "fmt", type=click.Choice(list(FORMATS)), required=True, help="Model file format."
@@ -27,21 +28,27 @@ console = Console()
     "-o",
     "--output",
     type=click.Path(dir_okay=False, path_type=Path),
-    help="Model file to write; default: policy.pt / policy.onnx next to the checkpoint.",
+    help="Model file to write; default: policy.pt / policy.onnx next to the checkpoint "
+    "(for a committed run or shipped policy: in RUNS_DIR/NAME/).",
 )
-@click.option("--runs-dir", default="runs", show_default=True, help="Where run names are found.")
-def export(policy_name: str, fmt: str, output: Path | None, runs_dir: str) -> None:
+@runs_dir_option()
+def export(policy_name: str, fmt: str, output: Path | None, runs_dir: str | None) -> None:
     """Export a policy's actor: raw (N, 27) observations in, (N, 10) actions out.
 
     The observation normaliser is inside the model. A sidecar <model>.json next to it holds
     joint order, observation layout, action scale, default pose and the source checkpoint.
     """
+    from brachia_cli import runs
     from brachia_cli.policy import load_policy
     from brachia_cli.robot.model import load_robot
 
     robot = load_robot()
     policy = load_policy(policy_name, robot, runs_dir)
-    out = export_policy(policy, output or default_export_path(policy.path, fmt), fmt, robot)
+    if output is None:
+        output = default_export_path(policy.path, fmt)
+        if runs.is_read_only(policy.path):  # never into the repository's committed runs
+            output = runs.writable_run_dir(policy.path, runs_dir) / output.name
+    out = export_policy(policy, output, fmt, robot)
     console.print(
         f"wrote [bold]{out}[/] ({fmt}, iteration {policy.iteration} of {policy.path}) "
         f"and its sidecar {sidecar_path(out)}",
