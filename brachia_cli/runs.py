@@ -15,7 +15,7 @@ run's root; both are read. A shipped policy is a run directory under ``policies/
 ``--policy`` is resolved in this order, the first match wins:
 
 1. an existing checkpoint file, or a run directory (either layout);
-2. a run name, under ``--runs-dir`` if given, else under each of ``$BRACHIA_RUNS``
+2. a run name, under ``--runs-dir`` if given, then under each of ``$BRACHIA_RUNS``
    (``os.pathsep``-separated), ``./runs``, the repository's ``runs/`` and the committed
    ``docs/results/runs/``;
 3. a shipped policy name, ``policies/<name>/``.
@@ -76,11 +76,10 @@ def iteration_checkpoint(run: Path, iteration: int) -> Path:
 
 def search_path(runs_dir: str | Path | None = None) -> list[Path]:
     """The folders a run name is looked up in, in order (see the module doc)."""
-    if runs_dir:
-        return [Path(runs_dir)]
+    first = [Path(runs_dir)] if runs_dir else []
     env = [Path(p) for p in os.environ.get(RUNS_ENV, "").split(os.pathsep) if p]
     folders, seen = [], set()
-    for folder in [*env, Path("runs"), PROJECT_ROOT / "runs", COMMITTED_RUNS]:
+    for folder in [*first, *env, Path("runs"), PROJECT_ROOT / "runs", COMMITTED_RUNS]:
         key = folder.resolve()
         if key not in seen:
             seen.add(key)

@@ -21,5 +21,5 @@ def threads_option(what: str = "the physics"):
 
 def runs_dir_option():
     return click.option("--runs-dir", default=None,
-                        help="look run names up here only (default: $BRACHIA_RUNS, ./runs, "
-                             "the repository's runs/ and docs/results/runs/)")
+                        help="look run names up here first (then: $BRACHIA_RUNS, ./runs, the "
+                             "repository's runs/ and docs/results/runs/)")
