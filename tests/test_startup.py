@@ -43,3 +43,9 @@ def test_ctrl_c_inside_a_command_exits_130_without_a_traceback(monkeypatch):
     result = CliRunner().invoke(cli, ["info", "courses"])
     assert result.exit_code == EXIT_INTERRUPTED == 130
     assert "Traceback" not in result.output and "Aborted" not in result.output
+
+
+@pytest.mark.parametrize("name", ["train", "ablate", "eval", "experiment"])
+def test_engine_options_list_their_choices_in_help(name):
+    out = CliRunner().invoke(cli, [name, "--help"]).output
+    assert "[mujoco|pybullet]" in out and "--engine TEXT" not in out
