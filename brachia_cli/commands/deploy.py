@@ -66,7 +66,8 @@ def _keyboard(keys, stop: threading.Event) -> None:
 @click.option("--yes", is_flag=True, help="skip the confirmation before enabling motors")
 @click.option("--fault", "faults", multiple=True, type=click.Choice(HIL_FAULTS + WIRE_FAULTS),
               help="HIL only: inject a fault after 1 s of policy control (repeatable)")
-@click.option("--runs-dir", default="runs", show_default=True)
+@click.option("--runs-dir", default=None,
+              help="where runs are found and the log goes (default $BRACHIA_RUNS, else runs)")
 def deploy(ports, policy, imu_name, imu_port, hil, realtime, course, phase_mode, duration,
            log_path, dry_run, yes, faults, runs_dir) -> None:
     """Run a policy on the robot with every safety rule (docs/deploy.md).
@@ -90,8 +91,10 @@ def deploy(ports, policy, imu_name, imu_port, hil, realtime, course, phase_mode,
         sys.exit(code)
 
 
-def _default_log(runs_dir: str, hil: bool) -> Path:
-    return Path(runs_dir) / "deploy" / f"{'hil' if hil else 'robot'}-" \
+def _default_log(runs_dir: str | None, hil: bool) -> Path:
+    from brachia_cli.runs import default_runs_dir
+
+    return default_runs_dir(runs_dir) / "deploy" / f"{'hil' if hil else 'robot'}-" \
         f"{time.strftime('%Y%m%d-%H%M%S')}.jsonl"
 
 
