@@ -13,15 +13,15 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from brachia_cli import plugins
+from brachia_cli.commands.options import engine_option
 from brachia_cli.errors import BrachiaError
 
 console = Console()
 
 
 @click.command("bench")
-@click.option("--engine", "engines", multiple=True, default=("mujoco", "pybullet"),
-              show_default=True, help="engine plugin(s) (repeatable)")
+@engine_option(("mujoco", "pybullet"), "engine plugin(s) (repeatable)", multiple=True,
+               dest="engines")
 @click.option("--num-envs", "num_envs", multiple=True, type=click.IntRange(1),
               default=(64, 256), show_default=True, help="env counts (repeatable)")
 @click.option("--workers", "workers", multiple=True, type=click.IntRange(0), default=(0,),
@@ -50,10 +50,6 @@ def bench(engines, num_envs, workers, threads, learn_threads, steps, iterations,
     from brachia_cli import bench as lib
     from brachia_cli.commands.physics import _commit
 
-    available = plugins.available("engines")
-    for engine in engines:
-        if engine not in available:
-            raise BrachiaError(f"unknown --engine {engine!r}; choices: {', '.join(available)}")
     cases = lib.expand(engines, num_envs, workers, threads, steps, iterations, learn_threads)
     report = {
         "command": "brachia bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1

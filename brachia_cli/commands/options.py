@@ -7,10 +7,12 @@ import click
 from brachia_cli import plugins
 
 
-def engine_option(default: str, help: str = "physics engine plugin"):
-    """``--engine`` with the installed engine plugins as its choices (shown in --help)."""
-    return click.option("--engine", type=click.Choice(plugins.available("engines")),
-                        default=default, show_default=True, help=help)
+def engine_option(default, help: str = "physics engine plugin", multiple: bool = False,
+                  dest: str = "engine"):
+    """``--engine`` with the installed engine plugins as its choices (shown in --help);
+    ``multiple`` makes it repeatable, ``default`` then a tuple."""
+    return click.option("--engine", dest, type=click.Choice(plugins.available("engines")),
+                        default=default, show_default=True, help=help, multiple=multiple)
 
 
 def threads_option(what: str = "the physics"):

@@ -13,7 +13,8 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from brachia_cli import PROJECT_ROOT, plugins
+from brachia_cli import PROJECT_ROOT
+from brachia_cli.commands.options import engine_option
 from brachia_cli.errors import BrachiaError
 
 console = Console()
@@ -37,8 +38,8 @@ def _fmt(value) -> str:
 
 
 @click.command("physics")
-@click.option("--engine", "engines", multiple=True, default=("pybullet", "mujoco"),
-              show_default=True, help="engine plugin(s) to check (repeatable)")
+@engine_option(("pybullet", "mujoco"), "engine plugin(s) to check (repeatable)",
+               multiple=True, dest="engines")
 @click.option("--check", "names", multiple=True,
               help="check(s) to run (repeatable); default: all")
 @click.option("--no-sim2sim", is_flag=True, help="skip the PyBullet-vs-MuJoCo trajectory check")
@@ -51,10 +52,6 @@ def physics(engines, names, no_sim2sim, json_path) -> None:
     """
     from brachia_cli import physics_checks
 
-    available = plugins.available("engines")
-    for engine in engines:
-        if engine not in available:
-            raise BrachiaError(f"unknown engine {engine!r}; available: {', '.join(available)}")
     for name in names:
         if name not in physics_checks.CHECKS:
             raise BrachiaError(
