@@ -1,5 +1,17 @@
-"""PyBullet adapter: one DIRECT physics client per env (several robots in one PyBullet
-world give no per-robot saving; separate clients or processes scale linearly).
+"""PyBullet adapter: up to 32 envs share one DIRECT physics client
+(``EngineConfig.pybullet_envs_per_client``); a client costs ~28 MiB before anything is
+loaded into it, an env's robot and bars ~0.3 MiB.
+
+Envs sharing a client are not moved apart: each lies at its own course coordinates, on
+top of the others, and a collision filter group per env (one bit of Bullet's 32-bit
+group/mask; the floor slab, shared, collides with every group) keeps its robot touching
+only its own bars and the floor, so positions need no offset (an offset of 100 m would
+also round every position 2^7 times more coarsely). Each env is its own simulation
+island, solved on its own, yet the trajectories are not bit-identical to one client per
+env: the first policy step differs by ~4e-11 m (2e-6 m for a sliding hook), which the
+hanging robot amplifies (2e-4 m after 40 held steps); most likely the order of an
+island's joint constraints, which Bullet sorts by island with an unstable sort over all
+robots of the world. Hence the default stays 1 (tests/test_engines_pybullet_shared.py).
 
 The robot is loaded from the very URDF every tool reads (PyBullet parses ``<capsule>``
 natively), re-rendered per env only to carry that env's masses and centres of mass,
@@ -56,10 +68,21 @@ from brachia_cli.engines.base import (  # noqa: E402
     Contact,
     Engine,
 )
+from brachia_cli.errors import BrachiaError  # noqa: E402
 from brachia_cli.robot.model import RobotModel  # noqa: E402
 
 #: floor slab half extents (m): far wider than any course, thick enough not to tunnel
 _FLOOR_HALF = (50.0, 50.0, 0.5)
+#: envs one client can hold apart: one collision filter bit each (Bullet's masks are int32)
+MAX_ENVS_PER_CLIENT = 32
+#: the floor collides with every env's group
+_ALL_GROUPS = -1
+
+
+def _group_bit(slot: int) -> int:
+    """The collision filter group of the env in ``slot`` of its client, as the signed
+    32-bit int PyBullet takes (bit 31 is the sign)."""
+    return -(1 << 31) if slot == 31 else 1 << slot
 
 
 def render_urdf(robot: RobotModel, masses=None, coms=None) -> str:
@@ -126,61 +149,57 @@ def _vectors(rows, fields, count: int, width: int = 3) -> np.ndarray:
 
 
 class PyBulletEngine(Engine):
-    """One DIRECT client per env. The hot path (``step``, ``state``) calls ``pybullet``'s
-    functions directly with ``physicsClientId`` (``BulletClient`` runs Python on every
-    attribute access), makes the one C call per env per field PyBullet requires, and
-    does all arithmetic in numpy over all envs at once."""
+    """Envs packed ``pybullet_envs_per_client`` to a DIRECT client. The hot path
+    (``step``, ``state``) calls ``pybullet``'s functions directly with
+    ``physicsClientId`` (``BulletClient`` runs Python on every attribute access), makes
+    the one C call per env per field PyBullet requires (one ``stepSimulation`` per
+    client), and does all arithmetic in numpy over all envs at once."""
 
     name = "pybullet"
 
     def _build(self) -> None:
+        per_client = int(self.config.pybullet_envs_per_client)
+        if not 1 <= per_client <= MAX_ENVS_PER_CLIENT:
+            raise BrachiaError(
+                f"EngineConfig.pybullet_envs_per_client must be 1-{MAX_ENVS_PER_CLIENT} "
+                f"(one collision filter bit per env), got {per_client}")
         self._tmp = tempfile.TemporaryDirectory(prefix="brachia_pb_")
         self._urdf_paths: dict[bytes, str] = {}
-        self.clients: list[BulletClient] = []  # for the cold paths (and tests)
-        self._cids: list[int] = []  # the same clients' ids, for the hot path
+        n = self.num_envs
+        # env e lives in client e // per_client, collision group bit e % per_client
+        self._client_of_env = np.arange(n) // per_client  # (N,)
+        self._group = [_group_bit(e % per_client) for e in range(n)]
+        self.clients: list[BulletClient] = []  # env e's client (shared), for cold paths
+        self._cids: list[int] = []  # env e's client id, for the hot path
+        self._step_cids: list[int] = []  # every client once
+        self._own_clients: list[BulletClient] = []
         self.robots: list[int] = []
         self._bar_bodies: list[list[int]] = []
-        self._base_com = np.zeros((self.num_envs, 3))
-        self._masses = np.tile([link.mass for link in self.robot.links], (self.num_envs, 1))
-        self._coms = np.tile(np.stack([link.com for link in self.robot.links]),
-                             (self.num_envs, 1, 1))
-        self._friction = np.full(self.num_envs, self.config.contact.friction)
+        self._base_com = np.zeros((n, 3))
+        self._masses = np.tile([link.mass for link in self.robot.links], (n, 1))
+        self._coms = np.tile(np.stack([link.com for link in self.robot.links]), (n, 1, 1))
+        self._friction = np.full(n, self.config.contact.friction)
         self._fixtures: dict[int, int] = {}
-        bar_of_body: list[dict[int, int]] = []
+        bar_of_body: list[dict[int, int]] = []  # per client: body id -> bar index
         for e, course in enumerate(self.courses):
-            with _quiet_stdout():
-                c = BulletClient(connection_mode=pb.DIRECT)
-            c.setGravity(0, 0, -9.81)
-            c.setPhysicsEngineParameter(
-                fixedTimeStep=self.config.sim_dt,
-                numSubSteps=0,
-                numSolverIterations=self.config.contact.pybullet_solver_iterations,
-                erp=self.config.contact.pybullet_erp,
-                contactERP=self.config.contact.pybullet_erp,
-                frictionERP=self.config.contact.pybullet_erp,
-                deterministicOverlappingPairs=1,
-                enableFileCaching=0,
-            )
-            self.clients.append(c)
-            self._cids.append(c._client)
-            bar_of_body.append({})
+            if e % per_client == 0:
+                bar_of_body.append({})
+                self._own_clients.append(self._new_client())
+                self._step_cids.append(self._own_clients[-1]._client)
+            self.clients.append(self._own_clients[-1])
+            self._cids.append(self._own_clients[-1]._client)
             self._bar_bodies.append([])
-            if self.config.floor:
-                # a static box, top face at z = 0, not a GEOM_PLANE: a plane body costs
-                # ~6 MiB per client in PyBullet (measured), a box nothing measurable
-                slab = c.createCollisionShape(pb.GEOM_BOX, halfExtents=list(_FLOOR_HALF))
-                floor = c.createMultiBody(0, slab, basePosition=[0.0, 0.0, -_FLOOR_HALF[2]])
-                c.changeDynamics(floor, -1, lateralFriction=1.0)
             for b, bar in enumerate(course.bars):
-                self._add_bar(e, b, bar, bar_of_body[e])
+                self._add_bar(e, b, bar, bar_of_body[-1])
             self.robots.append(-1)
             self._load_robot(e)
-        # (N, max body id + 1): the bar each body of each env belongs to, -1 if none
+        # (clients, max bar body id + 1): the bar index of each bar body, -1 if none (a
+        # body id names one body of one env in its client)
         width = 1 + max((max(t) for t in bar_of_body if t), default=0)
-        self._bar_of_body = np.full((self.num_envs, width), -1, dtype=np.int64)
-        for e, table in enumerate(bar_of_body):
+        self._bar_of_body = np.full((len(bar_of_body), width), -1, dtype=np.int64)
+        for k, table in enumerate(bar_of_body):
             for body, b in table.items():
-                self._bar_of_body[e, body] = b
+                self._bar_of_body[k, body] = b
         c = self.clients[0]
         names = [c.getJointInfo(self.robots[0], i)[1].decode()
                  for i in range(c.getNumJoints(self.robots[0]))]
@@ -197,6 +216,39 @@ class PyBulletEngine(Engine):
             self._hand_of_link[link_names.index(h.link) + 1] = k
         for k, name in enumerate(self.robot.forearm_links):
             self._forearm_of_link[link_names.index(name) + 1] = k
+
+    def _new_client(self) -> BulletClient:
+        with _quiet_stdout():
+            c = BulletClient(connection_mode=pb.DIRECT)
+        c.setGravity(0, 0, -9.81)
+        shared = self.config.pybullet_envs_per_client > 1
+        if shared:
+            # every island solved on its own: Bullet batches islands of fewer constraints
+            # into one solver call, whose early stop (the residual threshold) would then
+            # depend on all of them
+            c.setPhysicsEngineParameter(minimumSolverIslandSize=1)
+        c.setPhysicsEngineParameter(
+            fixedTimeStep=self.config.sim_dt,
+            numSubSteps=0,
+            numSolverIterations=self.config.contact.pybullet_solver_iterations,
+            erp=self.config.contact.pybullet_erp,
+            contactERP=self.config.contact.pybullet_erp,
+            frictionERP=self.config.contact.pybullet_erp,
+            # sorts the contact pairs (and an island's contacts) by body creation order,
+            # not by the order they happened to appear in
+            deterministicOverlappingPairs=1,
+            enableFileCaching=0,
+        )
+        if self.config.floor:
+            # a static box, top face at z = 0, not a GEOM_PLANE: a plane body costs
+            # ~6 MiB per client in PyBullet (measured), a box nothing measurable. One
+            # slab for all the client's envs: static bodies join no simulation island.
+            slab = c.createCollisionShape(pb.GEOM_BOX, halfExtents=list(_FLOOR_HALF))
+            floor = c.createMultiBody(0, slab, basePosition=[0.0, 0.0, -_FLOOR_HALF[2]])
+            c.changeDynamics(floor, -1, lateralFriction=1.0)
+            if shared:
+                c.setCollisionFilterGroupMask(floor, -1, _ALL_GROUPS, _ALL_GROUPS)
+        return c
 
     def _add_bar(self, e: int, b: int, bar, bar_of_body: dict[int, int]) -> None:
         c = self.clients[e]
@@ -218,6 +270,9 @@ class PyBulletEngine(Engine):
         for body_id in self._bar_bodies[e][-3:]:
             # PyBullet multiplies the two bodies' coefficients: bars carry 1, hooks carry mu
             c.changeDynamics(body_id, -1, lateralFriction=1.0)
+            if self.config.pybullet_envs_per_client > 1:  # one client per env: no filter,
+                # as before (a filter re-adds the object: same physics, other round-off)
+                c.setCollisionFilterGroupMask(body_id, -1, self._group[e], self._group[e])
 
     def _urdf_for(self, e: int) -> str:
         """The rendered URDF for env ``e``'s masses and COMs, written once per distinct
@@ -243,6 +298,9 @@ class PyBulletEngine(Engine):
         for link in range(-1, n):
             c.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                              lateralFriction=float(self._friction[e]))
+            if self.config.pybullet_envs_per_client > 1:
+                # this env's bars and the floor only, never another env's robot or bars
+                c.setCollisionFilterGroupMask(body, link, self._group[e], self._group[e])
         c.setJointMotorControlArray(body, list(range(n)), pb.VELOCITY_CONTROL, forces=[0.0] * n)
 
     # ------------------------------------------------------------------ hooks
@@ -261,7 +319,7 @@ class PyBulletEngine(Engine):
 
     def _step_physics(self):
         step = pb.stepSimulation
-        for c in self._cids:
+        for c in self._step_cids:  # steps every env of the client
             step(physicsClientId=c)
 
     def _read_bodies(self):
@@ -303,7 +361,8 @@ class PyBulletEngine(Engine):
                           count=2 * m).reshape(m, 2)  # (M, 2) body B, link A
         body, link = ids[:, 0], ids[:, 1]
         width = self._bar_of_body.shape[1]
-        bar = np.where(body < width, self._bar_of_body[env, np.minimum(body, width - 1)], -1)
+        table = self._bar_of_body[self._client_of_env[env], np.minimum(body, width - 1)]
+        bar = np.where(body < width, table, -1)
         # normal force, lateral friction 1 and 2, and their directions (M, 3) / (M, 3, 3)
         mag = _floats(points, (9, 10, 12), m)
         dirs = _vectors(points, (7, 11, 13), m)
@@ -384,7 +443,8 @@ class PyBulletEngine(Engine):
 
     def set_link_inertials(self, env_ids, masses=None, coms=None):
         """PyBullet cannot move a link's inertial frame in place: each env's robot is
-        reloaded once with its new masses and centres of mass, keeping its state."""
+        reloaded once with its new masses and centres of mass, keeping its state (in a
+        shared client only that env's robot; its body id may change)."""
         env_ids = [int(e) for e in np.atleast_1d(env_ids)]
         if masses is not None:
             self._masses[env_ids] = np.asarray(masses).reshape(len(env_ids), -1)
@@ -400,11 +460,13 @@ class PyBulletEngine(Engine):
         self._state = None
 
     def close(self) -> None:
-        for c in self.clients:
+        for c in self._own_clients:
             try:
                 c.disconnect()
             except pb.error:
                 pass
         self.clients = []
+        self._own_clients = []
         self._cids = []
+        self._step_cids = []
         self._tmp.cleanup()
