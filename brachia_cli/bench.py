@@ -71,7 +71,7 @@ def run_case(case: BenchCase) -> dict:
 
     from brachia_cli.threads import plan_threads, split_update_threads
     from brachia_cli.timing import Stopwatch
-    from brachia_cli.train.run import TrainConfig, build_env, runner_config
+    from brachia_cli.train.run import TrainConfig, build_env, envs_per_client, runner_config
 
     plan = plan_threads(case.engine, case.num_envs, case.threads, case.workers,
                         case.learn_threads)
@@ -90,7 +90,9 @@ def run_case(case: BenchCase) -> dict:
     watch = Stopwatch()
     engine.timer = watch
     env.timer = watch
-    record: dict = {"case": asdict(case), "plan": plan.to_dict(), "build_s": build_s,
+    record: dict = {"case": asdict(case), "plan": {**plan.to_dict(),
+                                                   "envs_per_client": envs_per_client(cfg)},
+                    "build_s": build_s,
                     "env_memory_mb": rss_env, "memory_per_env_mb": rss_env / n}
 
     # (a) bare engine: targets held where the robots hang
@@ -235,20 +237,22 @@ def markdown(report: dict) -> str:
         "`physics` is the bare rate counting only the physics (and PD) time. Each case "
         "ran in a fresh process; memory is that process's peak RSS (workers included).",
         "",
-        "| engine | envs | workers | threads (physics/learn) | bare | physics | task "
+        "| engine | envs | workers | threads (physics/learn) | envs/client | bare | physics "
+        "| task "
         "| train | task/bare | train/task | update ms/sample | peak MB | MB/env |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in report["results"]:
         if "error" in r:
             c = r["case"]
             lines.append(f"| {c['engine']} | {c['num_envs']} | {c['workers']} | "
-                         f"{c['threads']} | failed: {r['error']} |||||||||")
+                         f"{c['threads']} | | failed: {r['error']} |||||||||")
             continue
         c, p = r["case"], r["plan"]
         lines.append(
             f"| {c['engine']} | {c['num_envs']} | {p['workers']} | "
             f"{p['physics_threads']}/{p['torch_learn']} | "
+            f"{p['envs_per_client'] if c['engine'] == 'pybullet' else '-'} | "
             f"{r['bare']['env_steps_per_s']:.0f} | "
             f"{r['bare']['physics_only_env_steps_per_s']:.0f} | "
             f"{r['task']['env_steps_per_s']:.0f} | {r['train']['samples_per_s']:.0f} | "

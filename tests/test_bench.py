@@ -67,10 +67,18 @@ def test_bench_command_writes_its_table_and_json(tmp_path):
     assert r["train"]["seconds"]["update"] > 0 and r["peak_memory_mb"] > 0
     assert 0 < r["ratios"]["task_over_bare"] and 0 < r["ratios"]["train_over_task"]
     md = out_md.read_text()
-    assert "| mujoco | 4 | 1 | 1/1 |" in md and report["commit"] in md
+    assert "| mujoco | 4 | 1 | 1/1 | - |" in md and report["commit"] in md
 
 
 def test_bench_names_an_unknown_engine():
     result = CliRunner().invoke(cli, ["bench", "--engine", "bullet3"])
     assert result.exit_code == 2
     assert "'bullet3' is not one of 'mujoco', 'pybullet'" in result.output
+
+
+def test_many_pybullet_envs_share_clients_by_default():
+    from brachia_cli.train.run import TrainConfig, envs_per_client
+
+    assert envs_per_client(TrainConfig(engine="pybullet", num_envs=256)) == 1
+    assert envs_per_client(TrainConfig(engine="pybullet", num_envs=1024)) == 16
+    assert envs_per_client(TrainConfig(engine="pybullet", num_envs=1024, envs_per_client=4)) == 4

@@ -73,6 +73,9 @@ class TrainConfig:
     threads: int = 0
     workers: int = 0
     learn_threads: int = 0  # torch threads in the PPO update; 0 = half the cores
+    #: PyBullet envs per physics client; 0 = 1 up to PACK_ABOVE_ENVS envs, else 16 (a
+    #: client costs ~28 MiB; packed envs are isolated but not bit-identical to unpacked)
+    envs_per_client: int = 0
     #: start each env at a random point of its first episode (rsl-rl's
     #: ``init_at_random_ep_len``, on in Legged Gym): without it all envs time out on the
     #: same step, every 1000 steps, and the curriculum's pass counts drop to zero together
@@ -126,10 +129,21 @@ def build_env(cfg: TrainConfig, robot=None):
     rewards = load_reward_config(cfg.reward_config or DEFAULT_REWARDS, cfg.reward, cfg.ablation)
     task = replace(cfg.task, seed=cfg.seed)
     plan = thread_plan(cfg)
-    engine_config = EngineConfig(threads=plan.physics_threads, workers=plan.workers)
+    engine_config = EngineConfig(threads=plan.physics_threads, workers=plan.workers,
+                                 pybullet_envs_per_client=envs_per_client(cfg))
     env = BrachiationEnv(robot, rewards, task, num_envs=cfg.num_envs, engine=cfg.engine,
                          engine_config=engine_config, device=cfg.device)
     return env, rewards
+
+
+#: above this many envs, PyBullet envs share clients by default (256 take 7.5 GiB unpacked)
+PACK_ABOVE_ENVS = 256
+
+
+def envs_per_client(cfg: TrainConfig) -> int:
+    if cfg.envs_per_client:
+        return cfg.envs_per_client
+    return 1 if cfg.num_envs <= PACK_ABOVE_ENVS else 16
 
 
 def thread_plan(cfg: TrainConfig):
@@ -231,6 +245,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         "joint_names": list(env.robot.joint_names),
         "threads": thread_plan(cfg).to_dict(),  # how the cores were shared (no effect on
         # the numbers: the engines are deterministic over threads and workers)
+        "pybullet_envs_per_client": envs_per_client(cfg),
     }
     _atomic_text(out / runs.CONFIG_FILE, yaml.safe_dump(config_record, sort_keys=False))
 
