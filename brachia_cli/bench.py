@@ -284,6 +284,23 @@ def markdown(report: dict) -> str:
     return "\n".join(lines)
 
 
+def parse_case(spec: str, threads: int, steps: int, iterations: int) -> BenchCase:
+    """``ENGINE:ENVS[:WORKERS[:LEARN_THREADS]]``, e.g. ``pybullet:1024:2``."""
+    parts = spec.split(":")
+    try:
+        if not 2 <= len(parts) <= 4 or not parts[0]:
+            raise ValueError
+        numbers = [int(x) for x in parts[1:]] + [0] * (4 - len(parts))
+        if numbers[0] < 1 or min(numbers[1:]) < 0:
+            raise ValueError
+    except ValueError:
+        raise BrachiaError(f"--case {spec!r}: expected ENGINE:ENVS[:WORKERS[:LEARN_THREADS]] "
+                           "with ENVS >= 1, e.g. mujoco:256 or pybullet:1024:2") from None
+    return BenchCase(engine=parts[0], num_envs=numbers[0], workers=numbers[1],
+                     learn_threads=numbers[2], threads=threads, steps=steps,
+                     iterations=iterations)
+
+
 def expand(engines, num_envs, workers, threads, steps, iterations,
            learn_threads=(0,)) -> list[BenchCase]:
     """Every combination, engines outermost."""

@@ -82,3 +82,26 @@ def test_many_pybullet_envs_share_clients_by_default():
     assert envs_per_client(TrainConfig(engine="pybullet", num_envs=256)) == 1
     assert envs_per_client(TrainConfig(engine="pybullet", num_envs=1024)) == 16
     assert envs_per_client(TrainConfig(engine="pybullet", num_envs=1024, envs_per_client=4)) == 4
+
+
+@pytest.mark.parametrize("spec,expected", [
+    ("mujoco:256", ("mujoco", 256, 0, 0)),
+    ("pybullet:1024:2", ("pybullet", 1024, 2, 0)),
+    ("mujoco:64:0:2", ("mujoco", 64, 0, 2)),
+])
+def test_case_specs_parse(spec, expected):
+    from brachia_cli.bench import parse_case
+
+    c = parse_case(spec, threads=0, steps=10, iterations=1)
+    assert (c.engine, c.num_envs, c.workers, c.learn_threads) == expected
+
+
+@pytest.mark.parametrize("spec", ["mujoco", "mujoco:0", "mujoco:x", ":64", "a:1:2:3:4"])
+def test_bad_case_specs_are_one_line_errors(spec):
+    result = CliRunner().invoke(cli, ["bench", "--case", spec])
+    assert result.exit_code == 2 and "ENGINE:ENVS" in result.output
+
+
+def test_a_case_with_an_unknown_engine_is_refused():
+    result = CliRunner().invoke(cli, ["bench", "--case", "gazebo:64"])
+    assert result.exit_code == 2 and "unknown engine" in result.output

@@ -27,6 +27,9 @@ console = Console()
 @click.option("--workers", "workers", multiple=True, type=click.IntRange(0), default=(0,),
               show_default=True,
               help="engine worker processes (repeatable); 0 = the default plan")
+@click.option("--case", "specs", multiple=True, metavar="ENGINE:ENVS[:WORKERS[:LEARN]]",
+              help="measure exactly these cases (repeatable) instead of the combinations "
+                   "of --engine, --num-envs, --workers and --learn-threads")
 @click.option("--threads", type=click.IntRange(0), default=0, show_default=True,
               help="cores to use; 0 = all this process may use")
 @click.option("--learn-threads", "learn_threads", multiple=True, type=click.IntRange(0),
@@ -42,15 +45,26 @@ console = Console()
               help="write the markdown table here (e.g. docs/results/bench.md)")
 @click.option("--timeout", type=click.FloatRange(1), default=1800.0, show_default=True,
               help="seconds one case may take")
-def bench(engines, num_envs, workers, threads, learn_threads, steps, iterations, json_path,
-          md_path, timeout) -> None:
+def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iterations,
+          json_path, md_path, timeout) -> None:
     """Measure, per engine and env count: the bare engine's ceiling, the task's
     env-steps/s with random actions, training samples/s with PPO updates, their ratios,
     peak memory and where the time goes. Each case runs in a fresh process."""
     from brachia_cli import bench as lib
     from brachia_cli.commands.physics import _commit
 
-    cases = lib.expand(engines, num_envs, workers, threads, steps, iterations, learn_threads)
+    if specs:
+        from brachia_cli import plugins
+
+        cases = [lib.parse_case(spec, threads, steps, iterations) for spec in specs]
+        available = plugins.available("engines")
+        for case in cases:
+            if case.engine not in available:
+                raise BrachiaError(f"--case {case.engine}:...: unknown engine; choices: "
+                                   f"{', '.join(available)}")
+    else:
+        cases = lib.expand(engines, num_envs, workers, threads, steps, iterations,
+                           learn_threads)
     report = {
         "command": "brachia bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1
         else "brachia bench",
