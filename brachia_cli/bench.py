@@ -20,11 +20,11 @@ import contextlib
 import io
 import json
 import platform
-import resource
 import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 from brachia_cli.errors import BrachiaError
 
@@ -50,23 +50,40 @@ class BenchCase:
                 f"learn={self.learn_threads}")
 
 
-def _peak_rss_mb() -> float:
-    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return (own + children) / 1024.0  # ru_maxrss is in KiB on Linux
+def _rss_mb(pid: int | str = "self", key: str = "VmRSS") -> float:
+    """A process's resident memory now (``VmRSS``) or at its peak (``VmHWM``), MiB."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:  # the process has just exited
+        pass
+    return 0.0
 
 
-def _rss_mb() -> float:
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")  # pragma: no cover
+def _descendants(pid: int | str = "self") -> list[int]:
+    out = []
+    try:
+        tasks = Path(f"/proc/{pid}/task").iterdir()
+        for task in tasks:
+            for child in (task / "children").read_text().split():
+                out.append(int(child))
+                out.extend(_descendants(child))
+    except OSError:
+        pass
+    return out
+
+
+def _tree_rss_mb(key: str = "VmRSS") -> float:
+    """Memory of this process and every process it started (engine workers)."""
+    return _rss_mb("self", key) + sum(_rss_mb(pid, key) for pid in _descendants())
 
 
 def run_case(case: BenchCase) -> dict:
     """Measure one case in this process; returns the record documented in
     docs/results/bench.md (keys)."""
+    import numpy as np
     import torch
 
     from brachia_cli.threads import plan_threads, split_update_threads
@@ -80,11 +97,12 @@ def run_case(case: BenchCase) -> dict:
     cfg = TrainConfig(engine=case.engine, num_envs=case.num_envs, seed=case.seed,
                       threads=case.threads, workers=plan.workers,
                       learn_threads=plan.torch_learn, run_name="bench")
-    rss0 = _rss_mb()
+    rss0 = _tree_rss_mb()
     t0 = time.perf_counter()
     env, _ = build_env(cfg)
     build_s = time.perf_counter() - t0
-    rss_env = _rss_mb() - rss0
+    memory = {"start": rss0, "built": _tree_rss_mb()}
+    rss_env = memory["built"] - rss0
     n, steps = case.num_envs, case.steps
     engine = env.engine
     watch = Stopwatch()
@@ -104,15 +122,33 @@ def run_case(case: BenchCase) -> dict:
     for _ in range(steps):
         engine.step(held)
     bare_s = time.perf_counter() - t0
+    memory["bare"] = _tree_rss_mb()
     record["bare"] = {"env_steps_per_s": n * steps / bare_s,
                       "seconds": dict(watch.seconds)}
     physics_s = watch.seconds.get("physics", 0.0) + watch.seconds.get("pd", 0.0)
     record["bare"]["physics_only_env_steps_per_s"] = n * steps / max(physics_s, 1e-12)
 
-    # (b) the task with random actions
-    env.reset_idx(torch.arange(n))
+    # (a') the same, with the random targets the task run will send: a moving robot makes
+    # more contacts and solver work than a hanging one; this separates that from the task
     gen = torch.Generator().manual_seed(case.seed)
     actions = lambda: 2 * torch.rand(n, env.num_actions, generator=gen) - 1  # noqa: E731
+    scale, lower, upper = env.task_cfg.action_scale, env.q_lower, env.q_upper
+
+    def random_targets():
+        target = env.default_pose + scale * actions()
+        return torch.max(torch.min(target, upper), lower).numpy().astype(np.float64)
+
+    watch.reset()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        engine.step(random_targets())
+    moving_s = time.perf_counter() - t0
+    record["bare_moving"] = {"env_steps_per_s": n * steps / moving_s,
+                             "seconds": dict(watch.seconds)}
+
+    # (b) the task with random actions
+    env.reset_idx(torch.arange(n))
+    gen.manual_seed(case.seed)
     for _ in range(3):
         env.step(actions())
     watch.reset()
@@ -120,6 +156,7 @@ def run_case(case: BenchCase) -> dict:
     for _ in range(steps):
         env.step(actions())
     task_s = time.perf_counter() - t0
+    memory["task"] = _tree_rss_mb()
     record["task"] = {"env_steps_per_s": n * steps / task_s, "seconds": dict(watch.seconds)}
     record["task"]["seconds"]["other"] = task_s - sum(watch.seconds.values())
 
@@ -157,10 +194,16 @@ def run_case(case: BenchCase) -> dict:
     }
     record["ratios"] = {
         "task_over_bare": record["task"]["env_steps_per_s"] / record["bare"]["env_steps_per_s"],
+        "task_over_bare_moving": (record["task"]["env_steps_per_s"]
+                                  / record["bare_moving"]["env_steps_per_s"]),
         "train_over_task": record["train"]["samples_per_s"] / record["task"]["env_steps_per_s"],
     }
+    memory["trained"] = _tree_rss_mb()
+    # each process's own high-water mark, summed over the tree (workers included; an upper
+    # bound where they peaked at different moments)
+    record["peak_memory_mb"] = _tree_rss_mb("VmHWM")
     env.close()
-    record["peak_memory_mb"] = _peak_rss_mb()
+    record["memory_mb"] = memory  # tree RSS at the end of each phase
     return record
 
 
@@ -234,19 +277,24 @@ def markdown(report: dict) -> str:
         "Rates are env-steps (policy steps of 4 x 5 ms, one per env) per second over all "
         "envs; `train` is samples/s including the PPO update, as `brachia train` reports "
         "it. `bare` is `Engine.step` with held targets (PD, physics, state read-back); "
-        "`physics` is the bare rate counting only the physics (and PD) time. Each case "
-        "ran in a fresh process; memory is that process's peak RSS (workers included).",
+        "`physics` is the bare rate counting only the physics (and PD) time; `moving` is "
+        "`Engine.step` with the random targets of the task run (a moving robot costs the "
+        "physics more than a hanging one), so `task/moving` is what the task logic "
+        "costs. Each case "
+        "ran in a fresh process; peak MB sums the peak RSS of that process and its "
+        "workers, MB/env is the resident memory the task added per env.",
         "",
         "| engine | envs | workers | threads (physics/learn) | envs/client | bare | physics "
-        "| task "
-        "| train | task/bare | train/task | update ms/sample | peak MB | MB/env |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| moving | task "
+        "| train | task/bare | task/moving | train/task | update ms/sample | peak MB "
+        "| MB/env |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in report["results"]:
         if "error" in r:
             c = r["case"]
             lines.append(f"| {c['engine']} | {c['num_envs']} | {c['workers']} | "
-                         f"{c['threads']} | | failed: {r['error']} |||||||||")
+                         f"{c['threads']} | | failed: {r['error']} |||||||||||")
             continue
         c, p = r["case"], r["plan"]
         lines.append(
@@ -255,8 +303,10 @@ def markdown(report: dict) -> str:
             f"{p['envs_per_client'] if c['engine'] == 'pybullet' else '-'} | "
             f"{r['bare']['env_steps_per_s']:.0f} | "
             f"{r['bare']['physics_only_env_steps_per_s']:.0f} | "
+            f"{r['bare_moving']['env_steps_per_s']:.0f} | "
             f"{r['task']['env_steps_per_s']:.0f} | {r['train']['samples_per_s']:.0f} | "
-            f"{r['ratios']['task_over_bare']:.0%} | {r['ratios']['train_over_task']:.0%} | "
+            f"{r['ratios']['task_over_bare']:.0%} | "
+            f"{r['ratios']['task_over_bare_moving']:.0%} | {r['ratios']['train_over_task']:.0%} | "
             f"{r['train']['update_ms_per_sample']:.3f} | {r['peak_memory_mb']:.0f} | "
             f"{r['memory_per_env_mb']:.2f} |")
     lines += ["", "## Where the time goes", "",
