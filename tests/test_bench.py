@@ -81,6 +81,7 @@ def test_many_pybullet_envs_share_clients_by_default():
 
     assert envs_per_client(TrainConfig(engine="pybullet", num_envs=256)) == 1
     assert envs_per_client(TrainConfig(engine="pybullet", num_envs=1024)) == 16
+    assert envs_per_client(TrainConfig(engine="pybullet", num_envs=4096)) == 32
     assert envs_per_client(TrainConfig(engine="pybullet", num_envs=1024, envs_per_client=4)) == 4
 
 

@@ -73,7 +73,7 @@ class TrainConfig:
     threads: int = 0
     workers: int = 0
     learn_threads: int = 0  # torch threads in the PPO update; 0 = half the cores
-    #: PyBullet envs per physics client; 0 = 1 up to PACK_ABOVE_ENVS envs, else 16 (a
+    #: PyBullet envs per physics client; 0 = by the number of envs (envs_per_client; a
     #: client costs ~28 MiB; packed envs are isolated but not bit-identical to unpacked)
     envs_per_client: int = 0
     #: start each env at a random point of its first episode (rsl-rl's
@@ -141,9 +141,13 @@ PACK_ABOVE_ENVS = 256
 
 
 def envs_per_client(cfg: TrainConfig) -> int:
+    """PyBullet envs per client: 1 up to 256 envs; then 16 (~2.3 MiB per env, ~5 % slower
+    than 1); above 2048 envs 32 (~1.4 MiB, ~20 % slower), so 4096 fit in 8 GiB."""
     if cfg.envs_per_client:
         return cfg.envs_per_client
-    return 1 if cfg.num_envs <= PACK_ABOVE_ENVS else 16
+    if cfg.num_envs <= PACK_ABOVE_ENVS:
+        return 1
+    return 16 if cfg.num_envs <= 2048 else 32
 
 
 def thread_plan(cfg: TrainConfig):
