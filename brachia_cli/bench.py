@@ -186,7 +186,7 @@ def run_case(case: BenchCase) -> dict:
             env_seconds[key] = env_seconds.get(key, 0.0) + value
     stepping = sum(env_seconds.values())
     record["train"] = {
-        "samples_per_s": samples / (collect + learn),
+        "samples_per_s": samples / (collect + learn), "samples": samples,
         "collect_s": collect, "update_s": learn,
         "update_ms_per_sample": 1e3 * learn / samples,
         "seconds": {**env_seconds, "inference_and_storage": max(collect - stepping, 0.0),
@@ -324,7 +324,7 @@ def markdown(report: dict) -> str:
         c = r["case"]
         label = f"{c['engine']} {c['num_envs']} w{r['plan']['workers']}"
         task_samples = c["num_envs"] * c["steps"] / 1000.0
-        train_samples = c["num_envs"] * 24 * c["iterations"] / 1000.0
+        train_samples = r["train"]["samples"] / 1000.0
         for phase, secs, per in (("task", r["task"]["seconds"], task_samples),
                                  ("train", r["train"]["seconds"], train_samples)):
             cells = [f"{secs.get(k, 0.0) / per:.3f}" if k in secs else "-"

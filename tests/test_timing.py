@@ -12,7 +12,10 @@ def test_nested_sections_are_charged_their_own_time(monkeypatch):
     assert watch.seconds == {"read_back": 2.0, "resets": 8.0}
 
 
-def test_the_off_switch_records_nothing():
-    with timing.OFF.section("physics"):
+def test_the_off_switch_reads_no_clock(monkeypatch):
+    def no_clock():
+        raise AssertionError("OFF read the clock")
+
+    monkeypatch.setattr(timing.time, "perf_counter", no_clock)
+    with timing.OFF.section("physics"), timing.OFF.section("read_back"):
         pass
-    assert not hasattr(timing.OFF, "seconds")

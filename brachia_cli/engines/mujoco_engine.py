@@ -451,7 +451,8 @@ class MujocoEngine(Engine):
 
     def _write_state(self, env_ids, base_pos, base_quat, base_lin_vel, base_ang_vel, q, qd):
         for k, e in enumerate(env_ids):
-            m, d = self._env_data(e)
+            # the whole state is written: no need to load the env's old one first
+            m, d = self.models[e], (self._scratch if self._batched else self.datas[e])
             mujoco.mj_resetData(m, d)
             d.qpos[0:3] = base_pos[k]
             d.qpos[3:7] = base_quat[k] / np.linalg.norm(base_quat[k])
