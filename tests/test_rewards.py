@@ -231,7 +231,7 @@ def test_joint_torques_and_acceleration_are_squared_norms():
     assert_close(rewards.joint_acc(env), [10.0, 0.0, 10.0, 10.0])
 
 
-def test_joint_pos_limit_penalises_distance_past_soft_limits():
+def test_joint_pos_limit_penalises_distance_past_the_real_limits_or_soft_ones():
     # hard limits [-1, 3] (mid 1, half range 2) -> soft limits 1 ± 0.95*2 = [-0.9, 2.9]
     q = torch.full((N, J), 1.0)
     q[0, 0] = -1.0  # 0.1 past the soft lower limit
@@ -240,9 +240,9 @@ def test_joint_pos_limit_penalises_distance_past_soft_limits():
     q[2, 3] = -0.9  # exactly on the soft limit
     q[3, :] = 3.0  # 0.1 past on every joint
     env = make_env(q=q, q_lower=torch.full((J,), -1.0), q_upper=torch.full((J,), 3.0))
-    assert_close(rewards.joint_pos_limit(env), [0.4, 0.0, 0.0, 1.0])
-    # soft_ratio 1 uses the hard limits
-    assert_close(rewards.joint_pos_limit(env, soft_ratio=1.0), [0.2, 0.0, 0.0, 0.0])
+    assert_close(rewards.joint_pos_limit(env, soft_ratio=0.95), [0.4, 0.0, 0.0, 1.0])
+    # the default (soft_ratio 1) is the paper's clip at the hard limits
+    assert_close(rewards.joint_pos_limit(env), [0.2, 0.0, 0.0, 0.0])
 
 
 def test_joint_pos_limit_uses_per_joint_limits():
@@ -251,7 +251,9 @@ def test_joint_pos_limit_uses_per_joint_limits():
     q = torch.zeros(N, J)
     q[0, 0], q[0, 1] = 1.0, 0.0  # soft [-0.95, 0.95] and [0.05, 1.95]: 0.05 + 0.05
     env = make_env(q=q, q_lower=lower, q_upper=upper)
-    assert_close(rewards.joint_pos_limit(env), [0.1, 0.05, 0.05, 0.05])
+    assert_close(rewards.joint_pos_limit(env, soft_ratio=0.95), [0.1, 0.05, 0.05, 0.05])
+    q[0, 0] = 1.25  # 0.25 past the real limit of joint 0
+    assert_close(rewards.joint_pos_limit(env), [0.25, 0.0, 0.0, 0.0])
 
 
 def test_joint_vel_limit_counts_excess_over_ninety_percent_clipped_at_one():
@@ -353,3 +355,59 @@ def test_position_entry_points_match_their_fields():
     for name, field in rewards.R_POS_VARIANTS.items():
         expected = field(env.waypoints.cos_theta, env.waypoints.dist_norm)
         assert_close(by_name[name].load()(env), expected)
+
+
+# --- only_positive_rewards (Legged Gym) ----------------------------------------------------
+
+
+def clip_config(only_positive: bool | None):
+    from brachia_cli.task.rewards import parse_reward_config
+
+    data = {"format": "brachia-rewards", "version": 1,
+            "terms": {"support_grasp": {"weight": [1.0, 1.0]},
+                      "action_rate": {"weight": [-1.0, -1.0]},
+                      "termination": {"weight": [-70.0, -70.0]}}}
+    if only_positive is not None:
+        data["only_positive_rewards"] = only_positive
+    return parse_reward_config(data, "r.yaml")
+
+
+def clip_env():
+    # env 0: grasp only; 1: grasp and a fast action change; 2: the same change and a
+    # failure; 3: a failure only
+    engaged = torch.zeros(N, 2, dtype=torch.bool)
+    engaged[:2, 0] = True
+    actions = torch.zeros(N, J)
+    actions[1:3, 0] = 2.0  # action rate 4
+    return make_env(device="cpu", hook_engaged=engaged, actions=actions,
+                    terminated=torch.tensor([False, False, True, True]))
+
+
+def test_only_positive_rewards_clips_the_sum_but_not_the_termination_penalty():
+    from brachia_cli.task.rewards import RewardManager
+
+    dt = 0.02
+    clipped = RewardManager(clip_config(True), dt, N).compute(clip_env())
+    assert_close(clipped, [1.0 * dt, 0.0, -70.0 * dt, -70.0 * dt])
+    manager = RewardManager(clip_config(False), dt, N)
+    plain = manager.compute(clip_env())
+    assert_close(plain, [1.0 * dt, -3.0 * dt, -74.0 * dt, -70.0 * dt])
+    # the logged per-term sums are the terms themselves, unclipped
+    assert manager.episode_sums["action_rate"].tolist() == pytest.approx([0, -0.08, -0.08, 0])
+
+
+def test_only_positive_rewards_is_parsed_written_and_off_in_older_files():
+    from brachia_cli.errors import BrachiaError
+    from brachia_cli.task.rewards import load_reward_config, parse_reward_config
+
+    assert clip_config(None).only_positive_rewards is False  # files without the key
+    cfg = clip_config(True)
+    assert cfg.to_dict()["only_positive_rewards"] is True
+    again = parse_reward_config(cfg.to_dict(), "saved")
+    assert again.only_positive_rewards is True and again.terms == cfg.terms
+    assert load_reward_config().only_positive_rewards is True  # the bundled wgrl.yaml
+    data = clip_config(False).to_dict()
+    data["only_positive_rewards"] = "yes"
+    with pytest.raises(BrachiaError, match="r.yaml: field 'only_positive_rewards': must be "
+                                           "true or false, got 'yes'"):
+        parse_reward_config(data, "r.yaml")

@@ -203,3 +203,31 @@ def test_resuming_a_finished_run_says_so_without_building_the_environment(tmp_pa
     assert "is finished: 1/1 iterations" in result.output and "--iterations" in result.output
     result = run("train", "--resume", str(tmp_path / "done"), "--iterations", "1")  # a path
     assert result.exit_code == 0 and "is finished" in result.output
+
+
+def test_a_run_saved_before_the_waypoint_critic_and_std_fields_resumes_as_it_was(tmp_path):
+    """An older run's config has no ``task.critic_waypoints`` (its critic saw 183
+    numbers) and stored ``init_std: 0.5``: it resumes with both, while new runs get the
+    waypoint target in the critic (187) and Legged Gym's initial std 1.0."""
+    from dataclasses import replace
+
+    from brachia_cli.train.run import TrainConfig, train
+
+    assert TrainConfig().ppo.init_std == 1.0 and TrainConfig().task.critic_waypoints
+    cfg = TrainConfig(engine="mujoco", num_envs=2, iterations=1, runs_dir=str(tmp_path),
+                      run_name="old")
+    cfg = replace(cfg, ppo=replace(cfg.ppo, init_std=0.5),
+                  task=replace(cfg.task, critic_waypoints=False))
+    train(cfg, quiet=True)
+    config_file = tmp_path / "old" / "config.yaml"
+    saved = yaml.safe_load(config_file.read_text())
+    del saved["task"]["critic_waypoints"]  # as written before the field existed
+    config_file.write_text(yaml.safe_dump(saved, sort_keys=False))
+    loaded = TrainConfig.from_dict({k: v for k, v in saved.items() if k != "resolved"})
+    assert loaded.ppo.init_std == 0.5 and loaded.task.critic_waypoints is False
+    result = run("train", "--resume", "old", "--runs-dir", str(tmp_path), "--iterations", "2")
+    assert result.exit_code == 0, result.output
+    ckpt = torch.load(tmp_path / "old" / "checkpoints" / "latest.pt", weights_only=True)
+    assert ckpt["iter"] == 1 and ckpt["infos"]["obs_layout"]["critic"] == 183
+    row = metrics(tmp_path / "old")[-1]
+    assert len(row["waypoint_pass_rate"]) == len(row["waypoint_pass_rate_now"]) == 5

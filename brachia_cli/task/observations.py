@@ -24,8 +24,17 @@ CRITIC_LAYOUT = (
     ("friction", 1),
     ("hook_position", 6),
     ("nearest_bars", NEAREST_BARS * 6),  # centre (3), yaw, length, diameter; torso frame
+    # simulation only (TaskConfig.critic_waypoints): target index / 5, p_ref - p (s, z)
+    # in the support bar's plane, l~; last, so a critic without it is the prefix
+    ("waypoint", 4),
 )
-CRITIC_DIM = sum(n for _, n in CRITIC_LAYOUT)
+CRITIC_DIM = sum(n for _, n in CRITIC_LAYOUT)  # 187
+CRITIC_WAYPOINT_DIM = dict(CRITIC_LAYOUT)["waypoint"]
+
+
+def critic_dim(waypoints: bool = True) -> int:
+    """Entries of the critic group: 187 with the waypoint target, 183 without."""
+    return CRITIC_DIM if waypoints else CRITIC_DIM - CRITIC_WAYPOINT_DIM
 
 
 def quat_to_rot(q: torch.Tensor) -> torch.Tensor:

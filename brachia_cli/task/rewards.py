@@ -3,7 +3,9 @@
 A term is a plugin ``func(env, **params) -> Tensor[num_envs]`` found through the
 ``brachia.rewards`` entry points (Isaac Lab's RewardTermCfg shape). The manager
 multiplies each by its stage weight and dt, skips zero weights, and keeps per-term
-episode sums for logging.
+episode sums for logging. With ``only_positive_rewards`` (Legged Gym's option of the same
+name) the sum of every term but ``termination`` is clipped at 0 before the termination
+term is added.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from brachia_cli.task.config import R_POS_VARIANTS
 DEFAULT_REWARDS = Path(__file__).resolve().parent / "configs" / "wgrl.yaml"
 #: the three WGRL terms of Eq. (1), for the paper's on/off ablation
 WGRL_TERMS = {"pos": "wgrl_position", "prog": "wgrl_progress", "succ": "wgrl_success"}
+#: the plugin whose term is left out of the ``only_positive_rewards`` clip
+TERMINATION_PLUGIN = "termination"
 
 
 @dataclass(frozen=True)
@@ -37,12 +41,16 @@ class RewardConfig:
     terms: tuple[TermConfig, ...]
     stage_iterations: tuple[int, int] = (4000, 9000)
     source: str = "<memory>"
+    #: clip the step's sum of all terms but termination at 0 (Legged Gym); files
+    #: without the key: False
+    only_positive_rewards: bool = False
 
     def to_dict(self) -> dict:
         return {
             "format": "brachia-rewards",
             "version": 1,
             "stage_iterations": list(self.stage_iterations),
+            "only_positive_rewards": self.only_positive_rewards,
             "terms": {t.name: {"weight": list(t.weights), "plugin": t.plugin,
                                **({"params": t.params} if t.params else {})}
                       for t in self.terms},
@@ -80,6 +88,9 @@ def parse_reward_config(data, source: str, reward: str = "wgrl-d",
     if (not isinstance(stages, list) or len(stages) != 2
             or not all(isinstance(s, int) and s >= 0 for s in stages)):
         fail("field 'stage_iterations': must be two non-negative integers")
+    only_positive = data.get("only_positive_rewards", False)
+    if not isinstance(only_positive, bool):
+        fail(f"field 'only_positive_rewards': must be true or false, got {only_positive!r}")
     raw_terms = data.get("terms")
     if not isinstance(raw_terms, dict) or not raw_terms:
         fail("field 'terms': must be a non-empty mapping of term name -> {weight: [w1, w2]}")
@@ -108,7 +119,8 @@ def parse_reward_config(data, source: str, reward: str = "wgrl-d",
         if keep is not None and name in WGRL_TERMS.values() and name not in keep:
             weight = [0.0, 0.0]
         terms.append(TermConfig(name, plugin, (float(weight[0]), float(weight[1])), params))
-    return RewardConfig(tuple(terms), (int(stages[0]), int(stages[1])), source)
+    return RewardConfig(tuple(terms), (int(stages[0]), int(stages[1])), source,
+                        only_positive_rewards=only_positive)
 
 
 def _ablation_terms(ablation: str | None) -> set[str] | None:
@@ -141,14 +153,22 @@ class RewardManager:
 
     def compute(self, env) -> torch.Tensor:
         total = torch.zeros(env.num_envs, device=env.device)
+        ending = torch.zeros(env.num_envs, device=env.device)  # the termination term
         for term, func in self.terms:
             w = self.weight(term)
             if w == 0.0:
                 continue
             value = func(env, **term.params) * (w * self.dt)
             self.episode_sums[term.name] += value
-            total += value
-        return total
+            if term.plugin == TERMINATION_PLUGIN:
+                ending += value
+            else:
+                total += value
+        if self.config.only_positive_rewards:
+            # Legged Gym: a negative step is clipped, so ending the episode early cannot
+            # beat carrying on; the failure penalty itself still counts in full
+            total = total.clamp(min=0.0)
+        return total + ending
 
     def reset(self, env_ids) -> dict[str, float]:
         """Mean episode sums of the finished envs (per second of episode is not used)."""

@@ -21,6 +21,9 @@ class WaypointTracker:
 
     State per env: ``index`` (0..4 the target waypoint w_{index+1}; 5 = all passed, the
     target stays w5), ``p_prev`` and ``p_ref`` (N, 2), and the last normalised distance.
+
+    Curriculum records (see :meth:`end_phase`): per waypoint, how many ended phases
+    voted on it and how many of those passed it, since the last decision.
     """
 
     def __init__(self, num_envs: int, cfg: WaypointConfig, device="cpu"):
@@ -40,18 +43,50 @@ class WaypointTracker:
         self.advanced = torch.zeros(num_envs, dtype=torch.bool, device=device)
         self._last_dist = torch.ones(num_envs, device=device)
         self._hand_last = torch.zeros(num_envs, 2, device=device)  # hand at the last step
+        # the waypoint each env's phase started at: it votes only on that one and later
+        self.start_index = torch.zeros(num_envs, dtype=torch.long, device=device)
+        self.phases_voted = torch.zeros(NUM_WAYPOINTS, dtype=torch.long, device=device)
+        self.phases_passed = torch.zeros(NUM_WAYPOINTS, dtype=torch.long, device=device)
+        # passed / voted of each waypoint's last decided interval (the logged pass rate)
+        self.phase_pass_rate = torch.zeros(NUM_WAYPOINTS, device=device)
         self._steps = 0
 
     # --------------------------------------------------------------- phase start
-    def start_phase(self, env_ids, points, hand_now) -> None:
-        """New reaching phase for ``env_ids``: waypoints (k, 5, 2), hook now (k, 2)."""
+    def start_phase(self, env_ids, points, hand_now, index=None) -> None:
+        """New reaching phase for ``env_ids``: waypoints (k, 5, 2), hand now (k, 2);
+        ``index`` (k,) long is the waypoint it starts at (a start mid-reach, the earlier
+        ones counted as passed), default 0."""
         self.points[env_ids] = points
-        self.index[env_ids] = 0
+        if index is None:
+            self.index[env_ids] = 0
+        else:
+            self.index[env_ids] = torch.as_tensor(index, dtype=torch.long,
+                                                  device=self.device).clamp(0, NUM_WAYPOINTS)
+        self.start_index[env_ids] = self.index[env_ids]
         self.p_prev[env_ids] = hand_now
+        if index is not None:  # mid-reach: the previous point is the waypoint before it,
+            # so l~ is normalised as in a phase that passed the earlier ones
+            k = self.index[env_ids]
+            later = (k > 0).nonzero(as_tuple=True)[0]
+            if len(later):
+                ids = torch.as_tensor(env_ids, device=self.device).reshape(-1)[later]
+                self.p_prev[ids] = self.points[ids, k[later] - 1]
         self._hand_last[env_ids] = hand_now
         d = self._distance(env_ids, hand_now)
         self._last_dist[env_ids] = d
         self.dist_norm[env_ids] = d
+
+    @property
+    def hand(self) -> torch.Tensor:
+        """(N, 2) the reaching point's (s, z) at the last update (or the phase start)."""
+        return self._hand_last
+
+    @property
+    def target_dist_norm(self) -> torch.Tensor:
+        """(N,) l~ of the hand against the current target ``p_ref``: ``dist_norm``, except
+        on the step the target advanced, where ``dist_norm`` is against the waypoint
+        just passed (r_pos of that step) and this is against the new one."""
+        return self._last_dist
 
     @property
     def p_ref(self) -> torch.Tensor:
@@ -104,32 +139,72 @@ class WaypointTracker:
             self.update_curriculum()
 
     # --------------------------------------------------------------- curriculum
+    def end_phase(self, env_ids, reached) -> None:
+        """Record the phases of ``env_ids`` that end now, before a new one starts.
+
+        A phase that ends in a reach (``reached`` True) passed all five waypoints; one
+        that ends in a fall or a time-out passed ``index`` of them. It votes on the
+        waypoints from its ``start_index`` on (a mid-reach start had no chance at the
+        earlier ones). ``reached``: a bool or a (k,) bool tensor.
+        """
+        env_ids = torch.as_tensor(env_ids, dtype=torch.long, device=self.device).reshape(-1)
+        if not len(env_ids):
+            return
+        reached = torch.as_tensor(reached, dtype=torch.bool, device=self.device)
+        reached = reached.expand(len(env_ids))
+        passed = torch.where(reached, NUM_WAYPOINTS, self.index[env_ids])  # (k,)
+        k = torch.arange(NUM_WAYPOINTS, device=self.device)
+        votes = k[None, :] >= self.start_index[env_ids, None]  # (k, 5)
+        self.phases_voted += votes.sum(dim=0)
+        self.phases_passed += (votes & (k[None, :] < passed[:, None])).sum(dim=0)
+
     def pass_rate(self) -> torch.Tensor:
-        """(5,) fraction of envs whose current phase has passed each waypoint."""
+        """(5,) per waypoint, passed / voted over the phases of its last decided
+        curriculum interval (0 before the first decision)."""
+        return self.phase_pass_rate.clone()
+
+    def instant_pass_rate(self) -> torch.Tensor:
+        """(5,) fraction of envs whose current phase has passed each waypoint, now (the
+        rule before phase records; at most about half past w3 even for a perfect policy,
+        as the index resets at each reach)."""
         k = torch.arange(NUM_WAYPOINTS, device=self.device)
         return (self.index[:, None] > k[None, :]).float().mean(dim=0)
 
     def update_curriculum(self) -> torch.Tensor:
-        """The paper's rule: a waypoint's threshold grows when more envs have passed it
-        than have not (across all parallel envs, counted now). Growth is additive,
-        ``threshold_step`` per update, capped at ``threshold_max``. Returns the mask of
+        """The paper's rule over the phases that ended since the last update: a
+        waypoint's threshold grows when more of the phases that voted on it passed it
+        than did not. Growth is additive, ``threshold_step`` per update, capped at
+        ``threshold_max``. A waypoint with fewer than ``curriculum_min_phases`` votes is
+        not decided: its votes carry over to the next update. Returns the mask of
         waypoints that grew."""
-        k = torch.arange(NUM_WAYPOINTS, device=self.device)
-        passed = (self.index[:, None] > k[None, :]).sum(dim=0)
-        not_passed = self.num_envs - passed
-        grow = passed > not_passed
+        voted, passed = self.phases_voted, self.phases_passed
+        decided = (voted >= self.cfg.curriculum_min_phases) & (voted > 0)
+        grow = decided & (passed > voted - passed)
         self.threshold = torch.where(
             grow, (self.threshold + self.cfg.threshold_step).clamp(max=self.cfg.threshold_max),
             self.threshold,
         )
+        rate = passed.float() / voted.clamp(min=1).float()
+        self.phase_pass_rate = torch.where(decided, rate, self.phase_pass_rate)
+        self.phases_voted = torch.where(decided, torch.zeros_like(voted), voted)
+        self.phases_passed = torch.where(decided, torch.zeros_like(passed), passed)
         return grow
 
     def state_dict(self) -> dict:
-        return {"threshold": self.threshold.clone(), "steps": self._steps}
+        return {"threshold": self.threshold.clone(), "steps": self._steps,
+                "phases_voted": self.phases_voted.clone(),
+                "phases_passed": self.phases_passed.clone(),
+                "phase_pass_rate": self.phase_pass_rate.clone()}
 
     def load_state_dict(self, state: dict) -> None:
+        """Also loads state dicts saved before the phase records (they start empty)."""
         self.threshold = state["threshold"].to(self.device).clone()
         self._steps = int(state["steps"])
+        zeros = torch.zeros(NUM_WAYPOINTS, dtype=torch.long, device=self.device)
+        self.phases_voted = state.get("phases_voted", zeros).to(self.device).clone()
+        self.phases_passed = state.get("phases_passed", zeros).to(self.device).clone()
+        self.phase_pass_rate = state.get(
+            "phase_pass_rate", torch.zeros(NUM_WAYPOINTS)).to(self.device).clone()
 
 
 def _point_segment_distance(p, a, b) -> torch.Tensor:

@@ -29,7 +29,7 @@ from brachia_cli import runs
 from brachia_cli.errors import BrachiaError
 from brachia_cli.progress import report_progress
 from brachia_cli.task.config import TaskConfig
-from brachia_cli.task.observations import ACTOR_DIM, CRITIC_DIM
+from brachia_cli.task.observations import ACTOR_DIM, critic_dim
 
 CHECKPOINT_FORMAT = "brachia-checkpoint-1"
 
@@ -50,7 +50,8 @@ class PPOConfig:
     schedule: str = "adaptive"
     actor_hidden: tuple[int, ...] = (256, 128, 64)
     critic_hidden: tuple[int, ...] = (256, 128, 64)
-    init_std: float = 0.5
+    #: initial action noise std (Legged Gym's 1.0); a saved config keeps its own value
+    init_std: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -266,7 +267,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         saved.update({
             "format": CHECKPOINT_FORMAT, "iter": it,
             "infos": {"env": env.state_dict(), "torch_rng": torch.get_rng_state(),
-                      "obs_layout": {"policy": ACTOR_DIM, "critic": CRITIC_DIM},
+                      "obs_layout": {"policy": ACTOR_DIM,
+                                     "critic": critic_dim(cfg.task.critic_waypoints)},
                       "joint_names": list(env.robot.joint_names),
                       "train_config": config_record},
         })
@@ -299,12 +301,14 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         state["completed"] = it
         stage = env.reward_manager.stage
         sps = cfg.num_envs * cfg.ppo.num_steps_per_env / max(collect_time + learn_time, 1e-9)
-        rates = env.waypoints.pass_rate().tolist()
+        rates = env.waypoints.pass_rate().tolist()  # over the last decided phases
+        rates_now = env.waypoints.instant_pass_rate().tolist()  # envs past it, now
         thresholds = env.waypoints.threshold.tolist()
         bars_now = float(env.bars_reached.mean())
         record = {
             "iteration": it, "stage": stage, "bars_reached": bars_now,
-            "waypoint_pass_rate": rates, "waypoint_threshold": thresholds,
+            "waypoint_pass_rate": rates, "waypoint_pass_rate_now": rates_now,
+            "waypoint_threshold": thresholds,
             "mean_reward": (float(np.mean(runner.logger.rewbuffer))
                             if runner.logger.rewbuffer else None),
             "mean_episode_length": (float(np.mean(runner.logger.lenbuffer))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-from brachia_cli.task.observations import IMU_HISTORY, NEAREST_BARS, Q_HISTORY
+from brachia_cli.task.observations import CRITIC_LAYOUT, IMU_HISTORY, NEAREST_BARS, Q_HISTORY
 
 # per joint in SPEC order: index of the mirrored joint and the sign
 _SWAP = torch.tensor([5, 6, 7, 8, 9, 0, 1, 2, 3, 4])
@@ -32,16 +32,22 @@ def mirror_actor(obs: torch.Tensor) -> torch.Tensor:
 
 
 def mirror_critic(obs: torch.Tensor) -> torch.Tensor:
+    """(N, 187) or (N, 183): the critic group with or without the waypoint target (its
+    last 4 entries: index, p_ref - p in the sagittal plane, l~; all mirror-invariant)."""
     n = obs.shape[0]
-    parts = obs.split([Q_HISTORY * 10] * 3 + [IMU_HISTORY * 6, 2, 6, 1, 6, NEAREST_BARS * 6],
-                      dim=-1)
-    qh, qdh, eh, imu, contact, force, friction, hooks, bars = parts
+    sizes = [size for _, size in CRITIC_LAYOUT]
+    if obs.shape[-1] == sum(sizes[:-1]):
+        sizes = sizes[:-1]  # saved with critic_waypoints off
+    elif obs.shape[-1] != sum(sizes):
+        raise ValueError(f"critic observation has {obs.shape[-1]} entries, expected "
+                         f"{sum(sizes)} or {sum(sizes[:-1])}")
+    qh, qdh, eh, imu, contact, force, friction, hooks, bars, *waypoint = obs.split(sizes, -1)
     hist = lambda h: mirror_joints(h.reshape(n, Q_HISTORY, 10)).reshape(n, -1)  # noqa: E731
     imu = imu.reshape(n, IMU_HISTORY, 2, 3) * torch.stack([_AXIAL, _VEC])
     pair = lambda v: (v.reshape(n, 2, 3).flip(1) * _VEC).reshape(n, 6)  # noqa: E731
     bars = bars.reshape(n, NEAREST_BARS, 6) * torch.tensor([1.0, -1.0, 1.0, -1.0, 1.0, 1.0])
     return torch.cat([hist(qh), hist(qdh), hist(eh), imu.reshape(n, -1), contact.flip(1),
-                      pair(force), friction, pair(hooks), bars.reshape(n, -1)], -1)
+                      pair(force), friction, pair(hooks), bars.reshape(n, -1), *waypoint], -1)
 
 
 def mirror_augmentation(env=None, obs: TensorDict | None = None, actions=None):

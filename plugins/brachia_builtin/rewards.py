@@ -197,11 +197,13 @@ def joint_acc(env) -> torch.Tensor:
     return _as_float(env.qdd.square().sum(dim=1))
 
 
-def joint_pos_limit(env, soft_ratio: float = 0.95) -> torch.Tensor:
+def joint_pos_limit(env, soft_ratio: float = 1.0) -> torch.Tensor:
     """Joint Pos. Limit: ``Σ_j |q − clip(q, q_min, q_max)|``. Table III row 15.
 
-    ``q_min, q_max`` are soft limits: the middle of ``env.q_lower``/``env.q_upper`` (J,) ±
-    ``soft_ratio`` × half the range, so the penalty starts just inside the hard limits.
+    ``q_min, q_max``: the middle of ``env.q_lower``/``env.q_upper`` (J,) ± ``soft_ratio``
+    × half the range. The default 1 is the paper's clip at the real limits; a reward file
+    may ask for soft limits inside them (e.g. 0.95, Legged Gym's ``soft_dof_pos_limit``),
+    which also penalises the wrist rotation that detaches the hook (docs/wgrl.md).
     """
     q = env.q  # (N, J)
     lower = _limit_like(env.q_lower, q)

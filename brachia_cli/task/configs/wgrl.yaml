@@ -4,16 +4,24 @@
 # positive magnitudes; their sign is in the weight. `plugin` names the entry point in the
 # `brachia.rewards` group (default: the term's own name); "{reward}" is replaced by the
 # r_pos variant chosen with `brachia train --reward` (wgrl-a ... wgrl-d).
+# only_positive_rewards (Legged Gym): each step's sum of all terms but termination is
+# clipped at 0, then termination is added. Without it a random policy's steps sum to
+# -2 ... -10 per second, and falling at once (-70 x dt = -1.4) beats carrying on
+# (docs/wgrl.md, "Rewards").
+# mechanical_energy: scale 10 J (the paper's formula in J has scale 1): positive within
+# 7 J of e_ref, the range of a vigorous swing on this robot, so that in stage 2 the bar
+# reward dominates as the paper says (measured in docs/wgrl.md).
 format: brachia-rewards
 version: 1
 stage_iterations: [4000, 9000]
+only_positive_rewards: true
 terms:
   wgrl_position:           {weight: [0.64, 0.8], plugin: "{reward}"}
   wgrl_progress:           {weight: [4.0, 5.0]}
   wgrl_success:            {weight: [10.0, 0.0]}
   support_grasp:           {weight: [0.5, 0.5]}
   bars_reached:            {weight: [2.0, 0.3]}
-  mechanical_energy:       {weight: [0.0, 0.8]}
+  mechanical_energy:       {weight: [0.0, 0.8], params: {scale: 10.0}}
   hook_orientation:        {weight: [-0.2, -0.2]}
   hook_lin_vel:            {weight: [-0.1, -1.0]}
   base_position:           {weight: [-0.05, -0.1]}
