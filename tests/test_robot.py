@@ -156,3 +156,4 @@ def test_robot_yaml_arc_centre_matches_the_urdf_generator():
     robot = load_robot()
     for hook in robot.hooks:
         np.testing.assert_allclose(hook.arc_centre, generate_urdf.arc_centre())
+        np.testing.assert_allclose(hook.tip, generate_urdf.tip())

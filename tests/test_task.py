@@ -1,5 +1,6 @@
 """The brachiation task: observation layout, phases, terminations, rewards config."""
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -13,7 +14,7 @@ from brachia_cli.physics_checks import ScriptedArms
 from brachia_cli.robot.kinematics import arm_ik
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.env import BrachiationEnv
-from brachia_cli.task.observations import ACTOR_DIM, CRITIC_DIM
+from brachia_cli.task.observations import ACTOR_DIM, CRITIC_DIM, CRITIC_LAYOUT, critic_dim
 from brachia_cli.task.rewards import (
     RewardManager,
     load_reward_config,
@@ -55,10 +56,35 @@ def test_critic_observation_follows_table_ii(robot, rewards):
     assert torch.allclose(q_hist[-1], env.q[0])  # newest last
     contact = c[30 * 3 + 48 : 30 * 3 + 50]
     assert contact.tolist() == env.hook_engaged[0].float().tolist()
-    bars = c[-30:].reshape(5, 6)
+    start = {name: sum(n for _, n in CRITIC_LAYOUT[:i])
+             for i, (name, _) in enumerate(CRITIC_LAYOUT)}
+    bars = c[start["nearest_bars"]:start["nearest_bars"] + 30].reshape(5, 6)
     assert bars[:, 4].tolist() == pytest.approx([1.2] * 4 + [0.0])  # hw4 has 4 bars: padded
     assert bars[0, 5].item() == pytest.approx(0.03)
+    # last: the waypoint target (index / 5, p_ref - p, l~), simulation only
+    wp = env.waypoints
+    assert start["waypoint"] == CRITIC_DIM - 4 and c.shape == (CRITIC_DIM,) == (187,)
+    assert c[-4].item() == pytest.approx(wp.index[0].item() / 5)
+    assert c[-3:-1].tolist() == pytest.approx((wp.p_ref[0] - wp.hand[0]).tolist())
+    assert c[-1].item() == pytest.approx(wp.dist_norm[0].item())
     env.close()
+
+
+def test_the_critic_without_the_waypoint_target_is_the_183_prefix(robot, rewards):
+    env = make_env(robot, rewards, cfg=replace(QUIET, critic_waypoints=False))
+    with_wp = make_env(robot, rewards)
+    c, full = env.get_observations()["critic"], with_wp.get_observations()["critic"]
+    assert c.shape == (2, critic_dim(False)) == (2, 183)
+    assert torch.equal(c, full[:, :183])
+    assert torch.allclose(mirror_critic(mirror_critic(c)), c)
+    env.close(), with_wp.close()
+
+
+def test_configs_saved_before_the_critic_waypoints_field_keep_the_183_critic():
+    old = TaskConfig().to_dict()
+    del old["critic_waypoints"]
+    assert TaskConfig.from_dict(old).critic_waypoints is False
+    assert TaskConfig.from_dict(TaskConfig().to_dict()).critic_waypoints is True
 
 
 def test_reading_observations_does_not_advance_the_histories(robot, rewards):
@@ -148,22 +174,28 @@ def test_a_scripted_reach_counts_a_bar_and_flips_the_phase(robot, rewards):
     env.close()
 
 
-def test_the_waypoint_point_is_the_hand_origin_by_default(robot, rewards):
+def test_the_waypoint_point_is_the_hook_tip_by_default(robot, rewards):
     from brachia_cli.engines.base import quat_to_rot as np_quat_to_rot
     from brachia_cli.robot.kinematics import link_frames
 
+    def frames(env):
+        base = np.eye(4)
+        base[:3, :3] = np_quat_to_rot(env.base_quat[0].double().numpy())
+        base[:3, 3] = env.base_pos[0].double().numpy()
+        return link_frames(robot, env.q[0].double().numpy(), base)["r_hand"]
+
     env = make_env(robot, rewards, n=1, cfg=replace(QUIET, fixed_start=(0, 0, 1)))
-    base = np.eye(4)
-    base[:3, :3] = np_quat_to_rot(env.base_quat[0].double().numpy())
-    base[:3, 3] = env.base_pos[0].double().numpy()
-    wrist = link_frames(robot, env.q[0].double().numpy(), base)["r_hand"][:3, 3]
-    np.testing.assert_allclose(env._reaching_point()[0].numpy(), wrist, atol=1e-4)
-    hook = replace(QUIET, fixed_start=(0, 0, 1),
-                   waypoints=replace(QUIET.waypoints, reference="hook"))
-    env_hook = make_env(robot, rewards, n=1, cfg=hook)
-    np.testing.assert_allclose(env_hook._reaching_point()[0].numpy(),
-                               env_hook.hook_pos[0, 1].numpy(), atol=1e-6)
-    env.close(), env_hook.close()
+    tip = (frames(env) @ np.append(robot.hooks[1].tip, 1.0))[:3]
+    np.testing.assert_allclose(env._reaching_point()[0].numpy(), tip, atol=1e-4)
+    for reference, expected in (("hand", lambda e: frames(e)[:3, 3]),
+                                ("hook", lambda e: e.hook_pos[0, 1].double().numpy())):
+        cfg = replace(QUIET, fixed_start=(0, 0, 1),
+                      waypoints=replace(QUIET.waypoints, reference=reference))
+        other = make_env(robot, rewards, n=1, cfg=cfg)
+        np.testing.assert_allclose(other._reaching_point()[0].numpy(), expected(other),
+                                   atol=1e-4)
+        other.close()
+    env.close()
 
 
 def test_an_unknown_waypoint_reference_is_a_clear_error(robot, rewards):
@@ -178,7 +210,7 @@ def test_configs_saved_before_the_reference_field_keep_the_arc_centre():
     assert TaskConfig.from_dict(old).waypoints.reference == "hook"
     assert TaskConfig.from_dict(old).waypoints.pass_check == "point"
     new = TaskConfig.from_dict(TaskConfig().to_dict()).waypoints
-    assert (new.reference, new.pass_check) == ("hand", "swept")
+    assert (new.reference, new.pass_check) == ("tip", "swept")
 
 
 def test_an_unknown_pass_check_is_a_clear_error(robot, rewards):
@@ -187,33 +219,74 @@ def test_an_unknown_pass_check_is_a_clear_error(robot, rewards):
         make_env(robot, rewards, n=1, cfg=cfg)
 
 
-@pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
-@pytest.mark.parametrize("phase", [0, 1])
-def test_w1_is_reached_by_rotating_the_hand_back_while_hooked(robot, rewards, engine, phase):
-    """The design point of w1 (paper: "rotates the hand backward"): from a two-hand hang
-    the reaching arm alone (shoulder pitch back, elbow and wrist flexed) brings the hand
-    to w1 with the hook engaged throughout, so exploration can find it."""
-    cfg = replace(QUIET, fixed_start=(0, 0, phase),
-                  waypoints=replace(QUIET.waypoints, threshold_start=0.05))
-    env = make_env(robot, rewards, n=1, engine=engine, cfg=cfg, course=None)
+#: joint-target deltas of the reaching arm (shoulder pitch, elbow, wrist) in 0.3 s
+RELEASE_TURN = (-0.5, -0.2, -1.5)  # the hand rotates backward about its bar (paper: w1)
+LOCKING_PIVOT = (-0.5, 1.0, 1.0)  # the wrist pivots back and up: the tip tucks under
+
+
+def _toward_w1(robot, rewards, engine, start, deltas):
+    """Summed progress l~_{t-1} - l~_t toward w1, the closest l~, and whether the hook
+    stayed engaged, over 0.3 s of ``deltas`` on the reaching arm from a hang."""
+    env = make_env(robot, rewards, n=1, engine=engine, cfg=replace(QUIET, fixed_start=start),
+                   course=None)
     env.auto_reset = False
-    action = torch.zeros(1, 10)
-    arm = 5 * phase
-    action[0, arm + 1], action[0, arm + 3], action[0, arm + 4] = -1.0, 2.0, 2.0
-    for k in range(75):
-        env.step(action * min(1.0, (k + 1) / 25))
-        assert env.hook_engaged[0, phase], f"hook left the bar at step {k}"
-        if env.waypoints.index[0] >= 1:
+    arm = 5 * start[2]
+    q0 = env.q_target[0].clone()
+    progress, closest, engaged = 0.0, math.inf, True
+    for k in range(15):
+        q = q0.clone()
+        q[[arm + 1, arm + 3, arm + 4]] += torch.tensor(deltas) * (k + 1) / 15
+        env.step(((q - env.default_pose) / env.task_cfg.action_scale)[None])
+        if env.waypoints.index[0] > 0:
             break
-    assert env.waypoints.index[0].item() >= 1
+        progress += float(env.waypoints.progress[0])
+        closest = min(closest, float(env.waypoints.dist_norm[0]))
+        engaged &= bool(env.hook_engaged[0, start[2]])
     env.close()
+    return progress, closest, engaged
+
+
+@pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
+@pytest.mark.parametrize("start", [(0, 1, 0), (1, 0, 1), (0, 0, 1), (0, 0, 0)])
+def test_w1_rewards_turning_the_hand_back_and_not_the_locking_pivot(robot, rewards, engine,
+                                                                     start):
+    """The design point of w1 (paper: "rotates the hand backward to detach the hook"):
+    turning the hand back lifts the tip over the bar, toward w1; the pivot that tucks the
+    tip under the bar (the motion that locks the hook) moves it away."""
+    progress, closest, _ = _toward_w1(robot, rewards, engine, start, RELEASE_TURN)
+    assert progress > 0.15 and closest < 0.7  # measured: +0.24 to +0.56, 0.24 to 0.62
+    progress, closest, engaged = _toward_w1(robot, rewards, engine, start, LOCKING_PIVOT)
+    assert progress < -0.1 and engaged  # measured: -0.17 to -0.46, hooked throughout
+
+
+def test_mid_reach_starts_free_the_reaching_hand_at_a_later_waypoint(robot, rewards):
+    cfg = TaskConfig(observation_noise=False, mid_reach_prob=1.0)
+    env = BrachiationEnv(robot, rewards, cfg, num_envs=12, engine="mujoco")
+    n = torch.arange(12)
+    index = env.waypoints.index
+    assert ((index >= 2) & (index <= 4)).all() and len(set(index.tolist())) > 1
+    assert (env.waypoints.start_index == index).all()  # earlier waypoints do not vote
+    assert not env.hook_engaged[n, env.phase].any()  # the reaching hand is free
+    assert (env.reach_bar == (env.support_bar - 1).clamp(min=0)).all()
+    # the hand starts at the waypoint it has passed (w4 may be out of the arm's reach)
+    at_w2_w3 = index < 4
+    assert (env.waypoints.dist_norm[at_w2_w3] - 1.0).abs().max() < 0.05
+    assert env.base_lin_vel.norm(dim=-1).max() > 0.05  # the torso swings
+    for _ in range(50):  # and hangs on from the support hook: no immediate fall
+        env.step(torch.zeros(12, 10))
+    assert not env.terminated.any()
+    assert env.hook_engaged[n, 1 - env.phase].all()
+    env.close()
+    old = TaskConfig().to_dict()
+    del old["mid_reach_prob"]
+    assert TaskConfig.from_dict(old).mid_reach_prob == 0.0  # older runs resume unchanged
 
 
 def test_random_resets_hang_on_one_bar_or_two_adjacent_bars(robot, rewards):
-    cfg = TaskConfig(observation_noise=False)
+    cfg = TaskConfig(observation_noise=False, mid_reach_prob=0.0)
     env = BrachiationEnv(robot, rewards, cfg, num_envs=12, engine="mujoco")
     phase, support = env.phase.clone(), env.support_bar.clone()
-    for _ in range(10):
+    for _ in range(25):  # the hooks settle onto their bars within 0.4 s
         env.step(torch.zeros(12, 10))
     bars = env.hook_bar
     assert env.hook_engaged.all()
@@ -231,7 +304,7 @@ def test_random_resets_hang_on_one_bar_or_two_adjacent_bars(robot, rewards):
 def test_reward_manager_scales_by_weight_and_dt_and_switches_stage(robot, rewards):
     env = make_env(robot, rewards, n=1)
     env.step(torch.zeros(1, 10))
-    manager = RewardManager(rewards, env.dt, 1)
+    manager = RewardManager(replace(rewards, only_positive_rewards=False), env.dt, 1)
     total = manager.compute(env)
     expected = sum(t.weights[0] * env.dt * func(env, **t.params)
                    for t, func in manager.terms if t.weights[0] != 0)
@@ -239,6 +312,8 @@ def test_reward_manager_scales_by_weight_and_dt_and_switches_stage(robot, reward
     by_name = {t.name: t for t, _ in manager.terms}
     assert by_name["wgrl_success"].weights == (10.0, 0.0)
     assert by_name["mechanical_energy"].weights == (0.0, 0.8)
+    assert by_name["mechanical_energy"].params == {"scale": 10.0}  # docs/wgrl.md
+    assert rewards.only_positive_rewards
     assert by_name["termination"].weights == (-70.0, -70.0)
     manager.stage = 2
     assert manager.weight(by_name["bars_reached"]) == 0.3
@@ -282,6 +357,10 @@ def test_mirroring_twice_is_the_identity_and_swaps_the_arms(robot, rewards):
     obs = env.get_observations()
     for mirror, key in ((mirror_actor, "policy"), (mirror_critic, "critic")):
         assert torch.allclose(mirror(mirror(obs[key])), obs[key])
+    # the waypoint target lives in the sagittal plane: its own mirror image
+    assert torch.equal(mirror_critic(obs["critic"])[:, -4:], obs["critic"][:, -4:])
+    with pytest.raises(ValueError, match="critic observation has 180 entries"):
+        mirror_critic(obs["critic"][:, :180])
     q = torch.arange(10.0)[None]
     m = mirror_joints(q)[0]
     assert m.tolist() == [-5.0, 6.0, -7.0, 8.0, 9.0, -0.0, 1.0, -2.0, 3.0, 4.0]

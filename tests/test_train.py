@@ -157,7 +157,7 @@ def test_episodes_start_at_random_points_unless_configured_off(tmp_path, monkeyp
     monkeypatch.setattr(OnPolicyRunner, "learn", learn)
     cfg = TrainConfig(engine="mujoco", num_envs=8, iterations=1, runs_dir=str(tmp_path),
                       run_name="r", random_episode_start=random_start)
-    cfg = replace(cfg, task=replace(cfg.task, domain_randomization=False))
+    cfg = replace(cfg, task=replace(cfg.task, domain_randomization=False, mid_reach_prob=0.0))
     train(cfg, quiet=True)
     distinct = len(set(seen["lengths"].tolist()))
     assert (distinct > 4) if random_start else (distinct <= 2), seen["lengths"]

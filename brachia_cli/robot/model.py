@@ -81,6 +81,9 @@ class Hook:
     collisions: tuple[str, ...]
     arc_centre: np.ndarray  # (3,) hand frame: the hook's reference point
     inner_radius: float
+    #: (3,) hand frame: the centre of the arc's free end (the tip that wraps a bar from
+    #: the far side); the waypoints' default reference point
+    tip: np.ndarray = field(default_factory=lambda: np.zeros(3), compare=False)
 
 
 @dataclass(frozen=True)
@@ -289,8 +292,9 @@ def load_robot(path: str | Path = DEFAULT_ROBOT) -> RobotModel:
         h = hooks_meta[side]
         names = tuple(c.name for c in by_name[h["link"]].collisions
                       if c.name.startswith(h["collision_prefix"]))
-        hooks.append(Hook(side, h["link"], names, np.asarray(h["arc_centre"], dtype=np.float64),
-                          float(hooks_meta["inner_radius"])))
+        arc = np.asarray(h["arc_centre"], dtype=np.float64)
+        tip = np.asarray(h.get("tip", arc), dtype=np.float64)
+        hooks.append(Hook(side, h["link"], names, arc, float(hooks_meta["inner_radius"]), tip))
     return RobotModel(
         name=meta["name"],
         urdf_path=urdf_path,

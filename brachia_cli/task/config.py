@@ -11,33 +11,44 @@ R_POS_VARIANTS = ("wgrl-a", "wgrl-b", "wgrl-c", "wgrl-d")
 @dataclass(frozen=True)
 class WaypointConfig:
     """Waypoints of one reaching phase, in the sagittal plane (along-travel, up) in m,
-    relative to a bar axis (docs/wgrl.md has the picture).
+    relative to a bar axis (docs/wgrl.md has the picture and the measurements).
 
-    ``reference`` is the point of the reaching hand that follows them: ``"hand"`` (the
-    paper's "hand position": the hand link's origin, the wrist joint, 17 cm below the bar
-    when the hook hangs on it) or ``"hook"`` (the hook's arc centre, which sits on the bar
-    axis while hooked). The defaults are for ``"hand"``: w1 rotates the hand backward
-    about the bar (about 30 degrees, the hook pivoting on it), the motion that unloads
-    and detaches the hook; w2-w3 pass beneath the support bar; w4 lifts the hand behind
-    the target bar with the hook above it; w5 is the hand just above its hanging seat on
-    the target bar, from where the hook wraps the bar from above.
+    ``reference`` is the point of the reaching hand that follows them: ``"tip"`` (the
+    default: the centre of the hook arc's free end), ``"hand"`` (the hand link's origin,
+    the wrist joint) or ``"hook"`` (the arc centre, which sits on the bar axis while
+    hooked). The offsets below are for ``"tip"``; saved configs keep the reference and
+    offsets they were trained with. The geometry, measured on the model:
+
+    - w1: the tip turned up over the reaching bar. While hooked the tip can only move on
+      a circle about the bar; it rises over the top when the hand rotates backward (the
+      paper's detach motion, which turns the hook's opening forward and lets the bar
+      out), and it drops under the bar when the wrist pivots back and up (the motion
+      that locks the hook). So releasing makes progress toward w1 and locking loses it.
+    - w2, w3: beneath the support bar, behind then in front of it (the free hand passes
+      under the support bar without touching it).
+    - w4: the tip above and behind the target bar, clear of its top.
+    - w5: the tip on the target bar's far side at seat height: the arc has wrapped the
+      bar from above, as in a seated hook.
     """
 
-    reference: str = "hand"  # "hand" (wrist) or "hook" (arc centre)
-    #: how a pass is checked: "swept" (the hand's path over the last policy step came
+    reference: str = "tip"  # "tip", "hand" (wrist) or "hook" (arc centre)
+    #: how a pass is checked: "swept" (the point's path over the last policy step came
     #: within the threshold; 50 Hz sampling cannot step over a waypoint) or "point"
-    #: (the hand's position at the step, the paper's Eq. 6 read literally)
+    #: (the position at the step, the paper's Eq. 6 read literally)
     pass_check: str = "swept"
-    w1: tuple[float, float] = (-0.12, -0.13)  # relative to the reaching hand's bar
-    w2: tuple[float, float] = (-0.12, -0.36)  # relative to the support bar
-    w3: tuple[float, float] = (0.06, -0.36)  # relative to the support bar
-    w4: tuple[float, float] = (-0.11, -0.10)  # relative to the target bar
-    w5: tuple[float, float] = (-0.04, -0.12)  # relative to the target bar
+    w1: tuple[float, float] = (0.012, 0.022)  # relative to the reaching hand's bar
+    w2: tuple[float, float] = (-0.10, -0.30)  # relative to the support bar
+    w3: tuple[float, float] = (0.12, -0.30)  # relative to the support bar
+    w4: tuple[float, float] = (-0.08, 0.07)  # relative to the target bar
+    w5: tuple[float, float] = (0.035, -0.005)  # relative to the target bar
     threshold_start: float = 0.03  # initial normalised threshold (paper: 0.03)
     threshold_step: float = 0.01  # growth per curriculum update
     threshold_max: float = 0.6
     min_segment: float = 0.05  # m: floor for a segment length when normalising
     curriculum_interval: int = 24  # policy steps between curriculum updates (one rollout)
+    #: a waypoint is decided only once at least this many ended phases voted on it;
+    #: until then its votes carry over to the next update (a few phases are noise)
+    curriculum_min_phases: int = 8
 
 
 @dataclass(frozen=True)
@@ -70,6 +81,13 @@ class TaskConfig:
     bar_spacing: float = 0.4
     max_start_bar: int = 2
     same_bar_start_prob: float = 0.5
+    #: fraction of training resets that start mid-reach (the paper: "posture and motion
+    #: phase are randomly selected"): the reaching hand free at waypoint w2, w3 or w4
+    #: (chosen uniformly), that waypoint counted as passed, the torso hanging from the
+    #: support hand with a forward speed from ``mid_reach_speed`` (m/s). Without them a
+    #: policy meets w4-w5 only after learning w1-w3. Not used with ``fixed_start``.
+    mid_reach_prob: float = 0.25
+    mid_reach_speed: tuple[float, float] = (-0.3, 0.6)
     reach_hold_steps: int = 10  # the reaching hook must hold the target bar 0.2 s
     fall_drop: float = 1.3  # m below the support bar: fallen
     no_contact_steps: int = 25  # 0.5 s with neither hook on a bar: fallen
@@ -78,6 +96,9 @@ class TaskConfig:
     fixed_start: tuple[int, int, int] | None = None
     observation_noise: bool = True
     domain_randomization: bool = True
+    #: the critic also sees the waypoint target (index / 5, p_ref - p, l~): r_pos and
+    #: r_succ depend on them, and without them the critic cannot tell w1 from w4
+    critic_waypoints: bool = True
     seed: int = 0
     waypoints: WaypointConfig = field(default_factory=WaypointConfig)
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
@@ -89,6 +110,8 @@ class TaskConfig:
     @classmethod
     def from_dict(cls, data: dict) -> TaskConfig:
         data = dict(data)
+        if data and "critic_waypoints" not in data:
+            data["critic_waypoints"] = False  # saved before the field: the 183-dim critic
         wp_data = dict(data.pop("waypoints", {}))
         if wp_data and "reference" not in wp_data:
             wp_data["reference"] = "hook"  # configs saved before the field existed
@@ -101,4 +124,8 @@ class TaskConfig:
         noise = NoiseConfig(**data.pop("noise", {}))
         if data.get("fixed_start") is not None:
             data["fixed_start"] = tuple(data["fixed_start"])
+        if data and "mid_reach_prob" not in data:
+            data["mid_reach_prob"] = 0.0  # saved before mid-reach starts existed
+        if "mid_reach_speed" in data:
+            data["mid_reach_speed"] = tuple(data["mid_reach_speed"])
         return cls(waypoints=wp, randomization=rnd, noise=noise, **data)

@@ -28,7 +28,7 @@ from brachia_cli.task.observations import (
     quat_to_rot,
 )
 from brachia_cli.task.rewards import RewardConfig, RewardManager
-from brachia_cli.task.waypoints import WaypointTracker, phase_waypoints
+from brachia_cli.task.waypoints import NUM_WAYPOINTS, WaypointTracker, phase_waypoints
 from brachia_cli.timing import OFF
 
 try:  # rsl-rl's abstract base; the task works without it for evaluation
@@ -37,6 +37,8 @@ except ImportError:  # pragma: no cover
     VecEnv = object  # type: ignore[misc,assignment]
 
 LEFT, RIGHT = 0, 1
+#: the points of the reaching hand that can follow the waypoints (WaypointConfig)
+WAYPOINT_REFERENCES = ("tip", "hand", "hook")
 
 
 def training_courses(cfg: TaskConfig, num_envs: int) -> list[Course]:
@@ -92,10 +94,11 @@ class BrachiationEnv(VecEnv):
         f32 = torch.float32
         t = lambda a: torch.as_tensor(np.asarray(a), dtype=f32)  # noqa: E731
         self.default_pose = t(robot.default_pose)
-        if cfg.waypoints.reference not in ("hand", "hook"):
+        if cfg.waypoints.reference not in WAYPOINT_REFERENCES:
             raise BrachiaError(f"waypoints.reference: {cfg.waypoints.reference!r} is not "
-                               "one of 'hand', 'hook'")
+                               f"one of {', '.join(map(repr, WAYPOINT_REFERENCES))}")
         self.arc_centre = t(np.stack([h.arc_centre for h in robot.hooks]))  # (2, 3) hand frame
+        self.hook_tip = t(np.stack([h.tip for h in robot.hooks]))  # (2, 3) hand frame
         self.q_lower, self.q_upper = t(robot.lower), t(robot.upper)
         self.qd_limit, self.tau_limit = t(robot.velocity_limit), t(robot.torque_limit)
         # padded per-env course tables (N, B, ...); padded bars are marked invalid
@@ -194,6 +197,11 @@ class BrachiationEnv(VecEnv):
         if len(done_ids) and self.auto_reset:
             with timer.section("resets"):
                 extras["log"].update(self._episode_log(done_ids))
+                # a fall or time-out ends the phase with what it passed; an env that
+                # reached this step already recorded that phase (and its new one is 0
+                # steps old: no record)
+                ended = done_ids[~self.reached[done_ids]]
+                self.waypoints.end_phase(ended, torch.zeros(len(ended), dtype=torch.bool))
                 self.reset_idx(done_ids)
         with timer.section("observations"):
             obs = self.get_observations()
@@ -218,30 +226,48 @@ class BrachiationEnv(VecEnv):
             left_bar = np.full(k, cfg.fixed_start[0])
             right_bar = np.full(k, cfg.fixed_start[1])
             same = left_bar == right_bar
+        # phase: on one bar either hand may reach; on two bars the rear one reaches
+        random_phase = self.rng.random(k) < 0.5
+        phase_np = np.where(same, random_phase, np.where(left_bar < right_bar, LEFT, RIGHT))
+        if cfg.fixed_start is not None:
+            phase_np = np.full(k, int(cfg.fixed_start[2]))
+        if cfg.mid_reach_prob > 0 and cfg.fixed_start is None:
+            # a mid-reach start hangs from the support bar (both hooks seated there first)
+            pre = self.rng.random(k) < cfg.mid_reach_prob
+            support = np.where(phase_np == LEFT, right_bar, left_bar)
+            left_bar = np.where(pre, support, left_bar)
+            right_bar = np.where(pre, support, right_bar)
         poses = [self.engine.hanging_pose(e, int(a), int(b))
                  for e, a, b in zip(ids, left_bar, right_bar, strict=True)]
         q = np.stack([p.q for p in poses])
         if cfg.domain_randomization:
             q = q + self.rng.uniform(-1, 1, q.shape) * cfg.randomization.joint_noise
             q = np.clip(q, self.robot.lower, self.robot.upper)
+        mid = np.zeros(k, bool)
+        velocity = np.zeros((k, 3))
+        if cfg.mid_reach_prob > 0 and cfg.fixed_start is None and pre.any():
+            mid, mid_index, q, velocity = self._mid_reach(ids, left_bar, right_bar, phase_np,
+                                                          poses, q, pre)
         self.engine.reset(ids, np.stack([p.base_pos for p in poses]),
-                          np.stack([p.base_quat for p in poses]), q)
+                          np.stack([p.base_quat for p in poses]), q,
+                          base_lin_vel=velocity if mid.any() else None)
         if cfg.domain_randomization:
             mu = self.rng.uniform(*cfg.randomization.friction, k)
             self.engine.set_friction(ids, mu)
             self.friction[env_ids] = torch.as_tensor(mu, dtype=torch.float32)
-        # phase: on one bar either hand may reach; on two bars the rear one reaches
-        random_phase = torch.as_tensor(self.rng.random(k) < 0.5).long()
-        rear_phase = torch.as_tensor(np.where(left_bar < right_bar, LEFT, RIGHT)).long()
-        phase = torch.where(torch.as_tensor(same), random_phase, rear_phase)
-        if cfg.fixed_start is not None:
-            phase = torch.full((k,), int(cfg.fixed_start[2]), dtype=torch.long)
+        phase = torch.as_tensor(phase_np).long()
         self.phase[env_ids] = phase
         bars = torch.as_tensor(np.stack([left_bar, right_bar], 1)).long()  # (k, 2)
         rows = torch.arange(k)
         self.support_bar[env_ids] = bars[rows, 1 - phase]
         self.reach_bar[env_ids] = bars[rows, phase]
         self.target_bar[env_ids] = self.support_bar[env_ids] + 1
+        start_index = torch.zeros(k, dtype=torch.long)
+        if mid.any():
+            start_index[torch.as_tensor(mid)] = torch.as_tensor(mid_index[mid]).long()
+            # the phase came from the bar behind: the hand left it (w1 passed)
+            mids = env_ids[torch.as_tensor(mid)]
+            self.reach_bar[mids] = (self.support_bar[mids] - 1).clamp(min=0)
         self.episode_length_buf[env_ids] = 0
         self.bars_reached[env_ids] = 0.0
         self.hold_steps[env_ids] = 0
@@ -256,7 +282,45 @@ class BrachiationEnv(VecEnv):
                           (self.err_history, self.q_target - self.q),
                           (self.imu_history, torch.cat([self.ang_vel_b, self.gravity_b], -1))):
             hist[env_ids] = now[env_ids, None, :].expand(-1, hist.shape[1], -1)
-        self._start_phase(env_ids)
+        self._start_phase(env_ids, start_index if mid.any() else None)
+
+    def _mid_reach(self, ids, left_bar, right_bar, phase, poses, q, mid):
+        """Mid-reach starts for a fraction of resets (``TaskConfig.mid_reach_prob``): the
+        reaching arm is moved by IK so its waypoint point sits at w2, w3 or w4, and the
+        torso gets a forward speed; returns (mask (k,), waypoint index (k,), q, torso
+        linear velocities (k, 3)). Both hooks start on one bar (the support bar)."""
+        from brachia_cli.engines.base import quat_to_rot as np_quat_to_rot
+        from brachia_cli.robot.kinematics import arm_ik, hook_points
+
+        cfg = self.task_cfg
+        k = len(ids)
+        index = self.rng.integers(2, 5, k)  # hand at w2..w4: the target is w3..w5
+        velocity = np.zeros((k, 3))
+        wp = cfg.waypoints
+        offsets = np.array([wp.w1, wp.w2, wp.w3, wp.w4, wp.w5])
+        for r in np.nonzero(mid)[0]:
+            e, arm = ids[r], int(phase[r])
+            support = int(right_bar[r] if arm == LEFT else left_bar[r])
+            target = min(support + 1, int(self.num_bars[e]) - 1)
+            anchor = support if index[r] < 4 else target  # w2, w3: support bar; w4: target
+            c = self.bar_centre[e, anchor].double().numpy()
+            fwd = self.bar_forward[e, support].double().numpy()
+            axis = self.bar_axis[e, support].double().numpy()
+            pose = poses[r]
+            base = np.eye(4)
+            base[:3, :3] = R = np_quat_to_rot(pose.base_quat)
+            base[:3, 3] = pose.base_pos
+            seat = hook_points(self.robot, pose.q, base)[arm]  # (3,) the hanging arc centre
+            lateral = np.dot(seat - c, axis)
+            s_off, z_off = offsets[index[r] - 1]
+            point = c + lateral * axis + s_off * fwd + np.array([0.0, 0.0, z_off])
+            local = self.robot.hooks[arm].tip if wp.reference == "tip" else (
+                np.zeros(3) if wp.reference == "hand" else self.robot.hooks[arm].arc_centre)
+            arc = point - R @ (local - self.robot.hooks[arm].arc_centre)
+            sol = arm_ik(self.robot, arm, pose.base_pos, pose.base_quat, arc, clamp=True)
+            q[r, 5 * arm:5 * arm + 5] = sol[5 * arm:5 * arm + 5]
+            velocity[r] = fwd * self.rng.uniform(*cfg.mid_reach_speed)
+        return mid, index, q, velocity
 
     # ------------------------------------------------------------- state intake
     def _ingest(self, s) -> None:
@@ -301,15 +365,21 @@ class BrachiationEnv(VecEnv):
 
     def _reaching_point(self) -> torch.Tensor:
         """(N, 3) world position of the reaching hand's point that follows the waypoints:
-        the hand link's origin (``reference="hand"``) or the hook's arc centre."""
-        n = torch.arange(self.num_envs)
-        hook = self.hook_pos[n, self.phase]
-        if self.task_cfg.waypoints.reference == "hook":
-            return hook
-        hand_rot = self.hook_rot[n, self.phase]  # the hand's orientation
-        return hook - (hand_rot @ self.arc_centre[self.phase][..., None])[..., 0]
+        the hook tip (``reference="tip"``), the hand link's origin (``"hand"``) or the
+        hook's arc centre (``"hook"``)."""
+        return self.hand_point(self.phase, self.task_cfg.waypoints.reference)
 
-    def _start_phase(self, env_ids) -> None:
+    def hand_point(self, hand: torch.Tensor, reference: str) -> torch.Tensor:
+        """(N, 3) world position of ``reference`` on hand ``hand`` (N,) of each env."""
+        n = torch.arange(self.num_envs)
+        arc = self.hook_pos[n, hand]
+        if reference == "hook":
+            return arc
+        rot = self.hook_rot[n, hand]  # the hand's orientation
+        local = (self.hook_tip if reference == "tip" else 0 * self.hook_tip)[hand]
+        return arc + (rot @ (local - self.arc_centre[hand])[..., None])[..., 0]
+
+    def _start_phase(self, env_ids, index=None) -> None:
         n = torch.arange(self.num_envs)
         last = (self.num_bars - 1).clamp(min=0)
         tgt = torch.minimum(self.target_bar, last)
@@ -317,7 +387,7 @@ class BrachiationEnv(VecEnv):
         points = phase_waypoints(self.task_cfg.waypoints, plane(self.reach_bar),
                                  plane(self.support_bar), plane(tgt))
         hand = self._sagittal(self._reaching_point())
-        self.waypoints.start_phase(env_ids, points[env_ids], hand[env_ids])
+        self.waypoints.start_phase(env_ids, points[env_ids], hand[env_ids], index)
 
     # ------------------------------------------------------------ phase logic
     def _update_phase(self) -> None:
@@ -339,6 +409,8 @@ class BrachiationEnv(VecEnv):
             self.target_bar[ids] = self.support_bar[ids] + 1
             self.phase[ids] = 1 - self.phase[ids]
             self.hold_steps[ids] = 0
+            # the curriculum's record: a reach passed all five waypoints
+            self.waypoints.end_phase(ids, torch.ones(len(ids), dtype=torch.bool))
             self._start_phase(ids)
 
     def _check_termination(self) -> None:
@@ -383,16 +455,24 @@ class BrachiationEnv(VecEnv):
                           self.bar_diameter[rows, nearest][..., None]], -1)
         if k < NEAREST_BARS:
             bars = torch.cat([bars, torch.zeros(self.num_envs, NEAREST_BARS - k, 6)], 1)
-        return torch.cat([
+        parts = [
             self.q_history.flatten(1), self.qd_history.flatten(1), self.err_history.flatten(1),
             self.imu_history.flatten(1), self.hook_engaged.float(), hook_force.flatten(1),
             self.friction[:, None], hook_pos.flatten(1), bars.flatten(1),
-        ], -1)
+        ]
+        if self.task_cfg.critic_waypoints:  # simulation only: r_pos and r_succ read them
+            wp = self.waypoints
+            parts += [wp.index[:, None].float() / NUM_WAYPOINTS, wp.p_ref - wp.hand,
+                      wp.target_dist_norm[:, None]]
+        return torch.cat(parts, -1)
 
     # -------------------------------------------------------------- logging
     def _step_log(self) -> dict:
-        rate = self.waypoints.pass_rate()
+        # pass_rate: over the phases of the last decided curriculum interval; now: the
+        # fraction of envs whose current phase has passed it, at this instant
+        rate, now = self.waypoints.pass_rate(), self.waypoints.instant_pass_rate()
         log = {f"Curriculum/waypoint{i + 1}_pass_rate": rate[i] for i in range(5)}
+        log.update({f"Curriculum/waypoint{i + 1}_now": now[i] for i in range(5)})
         log.update({f"Curriculum/waypoint{i + 1}_threshold": self.waypoints.threshold[i]
                     for i in range(5)})
         return log

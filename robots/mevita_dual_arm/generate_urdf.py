@@ -165,6 +165,13 @@ def arc_centre() -> tuple[float, float, float]:
     return (round(r_vertex, 6), 0.0, HOOK["shank"])
 
 
+def tip() -> tuple[float, float, float]:
+    """The centre of the arc's free end in the hand frame (robot.yaml's ``tip``)."""
+    x, _, z = arc_centre()
+    return (round(2 * x, 6), 0.0, z)
+
+
 if __name__ == "__main__":
     (HERE / "robot.urdf").write_text(build_urdf())
-    print(f"wrote {HERE / 'robot.urdf'}; hook arc_centre for robot.yaml: {arc_centre()}")
+    print(f"wrote {HERE / 'robot.urdf'}; hook arc_centre for robot.yaml: {arc_centre()}, "
+          f"tip: {tip()}")

@@ -31,10 +31,13 @@ actuators:
             mit: {p_max: 12.5, v_max: 50.0, kp_max: 500.0, kd_max: 5.0, t_max: 65.0}}
 
 # The hooks: collision capsules of the hand link whose names start with the prefix form
-# the hook; the arc centre (hand frame) is the hook's reference point for waypoints.
+# the hook; the arc centre (hand frame) is where a hooked bar sits, the tip (hand frame,
+# the centre of the arc's free end) is the point that follows the WGRL waypoints.
 hooks:
-  left:  {link: l_hand, collision_prefix: l_hook_, arc_centre: [0.03934, 0.0, 0.155]}
-  right: {link: r_hand, collision_prefix: r_hook_, arc_centre: [0.03934, 0.0, 0.155]}
+  left:  {link: l_hand, collision_prefix: l_hook_, arc_centre: [0.03934, 0.0, 0.155],
+          tip: [0.07868, 0.0, 0.155]}
+  right: {link: r_hand, collision_prefix: r_hook_, arc_centre: [0.03934, 0.0, 0.155],
+          tip: [0.07868, 0.0, 0.155]}
   inner_radius: 0.030
   plane_normal: [0.0, 1.0, 0.0]   # hand-frame normal of the hook plane (its arc axis)
 
