@@ -18,21 +18,24 @@ def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float 
     """The five waypoints of one reaching phase in the sagittal plane (paper Fig. 3).
 
     The reaching hand starts on the bar behind the support bar; a seated hook's arc
-    centre sits 15 mm below the bar's axis, and the hand's origin (the wrist, the default
-    reference point) hangs below it by the hand's arc-centre offset. Circles show the
-    initial thresholds (normalised by each segment's length).
+    centre sits 15 mm below the bar's axis, its tip (the default reference point) 4 cm in
+    front of that, and the hand's origin (the wrist) below it by the hand's arc-centre
+    offset. Circles show the initial thresholds (normalised by each segment's length).
     """
     from brachia_cli.robot.model import load_robot
     from brachia_cli.task.waypoints import phase_waypoints
 
     cfg = cfg or WaypointConfig()
-    arc_x, _, arc_z = load_robot().hooks[0].arc_centre
+    hook = load_robot().hooks[0]
+    arc_x, _, arc_z = hook.arc_centre
+    tip_x, _, tip_z = hook.tip
     threshold = cfg.threshold_start if threshold is None else threshold
     bars = {"reaching hand's bar": -spacing, "support bar": 0.0, "target bar": spacing}
     anchors = [torch.tensor([[x, 0.0]]) for x in bars.values()]
     pts = phase_waypoints(cfg, *anchors)[0].numpy()
     seat = np.array([-spacing, -0.015])  # the seated hook's arc centre
-    start = seat if cfg.reference == "hook" else seat - [arc_x, arc_z]
+    start = {"hook": seat, "hand": seat - [arc_x, arc_z],
+             "tip": seat + [tip_x - arc_x, tip_z - arc_z]}[cfg.reference]
     fig = Figure(figsize=(8, 4.8))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
@@ -56,7 +59,7 @@ def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float 
         ax.annotate(f"w{i + 1}", p, xytext=(6, -10), textcoords="offset points")
         prev = p
     ax.plot(*start, "s", color="tab:orange")
-    point = "arc centre" if cfg.reference == "hook" else "hand"
+    point = {"hook": "arc centre", "hand": "hand", "tip": "hook tip"}[cfg.reference]
     ax.annotate(f"start ({point})", start, xytext=(-10, -18), textcoords="offset points",
                 fontsize=8, ha="right")
     ax.set_aspect("equal")
@@ -65,7 +68,7 @@ def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float 
     ax.set_title("WGRL waypoints of one reaching phase (circles: initial thresholds)")
     ax.grid(alpha=0.3)
     ax.set_xlim(-spacing - 0.25, spacing + 0.15)
-    ax.set_ylim(top=0.07)
+    ax.set_ylim(top=0.12)
     fig.tight_layout()
     fig.savefig(out, dpi=130)
     return Path(out)

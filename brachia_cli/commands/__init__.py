@@ -5,6 +5,7 @@ from brachia_cli.commands.deploy import deploy
 from brachia_cli.commands.design_course import design_course
 from brachia_cli.commands.evaluate import eval_, experiment, sim2sim
 from brachia_cli.commands.export import export
+from brachia_cli.commands.follower import follower
 from brachia_cli.commands.info import info
 from brachia_cli.commands.physics import physics
 from brachia_cli.commands.plot import plot
@@ -12,4 +13,4 @@ from brachia_cli.commands.render import render
 from brachia_cli.commands.train import ablate, train
 
 COMMANDS = [design_course, train, eval_, sim2sim, deploy, info, physics, plot, ablate,
-            experiment, export, render, bench]
+            experiment, export, render, bench, follower]

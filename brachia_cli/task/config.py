@@ -24,8 +24,10 @@ class WaypointConfig:
       paper's detach motion, which turns the hook's opening forward and lets the bar
       out), and it drops under the bar when the wrist pivots back and up (the motion
       that locks the hook). So releasing makes progress toward w1 and locking loses it.
-    - w2, w3: beneath the support bar, behind then in front of it (the free hand passes
-      under the support bar without touching it).
+    - w2: behind and below the bar the hand leaves: the hook backs away from it, so the
+      bar slips out through the turned hook's opening (moving forward would re-hook it).
+    - w3: beneath the support bar, in front of it (the free hand passes under the
+      support bar without touching it).
     - w4: the tip above and behind the target bar, clear of its top.
     - w5: the tip on the target bar's far side at seat height: the arc has wrapped the
       bar from above, as in a seated hook.
@@ -37,7 +39,11 @@ class WaypointConfig:
     #: (the position at the step, the paper's Eq. 6 read literally)
     pass_check: str = "swept"
     w1: tuple[float, float] = (0.012, 0.022)  # relative to the reaching hand's bar
-    w2: tuple[float, float] = (-0.10, -0.30)  # relative to the support bar
+    w2: tuple[float, float] = (-0.10, -0.25)  # relative to the bar named by w2_anchor
+    #: w2's bar: "reach" (the bar the hand leaves: the w1 -> w2 leg goes back and down,
+    #: so the bar leaves the turned hook through its opening from one-bar and two-bar
+    #: starts alike) or "support" (the first designs)
+    w2_anchor: str = "reach"
     w3: tuple[float, float] = (0.12, -0.30)  # relative to the support bar
     w4: tuple[float, float] = (-0.08, 0.07)  # relative to the target bar
     w5: tuple[float, float] = (0.035, -0.005)  # relative to the target bar
@@ -115,6 +121,8 @@ class TaskConfig:
         wp_data = dict(data.pop("waypoints", {}))
         if wp_data and "reference" not in wp_data:
             wp_data["reference"] = "hook"  # configs saved before the field existed
+        if wp_data and "w2_anchor" not in wp_data:
+            wp_data["w2_anchor"] = "support"  # likewise
         if wp_data and "pass_check" not in wp_data:
             wp_data["pass_check"] = "point"  # likewise
         wp = WaypointConfig(**{k: tuple(v) if isinstance(v, list) else v

@@ -302,7 +302,9 @@ class BrachiationEnv(VecEnv):
             e, arm = ids[r], int(phase[r])
             support = int(right_bar[r] if arm == LEFT else left_bar[r])
             target = min(support + 1, int(self.num_bars[e]) - 1)
-            anchor = support if index[r] < 4 else target  # w2, w3: support bar; w4: target
+            # the bar each waypoint is relative to (w2's "reach" bar: the one behind)
+            anchor = {2: max(support - 1, 0) if wp.w2_anchor == "reach" else support,
+                      3: support, 4: target}[int(index[r])]
             c = self.bar_centre[e, anchor].double().numpy()
             fwd = self.bar_forward[e, support].double().numpy()
             axis = self.bar_axis[e, support].double().numpy()

@@ -222,5 +222,9 @@ def phase_waypoints(cfg: WaypointConfig, reach_bar, support_bar, target_bar) -> 
     """
     offsets = torch.tensor([cfg.w1, cfg.w2, cfg.w3, cfg.w4, cfg.w5], dtype=torch.float32,
                            device=reach_bar.device)
-    anchors = torch.stack([reach_bar, support_bar, support_bar, target_bar, target_bar], dim=1)
+    if cfg.w2_anchor not in ("reach", "support"):
+        raise BrachiaError(f"waypoints.w2_anchor: {cfg.w2_anchor!r} is not one of "
+                           "'reach', 'support'")
+    w2_bar = reach_bar if cfg.w2_anchor == "reach" else support_bar
+    anchors = torch.stack([reach_bar, w2_bar, support_bar, target_bar, target_bar], dim=1)
     return anchors + offsets[None]

@@ -1,0 +1,64 @@
+"""``brachia follower``: run the scripted waypoint follower and report its rates."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from brachia_cli.commands.options import engine_option
+
+console = Console()
+
+
+@click.command("follower")
+@engine_option(("pybullet", "mujoco"), "engine plugin(s) to run it in (repeatable)",
+               multiple=True, dest="engines")
+@click.option("--start", "starts", multiple=True, type=click.Choice(["one-bar", "two-bar"]),
+              help="start type(s) (repeatable); default: both")
+@click.option("--num-envs", default=16, show_default=True, type=click.IntRange(min=1))
+@click.option("--seconds", default=3.0, show_default=True, type=click.FloatRange(min=0.1))
+@click.option("--threshold", "thresholds", multiple=True, type=click.FloatRange(0, 1,
+              min_open=True), help="waypoint threshold(s) l~_th (repeatable); "
+              "default: the configured start (0.03)")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False),
+              help="write the rates as JSON here")
+def follower(engines, starts, num_envs, seconds, thresholds, json_path) -> None:
+    """Scripted waypoint follower (an oracle, never used for training): per engine and
+    start type, the fraction of envs (randomised courses, masses, friction) whose
+    reaching hook released, passed each waypoint, passed all five, and hooked the
+    target bar in one reaching phase. docs/wgrl.md explains what it does."""
+    from brachia_cli.follower import run_follower
+
+    rows = []
+    with console.status("running the follower"):
+        for engine in engines:
+            for start in starts or ("one-bar", "two-bar"):
+                for threshold in thresholds or (None,):
+                    rows.append(run_follower(engine, start, num_envs, seconds, threshold))
+    table = Table(title=f"waypoint follower, {num_envs} envs, {seconds:g} s")
+    for col in ("engine", "start", "l~_th", "released", "w1", "w2", "w3", "w4", "w5",
+                "all five", "reached", "fell"):
+        table.add_column(col, justify="right")
+    for r in rows:
+        pct = lambda x: f"{100 * x:.0f} %"  # noqa: E731
+        table.add_row(r["engine"], r["start"], f"{r['threshold']:.2f}", pct(r["released"]),
+                      *[pct(p) for p in r["passed"]], pct(r["all_five"]), pct(r["reached"]),
+                      pct(r["fell"]))
+    console.print(table)
+    if json_path:
+        import platform
+        import sys
+        from datetime import datetime, timezone
+
+        from brachia_cli.commands.physics import _commit
+
+        record = {"command": "brachia " + " ".join(sys.argv[1:]), "commit": _commit(),
+                  "machine": f"{platform.node()} {platform.processor() or platform.machine()}",
+                  "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                  "results": rows}
+        Path(json_path).write_text(json.dumps(record, indent=2) + "\n")
+        console.print(f"wrote {json_path}")

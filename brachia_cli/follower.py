@@ -1,0 +1,283 @@
+"""A scripted waypoint follower: the check that the WGRL guidance is physically consistent.
+
+An "oracle" for tests and measurement, never used for training. It drives a
+:class:`~brachia_cli.task.env.BrachiationEnv` through its ordinary step (joint targets
+into the engine's PD), reading privileged state (torso pose, hook positions, the current
+target waypoint) that a policy does not see:
+
+1. **turn**: if the reaching hook holds its bar, the hand turns backward about the bar
+   (shoulder pitch back, wrist flexed back: the tip rises over the bar, toward w1, and
+   the hook's opening turns forward) while the support arm bends slightly;
+2. **track**: the reaching arm's inverse kinematics puts the waypoint point (the hook
+   tip) on a point that moves toward the current target waypoint at ``speed``. The hand
+   keeps its turned pitch until the hook is clear of the bar it left (w2 is behind and
+   below that bar, so the bar slips out through the opening), then rights itself.
+   While the target is w4 or w5 the support arm pulls up (``pull_up``) so the hand
+   can reach over the target bar;
+3. **seat**: after w5, the hook's arc centre goes down onto the target bar.
+
+The joint targets come from IK on the torso pose measured at each step, plus a small
+integral term on the reaching arm (MEVITA's PD gains sag under load). Everything is
+batched over envs except the closed-form IK, solved env by env (a tool, not a hot path).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from brachia_cli.robot.kinematics import arm_ik, link_frames
+
+RELEASE, TRACK, SEAT = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class FollowerConfig:
+    #: reaching-arm joint-target deltas (shoulder pitch, elbow, wrist) of the backward
+    #: hand turn, over ``release_steps``
+    turn: tuple[float, float, float] = (-0.5, -0.2, -1.5)
+    support_elbow: float = -0.3  # rad: the support arm bends while the hook comes off
+    release_steps: int = 15
+    #: the hand keeps its turned pitch until its arc centre is ``keep_turn`` m from the
+    #: bar it left (the bar leaves through the turned opening), then rights itself over
+    #: the next ``right_over`` m
+    keep_turn: float = 0.06
+    right_over: float = 0.10
+    speed: float = 1.0  # m/s of the commanded point toward the target waypoint
+    #: m: the commanded point stays this close to the measured one, so a hook that
+    #: catches on a bar is not yanked (that lifts the robot off its support hook)
+    lead: float = 0.05
+    pull_up: float = 0.9  # support arm length (fraction of full reach) for w4-w5
+    integral_gain: float = 0.1  # per step, on the reaching arm's joint error
+    integral_max: float = 0.3  # rad
+
+
+class WaypointFollower:
+    """Scripted actions for every env of ``env``; call :meth:`act` once per step."""
+
+    def __init__(self, env, config: FollowerConfig | None = None):
+        self.env, self.cfg = env, config or FollowerConfig()
+        robot = env.robot
+        frames = link_frames(robot, np.zeros(10))
+        self.shoulder = [frames[robot.joints[5 * k + 1].child][:3, 3] for k in range(2)]
+        upper = np.linalg.norm(frames[robot.joints[3].child][:3, 3] - self.shoulder[0])
+        fore = np.linalg.norm(frames[robot.joints[4].child][:3, 3]
+                              - frames[robot.joints[3].child][:3, 3])
+        arc = robot.hooks[0].arc_centre
+        self.full_reach = upper + fore + math.hypot(arc[0], arc[2])
+        n = env.num_envs
+        self.stage = np.full(n, RELEASE)
+        self.clock = np.zeros(n, dtype=int)
+        self.start_q = env.q_target.double().numpy().copy()  # (N, 10) phase-start targets
+        self.command = np.zeros((n, 3))  # the commanded tip point (world)
+        self.turned = np.zeros(n)  # the hand's pitch in the torso frame after the turn
+        self.integral = np.zeros((n, 10))
+        self.phase = env.phase.clone()
+        self.bars = env.bars_reached.clone()
+        self.restart(np.arange(n))
+
+    def restart(self, ids) -> None:
+        """A new reaching phase for ``ids`` (after a reset or a reach)."""
+        env = self.env
+        ids = np.asarray(ids, dtype=int)
+        # on its bar (hooks settle onto their bars over the first steps after a reset,
+        # so the contact flags are not yet reliable): the arc centre near the bar axis
+        arc = env.hook_pos[ids, env.phase[ids]]
+        bar = env.bar_centre[ids, env.reach_bar[ids]]
+        axis = env.bar_axis[ids, env.reach_bar[ids]]
+        off = arc - bar
+        off = off - (off * axis).sum(-1, keepdim=True) * axis
+        on_bar = (off.norm(dim=-1) < 0.05).numpy()
+        self.stage[ids] = np.where(on_bar, RELEASE, TRACK)
+        self.clock[ids] = 0
+        self.start_q[ids] = env.q_target[ids].double().numpy()
+        self.command[ids] = env._reaching_point()[ids].double().numpy()
+        self.turned[ids] = 0.0
+        self.integral[ids] = 0.0
+
+    # ---------------------------------------------------------------------- step
+    def act(self) -> torch.Tensor:
+        """(N, 10) actions for the env's next step."""
+        env, cfg = self.env, self.cfg
+        new_phase = (env.phase != self.phase) | (env.bars_reached != self.bars)
+        new_phase |= torch.as_tensor(env.episode_length_buf == 0)
+        if new_phase.any():
+            self.restart(new_phase.nonzero(as_tuple=True)[0].numpy())
+        self.phase, self.bars = env.phase.clone(), env.bars_reached.clone()
+        q = env.q.double().numpy()
+        targets = np.empty((env.num_envs, 10))
+        index = env.waypoints.index.numpy()
+        for e in range(env.num_envs):
+            arm = int(env.phase[e])
+            if self.stage[e] == RELEASE and self.clock[e] >= cfg.release_steps:
+                self.stage[e] = TRACK
+                self.command[e] = env._reaching_point()[e].double().numpy()
+                self.turned[e] = self._hand_pitch(e, arm)
+            if self.stage[e] == TRACK and index[e] >= 5:
+                self.stage[e] = SEAT
+            if self.stage[e] == RELEASE:
+                targets[e] = self._release(e, arm)
+            else:
+                targets[e] = self._track(e, arm, seat=self.stage[e] == SEAT,
+                                         high=index[e] >= 3)
+            self.clock[e] += 1
+        reach = np.zeros((env.num_envs, 10), dtype=bool)
+        for e in range(env.num_envs):
+            if self.stage[e] != RELEASE:
+                arm = int(env.phase[e])
+                reach[e, 5 * arm:5 * arm + 5] = True
+        self.integral = np.where(
+            reach, np.clip(self.integral + cfg.integral_gain * (targets - q),
+                           -cfg.integral_max, cfg.integral_max), 0.0)
+        targets = np.clip(targets + self.integral, env.robot.lower, env.robot.upper)
+        actions = (targets - env.default_pose.double().numpy()) / env.task_cfg.action_scale
+        return torch.as_tensor(actions, dtype=torch.float32)
+
+    def _release(self, e: int, arm: int) -> np.ndarray:
+        cfg = self.cfg
+        u = min(1.0, (self.clock[e] + 1) / cfg.release_steps)
+        q = self.start_q[e].copy()
+        j = 5 * arm
+        q[[j + 1, j + 3, j + 4]] += u * np.asarray(cfg.turn)
+        q[5 * (1 - arm) + 3] += u * cfg.support_elbow
+        return q
+
+    def _hand_pitch(self, e: int, arm: int) -> float:
+        """The hand's pitch in the torso frame now (rad, 0 = upright)."""
+        R = self.env.base_rot[e].double().numpy().T @ self.env.hook_rot[e, arm].double().numpy()
+        return math.atan2(R[0, 2], R[2, 2])
+
+    def _pitch(self, e: int, arm: int) -> float:
+        """The turned pitch while the hook is near the bar it left, then upright."""
+        env, cfg = self.env, self.cfg
+        b = int(env.reach_bar[e])
+        off = env.hook_pos[e, arm].double().numpy() - env.bar_centre[e, b].double().numpy()
+        axis = env.bar_axis[e, b].double().numpy()
+        dist = np.linalg.norm(off - np.dot(off, axis) * axis)
+        keep = np.clip(1.0 - (dist - cfg.keep_turn) / cfg.right_over, 0.0, 1.0)
+        return float(keep * self.turned[e])
+
+    def _track(self, e: int, arm: int, seat: bool, high: bool) -> np.ndarray:
+        env, cfg = self.env, self.cfg
+        robot = env.robot
+        base_pos = env.base_pos[e].double().numpy()
+        base_quat = env.base_quat[e].double().numpy()
+        R = env.base_rot[e].double().numpy()
+        s = int(env.support_bar[e])
+        c = env.bar_centre[e, s].double().numpy()
+        fwd = env.bar_forward[e, s].double().numpy()
+        axis = env.bar_axis[e, s].double().numpy()
+        point = env._reaching_point()[e].double().numpy()
+        lateral = np.dot(point - c, axis)
+        if seat:  # the arc centre onto the target bar's seat
+            t = int(min(env.target_bar[e], env.num_bars[e] - 1))
+            goal_arc = env.bar_centre[e, t].double().numpy().copy()
+            goal_arc += lateral * axis
+            goal_arc[2] -= robot.hooks[arm].inner_radius - float(env.bar_diameter[e, t]) / 2
+        else:
+            ref = env.waypoints.p_ref[e].double().numpy()  # (s, z) in the support plane
+            goal = c + lateral * axis + ref[0] * fwd
+            goal[2] = ref[1]
+        step = cfg.speed * env.dt
+        hook = robot.hooks[arm]
+        pitch = 0.0 if seat else self._pitch(e, arm)
+        cp, sp = math.cos(pitch), math.sin(pitch)
+        hand = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])  # about y
+        offset = R @ hand @ (hook.tip - hook.arc_centre)  # tip from the arc centre
+        if seat:
+            current = self.command[e] - offset
+            delta = goal_arc - current
+            current = current + delta * min(1.0, step / max(np.linalg.norm(delta), 1e-9))
+            self.command[e] = current + offset
+            arc_target = current
+        else:
+            delta = goal - self.command[e]
+            self.command[e] += delta * min(1.0, step / max(np.linalg.norm(delta), 1e-9))
+            if bool(env.hook_touch[e, arm]):  # caught on a bar: do not yank it
+                ahead = self.command[e] - point
+                self.command[e] = point + ahead * min(
+                    1.0, cfg.lead / max(np.linalg.norm(ahead), 1e-9))
+            arc_target = self.command[e] - offset
+        q = arm_ik(robot, arm, base_pos, base_quat, arc_target, pitch, clamp=True)
+        targets = self.start_q[e].copy()
+        j = 5 * arm
+        targets[j:j + 5] = q[j:j + 5]
+        sup = 1 - arm
+        frac = cfg.pull_up if (high or seat) else 0.99
+        targets[5 * sup:5 * sup + 5] = self._support(e, sup, base_pos, base_quat, R, frac)
+        return targets
+
+    def _support(self, e, sup, base_pos, base_quat, R, frac) -> np.ndarray:
+        """Support-arm joints holding its seat with the shoulder-to-seat length at
+        ``frac`` of full reach (a pull-up below 1), along the line measured now."""
+        seat = self.env.hook_pos[e, sup].double().numpy()
+        shoulder = base_pos + R @ self.shoulder[sup]
+        v = seat - shoulder
+        length = np.linalg.norm(v)
+        target = shoulder + v / length * min(length, frac * self.full_reach)
+        local = R.T @ v
+        pitch = math.atan2(local[0], local[2])
+        q = arm_ik(self.env.robot, sup, base_pos, base_quat, target, pitch, clamp=True)
+        return q[5 * sup:5 * sup + 5]
+
+
+# ------------------------------------------------------------------------- report
+START_TYPES = {
+    "one-bar": (0, 0, 1),  # both hooks on bar 0, the right hand reaches
+    "two-bar": (0, 1, 0),  # left hook on bar 0, right on bar 1: the rear (left) reaches
+}
+
+
+def run_follower(engine: str = "mujoco", start: str = "two-bar", num_envs: int = 16,
+                 seconds: float = 3.0, threshold: float | None = None,
+                 randomize: bool = True, seed: int = 0,
+                 config: FollowerConfig | None = None) -> dict:
+    """Run the follower for one reaching phase per env; returns the measured rates."""
+    from dataclasses import replace
+
+    from brachia_cli.errors import BrachiaError
+    from brachia_cli.robot.model import load_robot
+    from brachia_cli.task.config import TaskConfig
+    from brachia_cli.task.env import BrachiationEnv
+    from brachia_cli.task.rewards import load_reward_config
+
+    if start not in START_TYPES:
+        raise BrachiaError(f"unknown start type {start!r}; choices: {', '.join(START_TYPES)}")
+    cfg = TaskConfig(observation_noise=False, domain_randomization=randomize,
+                     fixed_start=START_TYPES[start], seed=seed)
+    if threshold is not None:
+        cfg = replace(cfg, waypoints=replace(cfg.waypoints, threshold_start=threshold,
+                                             curriculum_interval=10 ** 9))
+    env = BrachiationEnv(load_robot(), load_reward_config(), cfg, num_envs=num_envs,
+                         engine=engine)
+    env.auto_reset = False
+    follower = WaypointFollower(env, config)
+    n = torch.arange(num_envs)
+    arm = env.phase.clone()
+    released = torch.zeros(num_envs, dtype=torch.bool)
+    passed = torch.zeros(num_envs, dtype=torch.long)
+    fell = torch.zeros(num_envs, dtype=torch.bool)
+    progress = torch.zeros(num_envs, 5)
+    for _ in range(int(round(seconds / env.dt))):
+        before = env.waypoints.index.clamp(max=4).clone()
+        active = env.bars_reached == 0
+        env.step(follower.act())
+        progress[n[active], before[active]] += env.waypoints.progress[active]
+        released |= active & ~env.hook_touch[n, arm]
+        passed = torch.where(active, torch.maximum(passed, env.waypoints.index), passed)
+        fell |= env.terminated & active
+    reached = env.bars_reached > 0  # passes are counted as measured, not implied by it
+    env.close()
+    return {
+        "engine": engine, "start": start, "envs": num_envs, "seconds": seconds,
+        "threshold": env.waypoints.threshold[0].item(), "randomized": randomize,
+        "released": released.float().mean().item(),
+        "passed": [(passed > k).float().mean().item() for k in range(5)],
+        "all_five": (passed >= 5).float().mean().item(),
+        "reached": reached.float().mean().item(),
+        "fell": fell.float().mean().item(),
+        "progress_sum_per_leg": progress.mean(0).tolist(),
+    }
