@@ -178,7 +178,11 @@ class WaypointFollower:
             goal_arc += lateral * axis
             goal_arc[2] -= robot.hooks[arm].inner_radius - float(env.bar_diameter[e, t]) / 2
         else:
-            ref = env.waypoints.p_ref[e].double().numpy()  # (s, z) in the support plane
+            # (s, z) in the support plane; the turn was the leg to w1, so once it is
+            # done the hook heads for w2 even if w1's ball was missed (chasing w1 would
+            # put the hook back over its bar)
+            index = max(int(env.waypoints.index[e]), 1)
+            ref = env.waypoints.points[e, min(index, 4)].double().numpy()
             goal = c + lateral * axis + ref[0] * fwd
             goal[2] = ref[1]
         step = cfg.speed * env.dt
@@ -260,15 +264,35 @@ def run_follower(engine: str = "mujoco", start: str = "two-bar", num_envs: int =
     released = torch.zeros(num_envs, dtype=torch.bool)
     passed = torch.zeros(num_envs, dtype=torch.long)
     fell = torch.zeros(num_envs, dtype=torch.bool)
-    progress = torch.zeros(num_envs, 5)
+    progress = torch.zeros(num_envs, 5)  # r_prog summed per leg, env by env
+    # r_pos (wgrl-d) at the start of each leg and where the leg's waypoint is passed
+    rpos_start = torch.zeros(num_envs)
+    pending = torch.ones(num_envs, dtype=torch.bool)
+    rpos_gain, legs_passed = torch.zeros(5), torch.zeros(5)
+    closest_w4 = torch.full((num_envs,), math.inf)  # m: how near the tip came to w4
+    rpos_last = torch.zeros(num_envs)  # r_pos at the last step wholly inside the leg
     for _ in range(int(round(seconds / env.dt))):
-        before = env.waypoints.index.clamp(max=4).clone()
-        active = env.bars_reached == 0
+        leg = env.waypoints.index.clone()  # the leg being flown: to w_{leg+1}
+        before = leg.clamp(max=4)
+        active = (env.bars_reached == 0) & (leg < 5)
         env.step(follower.act())
+        wp = env.waypoints
+        rpos = wp.cos_theta - 0.25 * wp.dist_norm.square()
+        rpos_start = torch.where(pending, rpos, rpos_start)
+        # on the step that passes a waypoint the hand may already be beyond it (the
+        # swept check), so the leg's end value is the step before
+        done_leg = active & wp.advanced & ~pending
+        rpos_gain.index_add_(0, before[done_leg], (rpos_last - rpos_start)[done_leg])
+        legs_passed.index_add_(0, before[done_leg], torch.ones(int(done_leg.sum())))
+        pending = wp.advanced.clone()
+        rpos_last = rpos
+        to_w4 = (env._sagittal(env._reaching_point()) - wp.points[:, 3]).norm(dim=-1)
+        closest_w4 = torch.where(active, torch.minimum(closest_w4, to_w4), closest_w4)
         progress[n[active], before[active]] += env.waypoints.progress[active]
-        released |= active & ~env.hook_touch[n, arm]
-        passed = torch.where(active, torch.maximum(passed, env.waypoints.index), passed)
-        fell |= env.terminated & active
+        released |= (env.bars_reached == 0) & ~env.hook_touch[n, arm]
+        live = env.bars_reached == 0
+        passed = torch.where(live, torch.maximum(passed, env.waypoints.index), passed)
+        fell |= env.terminated & live
     reached = env.bars_reached > 0  # passes are counted as measured, not implied by it
     env.close()
     return {
@@ -279,5 +303,12 @@ def run_follower(engine: str = "mujoco", start: str = "two-bar", num_envs: int =
         "all_five": (passed >= 5).float().mean().item(),
         "reached": reached.float().mean().item(),
         "fell": fell.float().mean().item(),
-        "progress_sum_per_leg": progress.mean(0).tolist(),
+        # r_prog summed over each leg, averaged over the envs that passed that leg
+        "progress_sum_per_leg": [progress[passed > k, k].mean().item() if (passed > k).any()
+                                 else 0.0 for k in range(5)],
+        # mean change of r_pos from a leg's first step to its last (the step before its
+        # waypoint is passed), over the legs passed
+        "r_pos_gain_per_leg": (rpos_gain / legs_passed.clamp(min=1)).tolist(),
+        "legs_passed": legs_passed.tolist(),
+        "closest_to_w4_m": closest_w4.median().item(),  # median over envs
     }

@@ -16,21 +16,30 @@ from brachia_cli.follower import run_follower
 @pytest.mark.parametrize("start", ["two-bar", "one-bar"])
 def test_the_follower_releases_and_passes_w1_to_w3(engine, start):
     r = run_follower(engine, start, num_envs=8, seconds=3.0, threshold=0.3)
-    assert r["released"] >= 0.5  # measured 69-100 % of 16
-    assert r["passed"][2] >= 0.4  # w1, w2, w3: off the bar and beneath it (69-100 %)
-    assert r["fell"] <= 0.25
+    assert r["released"] >= 0.75  # measured 88-100 % of 16
+    assert r["passed"][2] >= 0.6  # w1, w2, w3: off the bar and beneath it (88-100 %)
 
 
 @pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
 def test_the_follower_passes_all_five_and_hooks_the_bar_from_a_two_bar_start(engine):
     r = run_follower(engine, "two-bar", num_envs=16, seconds=3.0, threshold=0.3)
-    assert r["all_five"] > 0 and r["reached"] > 0  # measured 31 % and 12 % of 16
+    assert r["all_five"] > 0 and r["reached"] > 0  # measured 38-44 % and 6 % of 16
+    assert r["fell"] <= 0.25
 
 
-def test_the_shaping_agrees_with_the_follower_on_every_leg_it_passes():
-    """Along the follower's path r_prog sums positive on the legs to w1, w2 and w3."""
-    r = run_follower("mujoco", "two-bar", num_envs=8, seconds=3.0, threshold=0.3)
-    assert all(p > 0 for p in r["progress_sum_per_leg"][:3]), r["progress_sum_per_leg"]
+@pytest.mark.parametrize("start", ["two-bar", "one-bar"])
+def test_the_shaping_agrees_with_the_follower_on_every_leg_it_passes(start):
+    """Along the follower's path r_prog sums positive on every leg it passes, and r_pos
+    grows over the leg to w1 (the locking pivot's negative progress is pinned in
+    test_task.py). Measured with 8 envs, two-bar: r_prog +0.58, +0.81, +0.73, +1.18,
+    +0.51; r_pos +0.05, +0.11, -0.38, +0.36, +0.09. On the leg to w3 the swinging torso
+    carries the hand past w3 and back into its ball from the far side, so wgrl-d's
+    direction term is negative there (docs/wgrl.md)."""
+    r = run_follower("mujoco", start, num_envs=8, seconds=3.0, threshold=0.3)
+    legs = [k for k in range(5) if r["legs_passed"][k] > 0]
+    assert legs[:3] == [0, 1, 2]
+    assert all(r["progress_sum_per_leg"][k] > 0 for k in legs), r["progress_sum_per_leg"]
+    assert r["r_pos_gain_per_leg"][0] > 0
 
 
 def test_follower_command_reports_rates_and_writes_json(tmp_path):

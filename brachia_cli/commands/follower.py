@@ -41,13 +41,13 @@ def follower(engines, starts, num_envs, seconds, thresholds, json_path) -> None:
                     rows.append(run_follower(engine, start, num_envs, seconds, threshold))
     table = Table(title=f"waypoint follower, {num_envs} envs, {seconds:g} s")
     for col in ("engine", "start", "l~_th", "released", "w1", "w2", "w3", "w4", "w5",
-                "all five", "reached", "fell"):
+                "all five", "reached", "fell", "to w4"):
         table.add_column(col, justify="right")
     for r in rows:
         pct = lambda x: f"{100 * x:.0f} %"  # noqa: E731
         table.add_row(r["engine"], r["start"], f"{r['threshold']:.2f}", pct(r["released"]),
                       *[pct(p) for p in r["passed"]], pct(r["all_five"]), pct(r["reached"]),
-                      pct(r["fell"]))
+                      pct(r["fell"]), f"{100 * r['closest_to_w4_m']:.0f} cm")
     console.print(table)
     if json_path:
         import platform
