@@ -1,6 +1,7 @@
 """WGRL waypoint math and the threshold curriculum (paper Eqs. 3-6), by hand."""
 
 import math
+from dataclasses import replace
 
 import pytest
 import torch
@@ -149,10 +150,29 @@ def test_phases_that_fail_at_w2_grow_w1_only():
     assert t.pass_rate().tolist() == [1.0, 0.0, 0.0, 0.0, 0.0]
 
 
+@pytest.mark.parametrize("votes, expected", [("leg", [16, 16, 0, 0, 0]),
+                                             ("all", [16, 16, 16, 16, 16])])
+def test_a_phase_votes_on_the_legs_it_flew_or_on_all(votes, expected):
+    """"leg": a phase that fell on the way to w2 votes w1 passed and w2 not, and says
+    nothing of w3-w5, so a later waypoint's threshold is decided by the phases that got
+    to its leg; "all": it votes "not passed" on w2-w5."""
+    t = WaypointTracker(16, WaypointConfig(curriculum_votes=votes))
+    end_phases(t, [1] * 16)
+    assert t.phases_voted.tolist() == expected
+    assert t.phases_passed.tolist() == [16, 0, 0, 0, 0]
+
+
+def test_an_unknown_curriculum_vote_rule_is_a_clear_error():
+    from brachia_cli.errors import BrachiaError
+
+    with pytest.raises(BrachiaError, match="waypoints.curriculum_votes: 'some'"):
+        WaypointTracker(2, WaypointConfig(curriculum_votes="some"))
+
+
 def test_phases_started_mid_reach_vote_only_from_their_start_waypoint():
     t = tracker(16)
     end_phases(t, [3] * 16, start=3)  # started at w4 and fell there
-    assert t.phases_voted.tolist() == [0, 0, 0, 16, 16]
+    assert t.phases_voted.tolist() == [0, 0, 0, 16, 0]  # w5: that leg was not flown
     assert t.phases_passed.tolist() == [0, 0, 0, 0, 0]
     t.update_curriculum()
     assert t.threshold.tolist() == pytest.approx([0.03] * 5)  # w1-w3 not decided
@@ -171,7 +191,7 @@ def test_a_mid_reach_start_targets_its_waypoint_from_the_one_before():
 
 
 def test_a_waypoint_with_too_few_phases_carries_its_votes_over():
-    t = tracker(8, curriculum_min_phases=8)
+    t = tracker(8, curriculum_min_phases=8, curriculum_votes="all")
     end_phases(t, [5, 5, 5, 5, 5], start=3)  # 5 votes on w4, w5: too few
     end_phases(t, [1] * 8)  # 8 votes on w1-w5, passed w1 only
     t.update_curriculum()
@@ -200,26 +220,27 @@ def test_phase_waypoints_are_offsets_from_their_bars():
                               torch.tensor([[0.4, 2.0]]))
     pts = phase_waypoints(cfg, reach, support, target)[0]
     assert pts[0].tolist() == pytest.approx([-0.4 + cfg.w1[0], 2.0 + cfg.w1[1]])
-    assert pts[1].tolist() == pytest.approx([cfg.w2[0], 2.0 + cfg.w2[1]])
+    assert pts[1].tolist() == pytest.approx([-0.4 + cfg.w2[0], 2.0 + cfg.w2[1]])  # w2_anchor
+    assert pts[2].tolist() == pytest.approx([cfg.w3[0], 2.0 + cfg.w3[1]])
     assert pts[4].tolist() == pytest.approx([0.4 + cfg.w5[0], 2.0 + cfg.w5[1]])
     # the tip hangs at the bar's underside, 4 cm in front of its axis (the seated arc
-    # centre 1.5 cm below the axis): w1 lifts it over the top of the reaching bar, w2-w3
-    # are well beneath the support bar (behind, then in front), w4 is above and behind
+    # centre 1.5 cm below the axis): w1 lifts it over the top of the reaching bar, w2 is
+    # behind and below that bar, w3 beneath the support bar, in front; w4 is above and behind
     # the target bar, clear of its top (1.5 cm above the axis), and w5 is the tip on the
     # far side at seat height
     assert pts[0, 1] > 2.0 + 0.015 and abs(pts[0, 0] + 0.4) < 0.03
-    assert pts[1, 1] < 2.0 - 0.2 and pts[2, 1] < 2.0 - 0.2 and pts[1, 0] < 0 < pts[2, 0]
+    assert pts[1, 1] < 2.0 - 0.2 and pts[2, 1] < 2.0 - 0.2 and pts[1, 0] < -0.4 < 0 < pts[2, 0]
     assert pts[3, 0] < 0.4 - 0.05 and pts[3, 1] > 2.0 + 0.015 + 0.03
     assert pts[4, 0] > 0.4 + 0.015 and abs(pts[4, 1] - 2.0) < 0.02
 
 
 def test_state_round_trip_keeps_thresholds_and_phase_records():
-    t = tracker(2, curriculum_min_phases=1)
+    t = tracker(2, curriculum_min_phases=1, curriculum_votes="all")
     t.threshold = torch.tensor([0.1, 0.2, 0.3, 0.4, 0.5])
     end_phases(t, [2, 2])
     t.update_curriculum()
     end_phases(t, [1, 5], start=1)  # recorded, not yet decided
-    u = tracker(2, curriculum_min_phases=1)
+    u = tracker(2, curriculum_min_phases=1, curriculum_votes="all")
     u.load_state_dict(t.state_dict())
     assert torch.equal(u.threshold, t.threshold)
     assert u.phases_voted.tolist() == [0, 2, 2, 2, 2]
@@ -243,7 +264,9 @@ def test_a_reach_and_a_done_on_the_same_step_count_the_phase_once(robot):
     from brachia_cli.task.env import BrachiationEnv
     from brachia_cli.task.rewards import load_reward_config
 
-    cfg = TaskConfig(observation_noise=False, domain_randomization=False, episode_s=0.2)
+    cfg = TaskConfig(observation_noise=False, domain_randomization=False, episode_s=0.2,
+                     mid_reach_prob=0.0)
+    cfg = replace(cfg, waypoints=replace(cfg.waypoints, curriculum_votes="all"))
     env = BrachiationEnv(robot, load_reward_config(), cfg, num_envs=2, engine="mujoco",
                          courses=resolve_course("hw4"))
     ingest = env._ingest

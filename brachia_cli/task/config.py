@@ -55,6 +55,10 @@ class WaypointConfig:
     #: a waypoint is decided only once at least this many ended phases voted on it;
     #: until then its votes carry over to the next update (a few phases are noise)
     curriculum_min_phases: int = 8
+    #: which ended phases vote on waypoint k: "leg" (those that got to the leg to k,
+    #: i.e. passed w_{k-1} or started there: a phase that fell on the way to w2 says
+    #: nothing about w4) or "all" (every phase that started before k)
+    curriculum_votes: str = "leg"
 
 
 @dataclass(frozen=True)
@@ -121,6 +125,8 @@ class TaskConfig:
         wp_data = dict(data.pop("waypoints", {}))
         if wp_data and "reference" not in wp_data:
             wp_data["reference"] = "hook"  # configs saved before the field existed
+        if wp_data and "curriculum_votes" not in wp_data:
+            wp_data["curriculum_votes"] = "all"  # likewise
         if wp_data and "w2_anchor" not in wp_data:
             wp_data["w2_anchor"] = "support"  # likewise
         if wp_data and "pass_check" not in wp_data:

@@ -27,6 +27,9 @@ class WaypointTracker:
     """
 
     def __init__(self, num_envs: int, cfg: WaypointConfig, device="cpu"):
+        if cfg.curriculum_votes not in ("leg", "all"):
+            raise BrachiaError(f"waypoints.curriculum_votes: {cfg.curriculum_votes!r} is "
+                               "not one of 'leg', 'all'")
         if cfg.pass_check not in ("swept", "point"):
             raise BrachiaError(f"waypoints.pass_check: {cfg.pass_check!r} is not one of "
                                "'swept', 'point'")
@@ -145,7 +148,8 @@ class WaypointTracker:
         A phase that ends in a reach (``reached`` True) passed all five waypoints; one
         that ends in a fall or a time-out passed ``index`` of them. It votes on the
         waypoints from its ``start_index`` on (a mid-reach start had no chance at the
-        earlier ones). ``reached``: a bool or a (k,) bool tensor.
+        earlier ones) and, with ``curriculum_votes="leg"``, only up to the one it was
+        flying toward when it ended. ``reached``: a bool or a (k,) bool tensor.
         """
         env_ids = torch.as_tensor(env_ids, dtype=torch.long, device=self.device).reshape(-1)
         if not len(env_ids):
@@ -155,6 +159,8 @@ class WaypointTracker:
         passed = torch.where(reached, NUM_WAYPOINTS, self.index[env_ids])  # (k,)
         k = torch.arange(NUM_WAYPOINTS, device=self.device)
         votes = k[None, :] >= self.start_index[env_ids, None]  # (k, 5)
+        if self.cfg.curriculum_votes == "leg":  # only the legs it got to
+            votes &= k[None, :] <= passed[:, None]
         self.phases_voted += votes.sum(dim=0)
         self.phases_passed += (votes & (k[None, :] < passed[:, None])).sum(dim=0)
 
