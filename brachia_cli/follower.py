@@ -312,3 +312,37 @@ def run_follower(engine: str = "mujoco", start: str = "two-bar", num_envs: int =
         "legs_passed": legs_passed.tolist(),
         "closest_to_w4_m": closest_w4.median().item(),  # median over envs
     }
+
+
+def follower_curriculum(engine: str = "mujoco", start: str = "two-bar", num_envs: int = 16,
+                        seconds: float = 60.0, phase_s: float = 3.0,
+                        threshold: float = 0.3, seed: int = 0,
+                        config: FollowerConfig | None = None) -> dict:
+    """Run the task's curriculum with the follower as the policy: every env flies one
+    reaching phase per ``phase_s`` episode (then resets), for ``seconds`` of simulated
+    time, thresholds starting at ``threshold``. Returns the thresholds' history."""
+    from dataclasses import replace
+
+    from brachia_cli.robot.model import load_robot
+    from brachia_cli.task.config import TaskConfig
+    from brachia_cli.task.env import BrachiationEnv
+    from brachia_cli.task.rewards import load_reward_config
+
+    cfg = TaskConfig(observation_noise=False, fixed_start=START_TYPES[start], seed=seed,
+                     episode_s=phase_s)
+    cfg = replace(cfg, waypoints=replace(cfg.waypoints, threshold_start=threshold))
+    env = BrachiationEnv(load_robot(), load_reward_config(), cfg, num_envs=num_envs,
+                         engine=engine)
+    follower = WaypointFollower(env, config)
+    history = [env.waypoints.threshold.tolist()]
+    rates = []
+    for step in range(int(round(seconds / env.dt))):
+        env.step(follower.act())
+        if (step + 1) % cfg.waypoints.curriculum_interval == 0:
+            history.append(env.waypoints.threshold.tolist())
+            rates.append(env.waypoints.pass_rate().tolist())
+    env.close()
+    return {"engine": engine, "start": start, "envs": num_envs, "seconds": seconds,
+            "phase_s": phase_s, "threshold_start": threshold,
+            "threshold_max": cfg.waypoints.threshold_max, "thresholds": history,
+            "pass_rates": rates}
