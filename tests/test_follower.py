@@ -6,7 +6,7 @@ import pytest
 from click.testing import CliRunner
 
 from brachia_cli.cli import cli
-from brachia_cli.follower import run_follower
+from brachia_cli.follower import follower_curriculum, run_follower
 
 # Measured with `brachia follower` (docs/results/follower.md); the bounds leave margin
 # for 8 envs instead of 16.
@@ -40,6 +40,16 @@ def test_the_shaping_agrees_with_the_follower_on_every_leg_it_passes(start):
     assert legs[:3] == [0, 1, 2]
     assert all(r["progress_sum_per_leg"][k] > 0 for k in legs), r["progress_sum_per_leg"]
     assert r["r_pos_gain_per_leg"][0] > 0
+
+
+def test_every_threshold_grows_under_the_follower_from_two_bar_starts():
+    """The curriculum can complete: with the follower as the policy (one two-bar phase
+    per 3 s episode) every waypoint's phases pass it more often than not, so every
+    threshold grows (the committed 180 s run drives them to the cap:
+    docs/results/follower.md)."""
+    r = follower_curriculum("mujoco", "two-bar", num_envs=16, seconds=30.0, threshold=0.3)
+    final = r["thresholds"][-1]
+    assert all(t > 0.3 + 0.005 for t in final), final
 
 
 def test_follower_command_reports_rates_and_writes_json(tmp_path):
