@@ -235,30 +235,65 @@ START_TYPES = {
 }
 
 
-def run_follower(engine: str = "mujoco", start: str = "two-bar", num_envs: int = 16,
-                 seconds: float = 3.0, threshold: float | None = None,
-                 randomize: bool = True, seed: int = 0,
-                 config: FollowerConfig | None = None) -> dict:
-    """Run the follower for one reaching phase per env; returns the measured rates."""
+def _phase_env(task, engine: str, start: str, num_envs: int, threshold: float | None,
+               randomize: bool, seed: int, reward: str = "wgrl-d"):
+    """A task env for measuring single reaching phases from a named start type."""
     from dataclasses import replace
 
     from brachia_cli.errors import BrachiaError
     from brachia_cli.robot.model import load_robot
-    from brachia_cli.task.config import TaskConfig
     from brachia_cli.task.env import BrachiationEnv
     from brachia_cli.task.rewards import load_reward_config
 
     if start not in START_TYPES:
         raise BrachiaError(f"unknown start type {start!r}; choices: {', '.join(START_TYPES)}")
-    cfg = TaskConfig(observation_noise=False, domain_randomization=randomize,
-                     fixed_start=START_TYPES[start], seed=seed)
+    cfg = replace(task, observation_noise=False, domain_randomization=randomize,
+                  fixed_start=START_TYPES[start], seed=seed)
+    waypoints = replace(cfg.waypoints, curriculum_interval=10 ** 9)  # thresholds held
     if threshold is not None:
-        cfg = replace(cfg, waypoints=replace(cfg.waypoints, threshold_start=threshold,
-                                             curriculum_interval=10 ** 9))
-    env = BrachiationEnv(load_robot(), load_reward_config(), cfg, num_envs=num_envs,
-                         engine=engine)
+        waypoints = replace(waypoints, threshold_start=threshold)
+    cfg = replace(cfg, waypoints=waypoints)
+    env = BrachiationEnv(load_robot(), load_reward_config(reward=reward), cfg,
+                         num_envs=num_envs, engine=engine)
     env.auto_reset = False
+    return env
+
+
+def run_follower(engine: str = "mujoco", start: str = "two-bar", num_envs: int = 16,
+                 seconds: float = 3.0, threshold: float | None = None,
+                 randomize: bool = True, seed: int = 0,
+                 config: FollowerConfig | None = None) -> dict:
+    """Run the follower for one reaching phase per env; returns the measured rates."""
+    from brachia_cli.task.config import TaskConfig
+
+    env = _phase_env(TaskConfig(), engine, start, num_envs, threshold, randomize, seed)
     follower = WaypointFollower(env, config)
+    return {"actor": "follower", **measure_phases(env, follower.act, seconds, start)}
+
+
+def run_policy(policy, engine: str = "mujoco", start: str = "two-bar", num_envs: int = 16,
+               seconds: float = 3.0, threshold: float | None = None,
+               randomize: bool = True, seed: int = 0) -> dict:
+    """The same measurement for a trained policy (its own task configuration), to see
+    which waypoint stops it and how close it gets to w4."""
+    from brachia_cli.task.config import TaskConfig
+
+    task = TaskConfig.from_dict(policy.train_config.get("task", {}))
+    env = _phase_env(task, engine, start, num_envs, threshold, randomize, seed,
+                     policy.train_config.get("reward", "wgrl-d"))
+    env.training = False
+
+    def act():
+        return policy.act(env.get_observations()["policy"])
+
+    return {"actor": str(policy.path), **measure_phases(env, act, seconds, start)}
+
+
+def measure_phases(env, act, seconds: float, start: str) -> dict:
+    """Step ``env`` with ``act()`` for ``seconds``; one reaching phase per env counts
+    (until its first reach). Returns release, waypoint, reach and fall rates and the
+    shaping along the way; closes the env."""
+    num_envs = env.num_envs
     n = torch.arange(num_envs)
     arm = env.phase.clone()
     released = torch.zeros(num_envs, dtype=torch.bool)
@@ -275,7 +310,7 @@ def run_follower(engine: str = "mujoco", start: str = "two-bar", num_envs: int =
         leg = env.waypoints.index.clone()  # the leg being flown: to w_{leg+1}
         before = leg.clamp(max=4)
         active = (env.bars_reached == 0) & (leg < 5)
-        env.step(follower.act())
+        env.step(act())
         wp = env.waypoints
         rpos = wp.cos_theta - 0.25 * wp.dist_norm.square()
         rpos_start = torch.where(pending, rpos, rpos_start)
@@ -296,8 +331,9 @@ def run_follower(engine: str = "mujoco", start: str = "two-bar", num_envs: int =
     reached = env.bars_reached > 0  # passes are counted as measured, not implied by it
     env.close()
     return {
-        "engine": engine, "start": start, "envs": num_envs, "seconds": seconds,
-        "threshold": env.waypoints.threshold[0].item(), "randomized": randomize,
+        "engine": env.engine.name, "start": start, "envs": num_envs, "seconds": seconds,
+        "threshold": env.waypoints.threshold[0].item(),
+        "randomized": env.task_cfg.domain_randomization,
         "released": released.float().mean().item(),
         "passed": [(passed > k).float().mean().item() for k in range(5)],
         "all_five": (passed >= 5).float().mean().item(),

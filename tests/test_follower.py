@@ -62,3 +62,14 @@ def test_follower_command_reports_rates_and_writes_json(tmp_path):
     row = record["results"][0]
     assert (row["engine"], row["start"], len(row["passed"])) == ("mujoco", "two-bar", 5)
     assert "commit" in record and "machine" in record and "command" in record
+
+
+def test_follower_command_measures_a_trained_policy_the_same_way(tmp_path):
+    out = tmp_path / "policy.json"
+    result = CliRunner().invoke(cli, ["follower", "--engine", "mujoco", "--start", "one-bar",
+                                      "--num-envs", "2", "--seconds", "0.2", "--policy",
+                                      "mj1024-th030-s0", "--json", str(out)],
+                                catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    row = json.loads(out.read_text())["results"][0]
+    assert row["actor"].endswith(".pt") and row["start"] == "one-bar"

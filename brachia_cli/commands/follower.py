@@ -24,22 +24,37 @@ console = Console()
 @click.option("--threshold", "thresholds", multiple=True, type=click.FloatRange(0, 1,
               min_open=True), help="waypoint threshold(s) l~_th (repeatable); "
               "default: the configured start (0.03)")
+@click.option("--policy", default=None,
+              help="measure this trained policy the same way instead of the follower "
+              "(which waypoint stops it, how near it gets to w4)")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False),
               help="write the rates as JSON here")
-def follower(engines, starts, num_envs, seconds, thresholds, json_path) -> None:
+def follower(engines, starts, num_envs, seconds, thresholds, policy, json_path) -> None:
     """Scripted waypoint follower (an oracle, never used for training): per engine and
     start type, the fraction of envs (randomised courses, masses, friction) whose
     reaching hook released, passed each waypoint, passed all five, and hooked the
     target bar in one reaching phase. docs/wgrl.md explains what it does."""
-    from brachia_cli.follower import run_follower
+    from brachia_cli.follower import run_follower, run_policy
 
+    actor = None
+    if policy is not None:
+        from brachia_cli.policy import load_policy
+        from brachia_cli.robot.model import load_robot
+
+        actor = load_policy(policy, load_robot())
+        console.print(f"policy: {actor.path}")
     rows = []
-    with console.status("running the follower"):
+    with console.status("running the follower" if actor is None else "running the policy"):
         for engine in engines:
             for start in starts or ("one-bar", "two-bar"):
                 for threshold in thresholds or (None,):
-                    rows.append(run_follower(engine, start, num_envs, seconds, threshold))
-    table = Table(title=f"waypoint follower, {num_envs} envs, {seconds:g} s")
+                    if actor is None:
+                        rows.append(run_follower(engine, start, num_envs, seconds, threshold))
+                    else:
+                        rows.append(run_policy(actor, engine, start, num_envs, seconds,
+                                               threshold))
+    who = "waypoint follower" if actor is None else f"policy {actor.path.parent.parent.name}"
+    table = Table(title=f"{who}, {num_envs} envs, {seconds:g} s")
     for col in ("engine", "start", "l~_th", "released", "w1", "w2", "w3", "w4", "w5",
                 "all five", "reached", "fell", "to w4"):
         table.add_column(col, justify="right")
