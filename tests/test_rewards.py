@@ -405,9 +405,28 @@ def test_only_positive_rewards_is_parsed_written_and_off_in_older_files():
     assert cfg.to_dict()["only_positive_rewards"] is True
     again = parse_reward_config(cfg.to_dict(), "saved")
     assert again.only_positive_rewards is True and again.terms == cfg.terms
-    assert load_reward_config().only_positive_rewards is True  # the bundled wgrl.yaml
+    assert load_reward_config().only_positive_rewards is False  # the bundled wgrl.yaml
     data = clip_config(False).to_dict()
     data["only_positive_rewards"] = "yes"
     with pytest.raises(BrachiaError, match="r.yaml: field 'only_positive_rewards': must be "
                                            "true or false, got 'yes'"):
+        parse_reward_config(data, "r.yaml")
+
+
+def test_termination_counts_per_failure_not_per_second():
+    """The bundled file gives the failure penalty per event (-70, not -70 x dt); the field
+    round-trips and a wrong value names the term and field."""
+    from brachia_cli.errors import BrachiaError
+    from brachia_cli.task.rewards import load_reward_config, parse_reward_config
+
+    cfg = load_reward_config()
+    by_name = {t.name: t for t in cfg.terms}
+    assert by_name["termination"].per_second is False
+    assert all(t.per_second for t in cfg.terms if t.name != "termination")
+    again = parse_reward_config(cfg.to_dict(), "saved")
+    assert again.terms == cfg.terms
+    data = cfg.to_dict()
+    data["terms"]["termination"]["per_second"] = "no"
+    with pytest.raises(BrachiaError, match="r.yaml: term 'termination': field 'per_second': "
+                                           "must be true or false, got 'no'"):
         parse_reward_config(data, "r.yaml")

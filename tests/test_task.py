@@ -140,7 +140,7 @@ def test_a_fall_is_a_failure_not_a_time_out_and_is_penalised(robot, rewards):
             break
     assert done.item() and not extras["time_outs"].item()
     assert step + 1 <= env.task_cfg.no_contact_steps  # dropped below the bar, or 0.5 s free
-    assert rew.item() < -70 * env.dt * 0.9  # the termination penalty dominates
+    assert rew.item() < -70 * 0.9  # the termination penalty (per failure) dominates
     env.close()
 
 
@@ -306,14 +306,14 @@ def test_reward_manager_scales_by_weight_and_dt_and_switches_stage(robot, reward
     env.step(torch.zeros(1, 10))
     manager = RewardManager(replace(rewards, only_positive_rewards=False), env.dt, 1)
     total = manager.compute(env)
-    expected = sum(t.weights[0] * env.dt * func(env, **t.params)
+    expected = sum(t.weights[0] * (env.dt if t.per_second else 1.0) * func(env, **t.params)
                    for t, func in manager.terms if t.weights[0] != 0)
     assert torch.allclose(total, expected)
     by_name = {t.name: t for t, _ in manager.terms}
     assert by_name["wgrl_success"].weights == (10.0, 0.0)
     assert by_name["mechanical_energy"].weights == (0.0, 0.8)
     assert by_name["mechanical_energy"].params == {"scale": 10.0}  # docs/wgrl.md
-    assert rewards.only_positive_rewards
+    assert not rewards.only_positive_rewards  # off: it zeroed the shaping (docs/wgrl.md)
     assert by_name["termination"].weights == (-70.0, -70.0)
     manager.stage = 2
     assert manager.weight(by_name["bars_reached"]) == 0.3

@@ -34,6 +34,9 @@ class TermConfig:
     plugin: str
     weights: tuple[float, float]  # stage 1, stage 2
     params: dict = field(default_factory=dict)
+    #: the weight is per second (multiplied by dt, Legged Gym) or, when False, per
+    #: event: a term that fires once, like the failure penalty, counts in full
+    per_second: bool = True
 
 
 @dataclass(frozen=True)
@@ -52,7 +55,8 @@ class RewardConfig:
             "stage_iterations": list(self.stage_iterations),
             "only_positive_rewards": self.only_positive_rewards,
             "terms": {t.name: {"weight": list(t.weights), "plugin": t.plugin,
-                               **({"params": t.params} if t.params else {})}
+                               **({"params": t.params} if t.params else {}),
+                               **({} if t.per_second else {"per_second": False})}
                       for t in self.terms},
         }
 
@@ -101,7 +105,7 @@ def parse_reward_config(data, source: str, reward: str = "wgrl-d",
         where = f"term {name!r}"
         if not isinstance(spec, dict):
             fail(f"{where}: must be a mapping with 'weight'")
-        unknown = set(spec) - {"weight", "plugin", "params"}
+        unknown = set(spec) - {"weight", "plugin", "params", "per_second"}
         if unknown:
             fail(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
         weight = spec.get("weight")
@@ -116,9 +120,13 @@ def parse_reward_config(data, source: str, reward: str = "wgrl-d",
         params = spec.get("params", {}) or {}
         if not isinstance(params, dict):
             fail(f"{where}: field 'params': must be a mapping")
+        per_second = spec.get("per_second", True)
+        if not isinstance(per_second, bool):
+            fail(f"{where}: field 'per_second': must be true or false, got {per_second!r}")
         if keep is not None and name in WGRL_TERMS.values() and name not in keep:
             weight = [0.0, 0.0]
-        terms.append(TermConfig(name, plugin, (float(weight[0]), float(weight[1])), params))
+        terms.append(TermConfig(name, plugin, (float(weight[0]), float(weight[1])), params,
+                                per_second))
     return RewardConfig(tuple(terms), (int(stages[0]), int(stages[1])), source,
                         only_positive_rewards=only_positive)
 
@@ -158,7 +166,7 @@ class RewardManager:
             w = self.weight(term)
             if w == 0.0:
                 continue
-            value = func(env, **term.params) * (w * self.dt)
+            value = func(env, **term.params) * (w * self.dt if term.per_second else w)
             self.episode_sums[term.name] += value
             if term.plugin == TERMINATION_PLUGIN:
                 ending += value

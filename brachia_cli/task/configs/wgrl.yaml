@@ -4,17 +4,19 @@
 # positive magnitudes; their sign is in the weight. `plugin` names the entry point in the
 # `brachia.rewards` group (default: the term's own name); "{reward}" is replaced by the
 # r_pos variant chosen with `brachia train --reward` (wgrl-a ... wgrl-d).
-# only_positive_rewards (Legged Gym): each step's sum of all terms but termination is
-# clipped at 0, then termination is added. Without it a random policy's steps sum to
-# -2 ... -10 per second, and falling at once (-70 x dt = -1.4) beats carrying on
-# (docs/wgrl.md, "Rewards").
+# termination: -70 per failure (per_second: false), not -70 x dt = -1.4. With the
+# penalties of Table III a step sums to -2 ... -10 per second, so a -1.4 fall beat
+# carrying on. only_positive_rewards (Legged Gym's clip of each step's sum of all terms
+# but termination at 0) also removes that incentive, but measured on a policy trained
+# with it, 100 % of its steps summed negative: the clip zeroed r_pos and r_prog on every
+# step, and the run stalled at w3. So it is off (docs/wgrl.md, "Rewards").
 # mechanical_energy: scale 10 J (the paper's formula in J has scale 1): positive within
 # 7 J of e_ref, the range of a vigorous swing on this robot, so that in stage 2 the bar
 # reward dominates as the paper says (measured in docs/wgrl.md).
 format: brachia-rewards
 version: 1
 stage_iterations: [4000, 9000]
-only_positive_rewards: true
+only_positive_rewards: false
 terms:
   wgrl_position:           {weight: [0.64, 0.8], plugin: "{reward}"}
   wgrl_progress:           {weight: [4.0, 5.0]}
@@ -36,4 +38,4 @@ terms:
   action_rate:             {weight: [-0.01, -0.03]}
   forearm_collision:       {weight: [-20.0, -20.0]}
   reaching_hand_collision: {weight: [-0.5, -0.5]}
-  termination:             {weight: [-70.0, -70.0]}
+  termination:             {weight: [-70.0, -70.0], per_second: false}
