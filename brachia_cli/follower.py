@@ -297,6 +297,9 @@ def measure_phases(env, act, seconds: float, start: str) -> dict:
     n = torch.arange(num_envs)
     arm = env.phase.clone()
     released = torch.zeros(num_envs, dtype=torch.bool)
+    # a release is touching -> free; after a reset the hooks first settle onto their bars
+    held = torch.zeros(num_envs, dtype=torch.bool)
+    start_bar = env.reach_bar.clone()  # the bar the reaching hook starts on
     passed = torch.zeros(num_envs, dtype=torch.long)
     fell = torch.zeros(num_envs, dtype=torch.bool)
     progress = torch.zeros(num_envs, 5)  # r_prog summed per leg, env by env
@@ -324,7 +327,16 @@ def measure_phases(env, act, seconds: float, start: str) -> dict:
         to_w4 = (env._sagittal(env._reaching_point()) - wp.points[:, 3]).norm(dim=-1)
         closest_w4 = torch.where(active, torch.minimum(closest_w4, to_w4), closest_w4)
         progress[n[active], before[active]] += env.waypoints.progress[active]
-        released |= (env.bars_reached == 0) & ~env.hook_touch[n, arm]
+        touching = env.hook_touch[n, arm]
+        # off: not touching and the arc centre 6 cm clear of the bar's axis (a contact
+        # that flickers for a step while hanging is not a release)
+        bar = env.bar_centre[n, start_bar]
+        axis = env.bar_axis[n, start_bar]
+        off = env.hook_pos[n, arm] - bar
+        off = off - (off * axis).sum(-1, keepdim=True) * axis
+        clear = off.norm(dim=-1) > 0.06
+        released |= (env.bars_reached == 0) & held & ~touching & clear
+        held |= touching
         live = env.bars_reached == 0
         passed = torch.where(live, torch.maximum(passed, env.waypoints.index), passed)
         fell |= env.terminated & live
