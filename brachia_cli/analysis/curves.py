@@ -506,7 +506,8 @@ def plot_curriculum(run_dir: str | Path, out_png: str | Path) -> Path:
     finite = pass_rates[np.isfinite(pass_rates)]
     if finite.size and finite.min() >= 0.0 and finite.max() <= 1.0:
         rate_ax.set_ylim(-0.02, 1.02)
-    rate_ax.set_ylabel("waypoint pass rate\n(fraction of envs)")
+    # runs from issue 9 on record the share of ended phases; older runs the share of envs
+    rate_ax.set_ylabel("waypoint pass rate\n(share of phases or envs)")
     rate_ax.set_title("pass rate (dashed: 0.5, above it the threshold grows)", fontsize=10)
     rate_ax.legend(fontsize=8, ncol=pass_rates.shape[1], loc="best")
     threshold_ax.set_ylabel(r"waypoint threshold $\tilde{\ell}_{th}$")
