@@ -29,9 +29,17 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from brachia_cli.robot.kinematics import arm_ik, link_frames
+from brachia_cli.robot.kinematics import arm_geometry, arm_ik
 
 RELEASE, TRACK, SEAT = 0, 1, 2
+
+
+def _from_bar_axis(env, points: torch.Tensor, bars: torch.Tensor) -> torch.Tensor:
+    """(N,) distance of world points (N, 3) from the axes of bars ``bars`` (N,)."""
+    n = torch.arange(env.num_envs)
+    off = points - env.bar_centre[n, bars]
+    axis = env.bar_axis[n, bars]
+    return (off - (off * axis).sum(-1, keepdim=True) * axis).norm(dim=-1)
 
 
 @dataclass(frozen=True)
@@ -61,13 +69,10 @@ class WaypointFollower:
     def __init__(self, env, config: FollowerConfig | None = None):
         self.env, self.cfg = env, config or FollowerConfig()
         robot = env.robot
-        frames = link_frames(robot, np.zeros(10))
-        self.shoulder = [frames[robot.joints[5 * k + 1].child][:3, 3] for k in range(2)]
-        upper = np.linalg.norm(frames[robot.joints[3].child][:3, 3] - self.shoulder[0])
-        fore = np.linalg.norm(frames[robot.joints[4].child][:3, 3]
-                              - frames[robot.joints[3].child][:3, 3])
+        arms = [arm_geometry(robot, k) for k in range(2)]
+        self.shoulder = [shoulder for shoulder, _, _ in arms]  # torso frame
         arc = robot.hooks[0].arc_centre
-        self.full_reach = upper + fore + math.hypot(arc[0], arc[2])
+        self.full_reach = arms[0][1] + arms[0][2] + math.hypot(arc[0], arc[2])
         n = env.num_envs
         self.stage = np.full(n, RELEASE)
         self.clock = np.zeros(n, dtype=int)
@@ -85,12 +90,9 @@ class WaypointFollower:
         ids = np.asarray(ids, dtype=int)
         # on its bar (hooks settle onto their bars over the first steps after a reset,
         # so the contact flags are not yet reliable): the arc centre near the bar axis
-        arc = env.hook_pos[ids, env.phase[ids]]
-        bar = env.bar_centre[ids, env.reach_bar[ids]]
-        axis = env.bar_axis[ids, env.reach_bar[ids]]
-        off = arc - bar
-        off = off - (off * axis).sum(-1, keepdim=True) * axis
-        on_bar = (off.norm(dim=-1) < 0.05).numpy()
+        n = torch.arange(env.num_envs)
+        arc = env.hook_pos[n, env.phase]
+        on_bar = (_from_bar_axis(env, arc, env.reach_bar) < 0.05).numpy()[ids]
         self.stage[ids] = np.where(on_bar, RELEASE, TRACK)
         self.clock[ids] = 0
         self.start_q[ids] = env.q_target[ids].double().numpy()
@@ -110,6 +112,10 @@ class WaypointFollower:
         q = env.q.double().numpy()
         targets = np.empty((env.num_envs, 10))
         index = env.waypoints.index.numpy()
+        n = torch.arange(env.num_envs)
+        # (N,) the reaching hook's arc centre from the bar it leaves
+        self.arc_from_bar = _from_bar_axis(env, env.hook_pos[n, env.phase], env.reach_bar)
+        reach = np.zeros((env.num_envs, 10), dtype=bool)  # joints under the integral term
         for e in range(env.num_envs):
             arm = int(env.phase[e])
             if self.stage[e] == RELEASE and self.clock[e] >= cfg.release_steps:
@@ -123,12 +129,8 @@ class WaypointFollower:
             else:
                 targets[e] = self._track(e, arm, seat=self.stage[e] == SEAT,
                                          high=index[e] >= 3)
-            self.clock[e] += 1
-        reach = np.zeros((env.num_envs, 10), dtype=bool)
-        for e in range(env.num_envs):
-            if self.stage[e] != RELEASE:
-                arm = int(env.phase[e])
                 reach[e, 5 * arm:5 * arm + 5] = True
+            self.clock[e] += 1
         self.integral = np.where(
             reach, np.clip(self.integral + cfg.integral_gain * (targets - q),
                            -cfg.integral_max, cfg.integral_max), 0.0)
@@ -152,11 +154,8 @@ class WaypointFollower:
 
     def _pitch(self, e: int, arm: int) -> float:
         """The turned pitch while the hook is near the bar it left, then upright."""
-        env, cfg = self.env, self.cfg
-        b = int(env.reach_bar[e])
-        off = env.hook_pos[e, arm].double().numpy() - env.bar_centre[e, b].double().numpy()
-        axis = env.bar_axis[e, b].double().numpy()
-        dist = np.linalg.norm(off - np.dot(off, axis) * axis)
+        cfg = self.cfg
+        dist = float(self.arc_from_bar[e])
         keep = np.clip(1.0 - (dist - cfg.keep_turn) / cfg.right_over, 0.0, 1.0)
         return float(keep * self.turned[e])
 
@@ -236,8 +235,9 @@ START_TYPES = {
 
 
 def _phase_env(task, engine: str, start: str, num_envs: int, threshold: float | None,
-               randomize: bool, seed: int, reward: str = "wgrl-d"):
-    """A task env for measuring single reaching phases from a named start type."""
+               randomize: bool, seed: int, reward: str = "wgrl-d", curriculum: bool = False):
+    """A task env for measuring reaching phases from a named start type: thresholds held
+    and no resets, or with ``curriculum`` the task's curriculum and resets running."""
     from dataclasses import replace
 
     from brachia_cli.errors import BrachiaError
@@ -249,13 +249,15 @@ def _phase_env(task, engine: str, start: str, num_envs: int, threshold: float | 
         raise BrachiaError(f"unknown start type {start!r}; choices: {', '.join(START_TYPES)}")
     cfg = replace(task, observation_noise=False, domain_randomization=randomize,
                   fixed_start=START_TYPES[start], seed=seed)
-    waypoints = replace(cfg.waypoints, curriculum_interval=10 ** 9)  # thresholds held
+    waypoints = cfg.waypoints
+    if not curriculum:
+        waypoints = replace(waypoints, curriculum_interval=10 ** 9)  # thresholds held
     if threshold is not None:
         waypoints = replace(waypoints, threshold_start=threshold)
     cfg = replace(cfg, waypoints=waypoints)
     env = BrachiationEnv(load_robot(), load_reward_config(reward=reward), cfg,
                          num_envs=num_envs, engine=engine)
-    env.auto_reset = False
+    env.auto_reset = curriculum
     return env
 
 
@@ -293,6 +295,8 @@ def measure_phases(env, act, seconds: float, start: str) -> dict:
     """Step ``env`` with ``act()`` for ``seconds``; one reaching phase per env counts
     (until its first reach). Returns release, waypoint, reach and fall rates and the
     shaping along the way; closes the env."""
+    from brachia_builtin.rewards import r_pos_additive  # wgrl-d, the paper's r_pos
+
     num_envs = env.num_envs
     n = torch.arange(num_envs)
     arm = env.phase.clone()
@@ -315,7 +319,7 @@ def measure_phases(env, act, seconds: float, start: str) -> dict:
         active = (env.bars_reached == 0) & (leg < 5)
         env.step(act())
         wp = env.waypoints
-        rpos = wp.cos_theta - 0.25 * wp.dist_norm.square()
+        rpos = r_pos_additive(wp.cos_theta, wp.dist_norm)
         rpos_start = torch.where(pending, rpos, rpos_start)
         # on the step that passes a waypoint the hand may already be beyond it (the
         # swept check), so the leg's end value is the step before
@@ -330,11 +334,7 @@ def measure_phases(env, act, seconds: float, start: str) -> dict:
         touching = env.hook_touch[n, arm]
         # off: not touching and the arc centre 6 cm clear of the bar's axis (a contact
         # that flickers for a step while hanging is not a release)
-        bar = env.bar_centre[n, start_bar]
-        axis = env.bar_axis[n, start_bar]
-        off = env.hook_pos[n, arm] - bar
-        off = off - (off * axis).sum(-1, keepdim=True) * axis
-        clear = off.norm(dim=-1) > 0.06
+        clear = _from_bar_axis(env, env.hook_pos[n, arm], start_bar) > 0.06
         released |= (env.bars_reached == 0) & held & ~touching & clear
         held |= touching
         live = env.bars_reached == 0
@@ -369,18 +369,11 @@ def follower_curriculum(engine: str = "mujoco", start: str = "two-bar", num_envs
     """Run the task's curriculum with the follower as the policy: every env flies one
     reaching phase per ``phase_s`` episode (then resets), for ``seconds`` of simulated
     time, thresholds starting at ``threshold``. Returns the thresholds' history."""
-    from dataclasses import replace
-
-    from brachia_cli.robot.model import load_robot
     from brachia_cli.task.config import TaskConfig
-    from brachia_cli.task.env import BrachiationEnv
-    from brachia_cli.task.rewards import load_reward_config
 
-    cfg = TaskConfig(observation_noise=False, fixed_start=START_TYPES[start], seed=seed,
-                     episode_s=phase_s)
-    cfg = replace(cfg, waypoints=replace(cfg.waypoints, threshold_start=threshold))
-    env = BrachiationEnv(load_robot(), load_reward_config(), cfg, num_envs=num_envs,
-                         engine=engine)
+    env = _phase_env(TaskConfig(episode_s=phase_s), engine, start, num_envs, threshold,
+                     randomize=True, seed=seed, curriculum=True)
+    cfg = env.task_cfg
     follower = WaypointFollower(env, config)
     history = [env.waypoints.threshold.tolist()]
     rates = []

@@ -33,6 +33,7 @@ def main(run: str) -> None:
     manager = env.reward_manager
     sums = {t.name: 0.0 for t, _ in manager.terms}
     negative = total = 0.0
+    torch.manual_seed(0)
     obs = env.get_observations()
     for _ in range(STEPS):
         actions = policy.act(obs["policy"])

@@ -162,6 +162,13 @@ def test_a_phase_votes_on_the_legs_it_flew_or_on_all(votes, expected):
     assert t.phases_passed.tolist() == [16, 0, 0, 0, 0]
 
 
+def test_an_unknown_w2_anchor_is_a_clear_error():
+    from brachia_cli.errors import BrachiaError
+
+    with pytest.raises(BrachiaError, match="waypoints.w2_anchor: 'target'"):
+        WaypointTracker(2, WaypointConfig(w2_anchor="target"))
+
+
 def test_an_unknown_curriculum_vote_rule_is_a_clear_error():
     from brachia_cli.errors import BrachiaError
 

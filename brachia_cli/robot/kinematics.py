@@ -135,6 +135,16 @@ def solve_hanging(
     return HangingPose(base, quat_from_matrix(Rz), sol_q)
 
 
+def arm_geometry(robot, arm: int) -> tuple[np.ndarray, float, float]:
+    """Arm ``arm``'s shoulder-pitch joint (3,) in the torso frame, and its upper-arm and
+    forearm lengths (shoulder to elbow, elbow to wrist), m."""
+    frames = link_frames(robot, np.zeros(len(robot.joints)))
+    chain = robot.joints[5 * arm : 5 * arm + 5]
+    shoulder = frames[chain[1].child][:3, 3]
+    elbow, wrist = frames[chain[3].child][:3, 3], frames[chain[4].child][:3, 3]
+    return shoulder, float(np.linalg.norm(elbow - shoulder)), float(np.linalg.norm(wrist - elbow))
+
+
 def arm_ik(robot, arm: int, base_pos, base_quat, arc_target, hand_pitch: float = 0.0,
            clamp: bool = False) -> np.ndarray:
     """Joint angles (10,) with arm ``arm`` (0 left, 1 right) placing its arc centre at
@@ -150,12 +160,7 @@ def arm_ik(robot, arm: int, base_pos, base_quat, arc_target, hand_pitch: float =
     R = quat_to_rot(np.asarray(base_quat, dtype=float))
     local = R.T @ (np.asarray(arc_target, dtype=float) - np.asarray(base_pos, dtype=float))
     q = np.zeros(len(robot.joints))
-    frames = link_frames(robot, q)
-    chain = robot.joints[5 * arm : 5 * arm + 5]
-    shoulder = frames[chain[1].child][:3, 3]
-    elbow_p = frames[chain[3].child][:3, 3]
-    wrist_p = frames[chain[4].child][:3, 3]
-    upper, fore = np.linalg.norm(elbow_p - shoulder), np.linalg.norm(wrist_p - elbow_p)
+    shoulder, upper, fore = arm_geometry(robot, arm)
     hx, _, hz = robot.hooks[arm].arc_centre
     c, s = math.cos(hand_pitch), math.sin(hand_pitch)
     # arc-centre offset from the wrist in the arm's plane: (forward, up)

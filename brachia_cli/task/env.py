@@ -16,7 +16,6 @@ from tensordict import TensorDict
 
 from brachia_cli.course.model import Course
 from brachia_cli.engines.base import EngineConfig, make_engine, torso_energy
-from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.model import RobotModel
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import (
@@ -28,7 +27,12 @@ from brachia_cli.task.observations import (
     quat_to_rot,
 )
 from brachia_cli.task.rewards import RewardConfig, RewardManager
-from brachia_cli.task.waypoints import NUM_WAYPOINTS, WaypointTracker, phase_waypoints
+from brachia_cli.task.waypoints import (
+    NUM_WAYPOINTS,
+    WaypointTracker,
+    phase_waypoints,
+    reference_point,
+)
 from brachia_cli.timing import OFF
 
 try:  # rsl-rl's abstract base; the task works without it for evaluation
@@ -37,8 +41,6 @@ except ImportError:  # pragma: no cover
     VecEnv = object  # type: ignore[misc,assignment]
 
 LEFT, RIGHT = 0, 1
-#: the points of the reaching hand that can follow the waypoints (WaypointConfig)
-WAYPOINT_REFERENCES = ("tip", "hand", "hook")
 
 
 def training_courses(cfg: TaskConfig, num_envs: int) -> list[Course]:
@@ -94,11 +96,10 @@ class BrachiationEnv(VecEnv):
         f32 = torch.float32
         t = lambda a: torch.as_tensor(np.asarray(a), dtype=f32)  # noqa: E731
         self.default_pose = t(robot.default_pose)
-        if cfg.waypoints.reference not in WAYPOINT_REFERENCES:
-            raise BrachiaError(f"waypoints.reference: {cfg.waypoints.reference!r} is not "
-                               f"one of {', '.join(map(repr, WAYPOINT_REFERENCES))}")
-        self.arc_centre = t(np.stack([h.arc_centre for h in robot.hooks]))  # (2, 3) hand frame
-        self.hook_tip = t(np.stack([h.tip for h in robot.hooks]))  # (2, 3) hand frame
+        # (2, 3) hand frame: the waypoint reference point of each hand from its arc
+        # centre (the tip, the hand origin, or the arc centre itself)
+        self.reference_offset = t(np.stack([reference_point(h, cfg.waypoints.reference)
+                                            - h.arc_centre for h in robot.hooks]))
         self.q_lower, self.q_upper = t(robot.lower), t(robot.upper)
         self.qd_limit, self.tau_limit = t(robot.velocity_limit), t(robot.torque_limit)
         # padded per-env course tables (N, B, ...); padded bars are marked invalid
@@ -246,8 +247,9 @@ class BrachiationEnv(VecEnv):
         mid = np.zeros(k, bool)
         velocity = np.zeros((k, 3))
         if cfg.mid_reach_prob > 0 and cfg.fixed_start is None and pre.any():
-            mid, mid_index, q, velocity = self._mid_reach(ids, left_bar, right_bar, phase_np,
-                                                          poses, q, pre)
+            mid = pre
+            mid_index, q, velocity = self._mid_reach(ids, left_bar, right_bar, phase_np,
+                                                     poses, q, mid)
         self.engine.reset(ids, np.stack([p.base_pos for p in poses]),
                           np.stack([p.base_quat for p in poses]), q,
                           base_lin_vel=velocity if mid.any() else None)
@@ -286,9 +288,10 @@ class BrachiationEnv(VecEnv):
 
     def _mid_reach(self, ids, left_bar, right_bar, phase, poses, q, mid):
         """Mid-reach starts for a fraction of resets (``TaskConfig.mid_reach_prob``): the
-        reaching arm is moved by IK so its waypoint point sits at w2, w3 or w4, and the
-        torso gets a forward speed; returns (mask (k,), waypoint index (k,), q, torso
-        linear velocities (k, 3)). Both hooks start on one bar (the support bar)."""
+        reaching arm of the envs in ``mid`` (k,) is moved by IK so its waypoint point sits
+        at w2, w3 or w4 (the hand upright in the torso frame), and the torso gets a
+        forward speed; returns (waypoint index (k,), q, torso linear velocities (k, 3)).
+        Both hooks start on one bar (the support bar)."""
         from brachia_cli.engines.base import quat_to_rot as np_quat_to_rot
         from brachia_cli.robot.kinematics import arm_ik, hook_points
 
@@ -316,13 +319,11 @@ class BrachiationEnv(VecEnv):
             lateral = np.dot(seat - c, axis)
             s_off, z_off = offsets[index[r] - 1]
             point = c + lateral * axis + s_off * fwd + np.array([0.0, 0.0, z_off])
-            local = self.robot.hooks[arm].tip if wp.reference == "tip" else (
-                np.zeros(3) if wp.reference == "hand" else self.robot.hooks[arm].arc_centre)
-            arc = point - R @ (local - self.robot.hooks[arm].arc_centre)
+            arc = point - R @ self.reference_offset[arm].double().numpy()
             sol = arm_ik(self.robot, arm, pose.base_pos, pose.base_quat, arc, clamp=True)
             q[r, 5 * arm:5 * arm + 5] = sol[5 * arm:5 * arm + 5]
             velocity[r] = fwd * self.rng.uniform(*cfg.mid_reach_speed)
-        return mid, index, q, velocity
+        return index, q, velocity
 
     # ------------------------------------------------------------- state intake
     def _ingest(self, s) -> None:
@@ -369,17 +370,10 @@ class BrachiationEnv(VecEnv):
         """(N, 3) world position of the reaching hand's point that follows the waypoints:
         the hook tip (``reference="tip"``), the hand link's origin (``"hand"``) or the
         hook's arc centre (``"hook"``)."""
-        return self.hand_point(self.phase, self.task_cfg.waypoints.reference)
-
-    def hand_point(self, hand: torch.Tensor, reference: str) -> torch.Tensor:
-        """(N, 3) world position of ``reference`` on hand ``hand`` (N,) of each env."""
         n = torch.arange(self.num_envs)
-        arc = self.hook_pos[n, hand]
-        if reference == "hook":
-            return arc
-        rot = self.hook_rot[n, hand]  # the hand's orientation
-        local = (self.hook_tip if reference == "tip" else 0 * self.hook_tip)[hand]
-        return arc + (rot @ (local - self.arc_centre[hand])[..., None])[..., 0]
+        rot = self.hook_rot[n, self.phase]  # (N, 3, 3) the hand's orientation
+        offset = self.reference_offset[self.phase]  # (N, 3) hand frame
+        return self.hook_pos[n, self.phase] + (rot @ offset[..., None])[..., 0]
 
     def _start_phase(self, env_ids, index=None) -> None:
         n = torch.arange(self.num_envs)

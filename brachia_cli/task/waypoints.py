@@ -8,12 +8,21 @@ lateral component, as the paper's tilde does.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from brachia_cli.errors import BrachiaError
 from brachia_cli.task.config import WaypointConfig
 
 NUM_WAYPOINTS = 5
+#: the points of the reaching hand that can follow the waypoints (WaypointConfig)
+REFERENCES = ("tip", "hand", "hook")
+
+
+def reference_point(hook, reference: str) -> np.ndarray:
+    """(3,) hand-frame position of a waypoint ``reference`` on ``hook`` (a robot Hook):
+    its tip, the hand link's origin (the wrist) or its arc centre."""
+    return {"tip": hook.tip, "hand": np.zeros(3), "hook": hook.arc_centre}[reference]
 
 
 class WaypointTracker:
@@ -27,6 +36,12 @@ class WaypointTracker:
     """
 
     def __init__(self, num_envs: int, cfg: WaypointConfig, device="cpu"):
+        if cfg.reference not in REFERENCES:
+            raise BrachiaError(f"waypoints.reference: {cfg.reference!r} is not one of "
+                               f"{', '.join(map(repr, REFERENCES))}")
+        if cfg.w2_anchor not in ("reach", "support"):
+            raise BrachiaError(f"waypoints.w2_anchor: {cfg.w2_anchor!r} is not one of "
+                               "'reach', 'support'")
         if cfg.curriculum_votes not in ("leg", "all"):
             raise BrachiaError(f"waypoints.curriculum_votes: {cfg.curriculum_votes!r} is "
                                "not one of 'leg', 'all'")
@@ -228,9 +243,6 @@ def phase_waypoints(cfg: WaypointConfig, reach_bar, support_bar, target_bar) -> 
     """
     offsets = torch.tensor([cfg.w1, cfg.w2, cfg.w3, cfg.w4, cfg.w5], dtype=torch.float32,
                            device=reach_bar.device)
-    if cfg.w2_anchor not in ("reach", "support"):
-        raise BrachiaError(f"waypoints.w2_anchor: {cfg.w2_anchor!r} is not one of "
-                           "'reach', 'support'")
     w2_bar = reach_bar if cfg.w2_anchor == "reach" else support_bar
     anchors = torch.stack([reach_bar, w2_bar, support_bar, target_bar, target_bar], dim=1)
     return anchors + offsets[None]
