@@ -59,6 +59,9 @@ class EngineConfig:
     #: PyBullet: envs sharing one physics client (each in its own far-apart patch of the
     #: world). A client costs ~28 MiB before anything is loaded into it.
     pybullet_envs_per_client: int = 1
+    #: where an engine that can run on an accelerator keeps its worlds ("cpu" or "cuda";
+    #: "cuda:K" for one GPU of several). The CPU engines accept only "cpu".
+    device: str = "cpu"
 
     @property
     def policy_dt(self) -> float:
