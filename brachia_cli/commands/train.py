@@ -27,19 +27,20 @@ def _check_choices(reward: str, engine: str) -> None:
 
 
 def _report(summary: dict) -> None:
+    # under torchrun every rank returns here; rank 0 speaks, the others only exit alike
+    say = console if summary.get("rank", 0) == 0 else Console(quiet=True)
     done, total = summary["completed_iterations"], summary["total_iterations"]
     run = Path(summary["run_dir"])
     if summary.get("finished_before"):
-        console.print(f"{run} is finished: {done}/{total} iterations; to train on, give "
-                      f"[bold]--iterations[/] more than {done}", soft_wrap=True, highlight=False)
+        say.print(f"{run} is finished: {done}/{total} iterations; to train on, give "
+                  f"[bold]--iterations[/] more than {done}", soft_wrap=True, highlight=False)
         return
     if summary["checkpoint"] is None:
-        console.print(f"interrupted before the first iteration: nothing saved; start again "
-                      f"with another --run-name or delete {run}", soft_wrap=True,
-                      highlight=False)
+        say.print(f"interrupted before the first iteration: nothing saved; start again "
+                  f"with another --run-name or delete {run}", soft_wrap=True, highlight=False)
         raise SystemExit(130)
     state = "interrupted, saved" if summary["interrupted"] else "finished"
-    console.print(
+    say.print(
         f"{state}: {done}/{total} iterations; checkpoint {summary['checkpoint']}; resume with "
         f"[bold]brachia train --resume {run.name}[/]", soft_wrap=True
     )
@@ -60,10 +61,19 @@ _LOG_EVERY = click.option(
 @click.option("--ablation", default=None,
               help="keep only these WGRL terms: '+'-joined subset of pos, prog, succ; or none")
 @engine_option("pybullet")
-@click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True)
+@click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True,
+              help="envs per process: with --distributed, each rank (GPU) runs this many")
 @click.option("--threads", type=click.IntRange(0), default=0, show_default=True,
               help="cores to use (physics threads or workers, and the PPO update); "
                    "0 = all this process may use")
+@click.option("--device", default=None,
+              help="torch device of the policy, the PPO update and a GPU engine: cpu, cuda, "
+                   "cuda:1 (default cpu; on --resume the run's own); CPU engines (mujoco, "
+                   "pybullet) step on the CPU whatever it is")
+@click.option("--distributed", is_flag=True,
+              help="one process per GPU, launched by torchrun --nproc_per_node=GPUS -m "
+                   "brachia_cli.cli train --distributed --device cuda ...; each rank takes "
+                   "cuda:LOCAL_RANK and seed+RANK; rank 0 writes the run (docs/multigpu.md)")
 @click.option("--workers", type=click.IntRange(0), default=0, show_default=True,
               help="engine worker processes (PyBullet); 0 = one per core")
 @click.option("--iterations", type=click.IntRange(1), default=None,
@@ -83,9 +93,9 @@ _LOG_EVERY = click.option(
 @click.option("--threshold-start", type=click.FloatRange(0, 1, min_open=True), default=None,
               help="initial waypoint threshold (default 0.03, the paper's)")
 @_LOG_EVERY
-def train(reward, reward_config, ablation, engine, num_envs, threads, workers, iterations,
-          stage1_iterations, seed, run_name, runs_dir, resume, symmetry, save_interval,
-          threshold_start, log_every) -> None:
+def train(reward, reward_config, ablation, engine, num_envs, threads, device, distributed,
+          workers, iterations, stage1_iterations, seed, run_name, runs_dir, resume, symmetry,
+          save_interval, threshold_start, log_every) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
 
     The cores are shared between the physics and the PPO update by brachia itself
@@ -110,7 +120,9 @@ def train(reward, reward_config, ablation, engine, num_envs, threads, workers, i
             cfg = TrainConfig.from_dict({k: v for k, v in data.items() if k != "resolved"})
         except (yaml.YAMLError, TypeError) as exc:
             raise BrachiaError(f"{config_file}: not a brachia training config: {exc}") from exc
-        cfg = replace(cfg, runs_dir=runs_dir)
+        # how it runs is this command's: --distributed, and --device if given
+        cfg = replace(cfg, runs_dir=runs_dir, device=device or cfg.device,
+                      distributed=distributed)
         if iterations is not None:
             cfg = replace(cfg, iterations=iterations)
         _report(run_training(cfg, resume=True, console=console, log_every=log_every))
@@ -125,6 +137,7 @@ def train(reward, reward_config, ablation, engine, num_envs, threads, workers, i
         num_envs=num_envs, iterations=iterations, stage1_iterations=stage1_iterations,
         seed=seed, run_name=run_name or f"{reward}-s{seed}", runs_dir=runs_dir,
         symmetry=symmetry, save_interval=save_interval, threads=threads, workers=workers,
+        device=device or "cpu", distributed=distributed,
     )
     _report(run_training(cfg, console=console, log_every=log_every))
 

@@ -7,6 +7,10 @@ privileged group). A run lives in ``runs/<name>/`` (the layout is brachia_cli/ru
 iteration), ``checkpoints/`` (atomically written; ``latest.pt`` is always the newest) and
 tensorboard event files. Ctrl-C or SIGTERM saves and exits; ``--resume`` continues the
 iteration count, stage, curriculum thresholds, optimiser and random state.
+
+With ``distributed``, one process per GPU under torchrun runs rsl-rl's own multi-GPU path
+(docs/multigpu.md): each rank steps its own ``num_envs`` worlds from its own seed, rsl-rl
+broadcasts the parameters and all-reduces the gradients, and only rank 0 writes the run.
 """
 
 from __future__ import annotations
@@ -68,7 +72,9 @@ class TrainConfig:
     runs_dir: str = "runs"
     symmetry: bool = False
     save_interval: int = 50
-    device: str = "cpu"
+    device: str = "cpu"  # as given: "cuda" becomes cuda:LOCAL_RANK on each rank
+    #: one process per GPU under torchrun, each with num_envs envs (docs/multigpu.md)
+    distributed: bool = False
     #: cores to use (0 = all this process may use) and engine worker processes (0 = the
     #: default plan): physics and the PPO update share them (brachia_cli/threads.py)
     threads: int = 0
@@ -120,7 +126,111 @@ def _atomic_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def build_env(cfg: TrainConfig, robot=None):
+#: the command that --distributed needs, shown when it is run without torchrun
+TORCHRUN_COMMAND = ("torchrun --nproc_per_node=GPUS -m brachia_cli.cli train --distributed "
+                    "--device cuda ...")
+#: engines that step on the CPU: they get device "cpu" whatever the torch side uses
+CPU_ENGINES = ("mujoco", "pybullet")
+
+
+@dataclass(frozen=True)
+class Ranks:
+    """Where this process stands among torchrun's processes (one per GPU)."""
+
+    rank: int = 0  # global; rank 0 writes the run
+    local_rank: int = 0  # on this machine; picks the GPU, cuda:LOCAL_RANK
+    world_size: int = 1
+
+    @property
+    def writes(self) -> bool:
+        return self.rank == 0
+
+
+def process_ranks() -> Ranks | None:
+    """RANK, LOCAL_RANK and WORLD_SIZE as torchrun sets them (rsl-rl's OnPolicyRunner reads
+    the same three); None when WORLD_SIZE is unset, i.e. not launched by torchrun."""
+    if "WORLD_SIZE" not in os.environ:
+        return None
+    names = ("RANK", "LOCAL_RANK", "WORLD_SIZE")
+    try:
+        rank, local_rank, world_size = (int(os.environ.get(n, "0")) for n in names)
+    except ValueError as exc:
+        shown = ", ".join(f"{n}={os.environ.get(n)!r}" for n in names)
+        raise BrachiaError(f"{shown}: torchrun's rank variables must be integers") from exc
+    if not 0 <= rank < world_size or not 0 <= local_rank < world_size:
+        raise BrachiaError(f"RANK={rank}, LOCAL_RANK={local_rank}, WORLD_SIZE={world_size}: "
+                           "each rank must lie in 0..WORLD_SIZE-1")
+    return Ranks(rank, local_rank, world_size)
+
+
+def distributed_ranks(cfg: TrainConfig) -> Ranks:
+    """This process's ranks; one process (rank 0 of 1) without ``distributed``."""
+    ranks = process_ranks()
+    if cfg.distributed and ranks is None:
+        raise BrachiaError("--distributed: not launched by torchrun (WORLD_SIZE is not set); "
+                           f"launch with: {TORCHRUN_COMMAND}")
+    if not cfg.distributed:
+        if ranks is not None and ranks.world_size > 1:  # rsl-rl would go multi-GPU anyway
+            raise BrachiaError(f"WORLD_SIZE={ranks.world_size} (torchrun) without "
+                               "--distributed: every process would write the same run; "
+                               "add --distributed")
+        return Ranks()
+    return ranks
+
+
+def rank_device(cfg: TrainConfig, ranks: Ranks) -> str:
+    """The torch device of this rank: with ``distributed``, "cuda" becomes cuda:LOCAL_RANK
+    (rsl-rl requires exactly that); "cpu" stays (gloo: the wiring, tested without a GPU)."""
+    if not cfg.distributed or ranks.world_size == 1 or cfg.device == "cpu":
+        return cfg.device  # one process: rsl-rl takes any device
+    if cfg.device == "cuda":
+        return f"cuda:{ranks.local_rank}"
+    if cfg.device.startswith("cuda:"):
+        raise BrachiaError(f"--device {cfg.device} with --distributed: each rank takes "
+                           "cuda:LOCAL_RANK; give --device cuda (CUDA_VISIBLE_DEVICES picks "
+                           "the GPUs)")
+    raise BrachiaError(f"--device {cfg.device} with --distributed: give cuda (NCCL) or cpu "
+                       "(gloo)")
+
+
+def rank_seed(cfg: TrainConfig, ranks: Ranks) -> int:
+    """Each rank its own seed, so its worlds (courses, starts, noise) differ from the
+    others'; rank 0 keeps the run's own seed."""
+    return cfg.seed + ranks.rank
+
+
+def init_process_group(backend: str, ranks: Ranks) -> None:
+    """Join torchrun's process group (MASTER_ADDR and MASTER_PORT come from torchrun)."""
+    torch.distributed.init_process_group(backend=backend, rank=ranks.rank,
+                                         world_size=ranks.world_size)
+
+
+def _runner_class():
+    """rsl-rl's OnPolicyRunner, its multi-process set-up extended to CPU ranks (gloo).
+
+    rsl-rl's own ``_configure_multi_gpu`` insists on cuda:LOCAL_RANK and NCCL; on a GPU it
+    runs unchanged. Everything after the set-up (parameter broadcast, gradient, KL and
+    normaliser all-reduce, rank-0 logging) is rsl-rl's and works on either backend."""
+    from rsl_rl.runners import OnPolicyRunner
+
+    class Runner(OnPolicyRunner):
+        def _configure_multi_gpu(self) -> None:
+            ranks = process_ranks()
+            if self.device != "cpu" or ranks is None or ranks.world_size == 1:
+                super()._configure_multi_gpu()
+                return
+            self.is_distributed = True
+            self.gpu_world_size = ranks.world_size
+            self.gpu_global_rank, self.gpu_local_rank = ranks.rank, ranks.local_rank
+            self.cfg["multi_gpu"] = {"global_rank": ranks.rank, "local_rank": ranks.local_rank,
+                                     "world_size": ranks.world_size}
+            init_process_group("gloo", ranks)
+
+    return Runner
+
+
+def build_env(cfg: TrainConfig, robot=None, ranks: Ranks | None = None):
+    """The task on its engine for one rank (``ranks`` None: a single process)."""
     from brachia_cli.engines.base import EngineConfig
     from brachia_cli.robot.model import load_robot
     from brachia_cli.task.env import BrachiationEnv
@@ -128,12 +238,15 @@ def build_env(cfg: TrainConfig, robot=None):
 
     robot = robot or load_robot()
     rewards = load_reward_config(cfg.reward_config or DEFAULT_REWARDS, cfg.reward, cfg.ablation)
-    task = replace(cfg.task, seed=cfg.seed)
+    ranks = ranks or Ranks()
+    device = rank_device(cfg, ranks)
+    task = replace(cfg.task, seed=rank_seed(cfg, ranks))
     plan = thread_plan(cfg)
     engine_config = EngineConfig(threads=plan.physics_threads, workers=plan.workers,
-                                 pybullet_envs_per_client=envs_per_client(cfg))
+                                 pybullet_envs_per_client=envs_per_client(cfg),
+                                 device="cpu" if cfg.engine in CPU_ENGINES else device)
     env = BrachiationEnv(robot, rewards, task, num_envs=cfg.num_envs, engine=cfg.engine,
-                         engine_config=engine_config, device=cfg.device)
+                         engine_config=engine_config, device=device)
     return env, rewards
 
 
@@ -207,12 +320,18 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     """Run (or resume) a training run; returns a summary dict.
 
     Progress: a rich line on a terminal; otherwise a plain line every ``log_every``
-    iterations (and the first and last).
+    iterations (and the first and last). With ``cfg.distributed`` every rank trains and
+    only rank 0 writes (config, metrics, checkpoints, tensorboard) and shows progress.
     """
-    from rsl_rl.runners import OnPolicyRunner
-
     from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
 
+    ranks = distributed_ranks(cfg)
+    device = rank_device(cfg, ranks)
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise BrachiaError(f"--device {cfg.device}: torch sees no CUDA device here "
+                           f"(torch {torch.__version__})")
+    writes = ranks.writes
+    quiet = quiet or not writes
     console = console or Console()
     out = run_dir(cfg)
     ckpt_dir = runs.checkpoint_dir(out)
@@ -221,7 +340,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     if resume:
         if not latest.exists():
             raise BrachiaError(f"{out}: no checkpoint to resume from (expected {latest})")
-    elif out.exists() and any(out.iterdir()):
+    elif writes and out.exists() and any(out.iterdir()):  # other ranks may see rank 0's
         raise BrachiaError(f"{out} already exists; pick another --run-name or --resume it")
     rewards = load_reward_config(cfg.reward_config or DEFAULT_REWARDS, cfg.reward, cfg.ablation)
     stage1 = cfg.stage1_iterations if cfg.stage1_iterations is not None \
@@ -231,14 +350,15 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         loaded = _load_latest(latest)
         done = int(loaded["iter"]) + 1
         if done >= total:
-            return {"run_dir": str(out), "completed_iterations": done,
+            return {"run_dir": str(out), "rank": ranks.rank, "completed_iterations": done,
                     "total_iterations": total, "interrupted": False, "finished_before": True,
                     "checkpoint": str(latest)}
-    ckpt_dir.mkdir(parents=True, exist_ok=True)
-    torch.manual_seed(cfg.seed)
-    np.random.seed(cfg.seed)
+    if writes:
+        ckpt_dir.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(rank_seed(cfg, ranks))
+    np.random.seed(rank_seed(cfg, ranks))
 
-    env, rewards = build_env(cfg)
+    env, rewards = build_env(cfg, ranks=ranks)
     config_record = cfg.to_dict()
     config_record["rewards"] = rewards.to_dict()
     config_record["resolved"] = {
@@ -251,17 +371,23 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         "threads": thread_plan(cfg).to_dict(),  # how the cores were shared (no effect on
         # the numbers: the engines are deterministic over threads and workers)
         "pybullet_envs_per_client": envs_per_client(cfg),
+        "world_size": ranks.world_size,  # processes, each with num_envs envs
     }
-    _atomic_text(out / runs.CONFIG_FILE, yaml.safe_dump(config_record, sort_keys=False))
+    if writes:
+        _atomic_text(out / runs.CONFIG_FILE, yaml.safe_dump(config_record, sort_keys=False))
 
     with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the networks
-        runner = OnPolicyRunner(env, runner_config(cfg), log_dir=str(out), device=cfg.device)
+        # no log_dir off rank 0: rsl-rl's logger writes nothing there anyway
+        runner = _runner_class()(env, runner_config(cfg), log_dir=str(out) if writes else None,
+                                 device=device)
     from brachia_cli.threads import split_update_threads
 
     split_update_threads(runner, thread_plan(cfg))
     state = {"completed": -1, "start": time.time()}
 
     def save(path: Path | None = None) -> None:
+        if not writes:  # every rank holds the same policy; rank 0 keeps it
+            return
         it = state["completed"]
         saved = runner.alg.save()
         saved.update({
@@ -279,13 +405,18 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     if resume:
         runner.alg.load(loaded, None, True)
         env.load_state_dict(loaded["infos"]["env"])
-        torch.set_rng_state(loaded["infos"]["torch_rng"])
         start_it = int(loaded["iter"]) + 1
+        if writes:
+            torch.set_rng_state(loaded["infos"]["torch_rng"])
+        else:  # the checkpoint holds rank 0's streams: this rank draws its own again
+            streams = np.random.SeedSequence([rank_seed(cfg, ranks), start_it])
+            torch.manual_seed(int(streams.generate_state(1)[0]))
+            env.rng = np.random.default_rng(streams)
         state["completed"] = start_it - 1
     runner.current_learning_iteration = start_it
     env.set_stage(1 if start_it < stage1 else 2)
     remaining = total - start_it
-    metrics_file = (out / runs.METRICS_FILE).open("a")
+    metrics_file = (out / runs.METRICS_FILE).open("a") if writes else None
 
     # rsl-rl's logger writes tensorboard and prints a block per iteration; keep the
     # tensorboard part, replace the printing with brachia's progress (brachia_cli/progress.py)
@@ -300,7 +431,9 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
                          learn_time=learn_time, **kwargs)
         state["completed"] = it
         stage = env.reward_manager.stage
-        sps = cfg.num_envs * cfg.ppo.num_steps_per_env / max(collect_time + learn_time, 1e-9)
+        # over all ranks (as rsl-rl counts); the other numbers are rank 0's envs
+        sps = (cfg.num_envs * ranks.world_size * cfg.ppo.num_steps_per_env
+               / max(collect_time + learn_time, 1e-9))
         rates = env.waypoints.pass_rate().tolist()  # over the last decided phases
         rates_now = env.waypoints.instant_pass_rate().tolist()  # envs past it, now
         thresholds = env.waypoints.threshold.tolist()
@@ -315,8 +448,9 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
                                     if runner.logger.lenbuffer else None),
             "samples_per_s": sps, "wall_s": time.time() - state["start"],
         }
-        metrics_file.write(json.dumps(record) + "\n")
-        metrics_file.flush()
+        if metrics_file is not None:
+            metrics_file.write(json.dumps(record) + "\n")
+            metrics_file.flush()
         reward = record["mean_reward"]
         reporter.update(it + 1, {
             "stage": str(stage), "samples/s": f"{sps:.0f}",
@@ -356,11 +490,16 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             signal.signal(sig, handler)
         if state["completed"] >= 0:  # nothing to save before the first iteration
             save()
-        metrics_file.close()
+        if metrics_file is not None:
+            metrics_file.close()
         if runner.logger.writer is not None:
             runner.logger.writer.flush()
         env.close()
-    summary = {"run_dir": str(out), "completed_iterations": state["completed"] + 1,
+        if torch.distributed.is_initialized():
+            torch.distributed.destroy_process_group()
+    summary = {"run_dir": str(out), "rank": ranks.rank,
+               "completed_iterations": state["completed"] + 1,
                "total_iterations": total, "interrupted": interrupted,
-               "checkpoint": str(latest) if latest.exists() else None}
+               # the one rank 0 saved: rank 0 saves whenever an iteration was completed
+               "checkpoint": str(latest) if state["completed"] >= 0 else None}
     return summary
