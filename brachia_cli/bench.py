@@ -43,11 +43,15 @@ class BenchCase:
     steps: int = 100  # policy steps timed for bare and task (after warm-up)
     iterations: int = 3  # training iterations timed (after one warm-up iteration)
     seed: int = 0
+    #: torch device of the task, the policy and the PPO update, and where a GPU engine
+    #: (mjx) keeps its worlds; the CPU engines step on the CPU whatever it is (as in train)
+    device: str = "cpu"
 
     @property
     def label(self) -> str:
         return (f"{self.engine} n={self.num_envs} w={self.workers} t={self.threads} "
-                f"learn={self.learn_threads}")
+                f"learn={self.learn_threads}"
+                + ("" if self.device == "cpu" else f" {self.device}"))
 
 
 def _rss_mb(pid: int | str = "self", key: str = "VmRSS") -> float:
@@ -80,6 +84,14 @@ def _tree_rss_mb(key: str = "VmRSS") -> float:
     return _rss_mb("self", key) + sum(_rss_mb(pid, key) for pid in _descendants())
 
 
+def _synchronize(device: str) -> None:
+    """Wait for the GPU's queued work, so that a timer stopped next counts all of it."""
+    if device.startswith("cuda"):
+        import torch
+
+        torch.cuda.synchronize(device)
+
+
 def run_case(case: BenchCase) -> dict:
     """Measure one case in this process; returns the record documented in
     docs/results/bench.md (keys)."""
@@ -96,7 +108,7 @@ def run_case(case: BenchCase) -> dict:
     torch.manual_seed(case.seed)
     cfg = TrainConfig(engine=case.engine, num_envs=case.num_envs, seed=case.seed,
                       threads=case.threads, workers=plan.workers,
-                      learn_threads=plan.torch_learn, run_name="bench")
+                      learn_threads=plan.torch_learn, run_name="bench", device=case.device)
     rss0 = _tree_rss_mb()
     t0 = time.perf_counter()
     env, _ = build_env(cfg)
@@ -130,13 +142,16 @@ def run_case(case: BenchCase) -> dict:
 
     # (a') the same, with the random targets the task run will send: a moving robot makes
     # more contacts and solver work than a hanging one; this separates that from the task
-    gen = torch.Generator().manual_seed(case.seed)
-    actions = lambda: 2 * torch.rand(n, env.num_actions, generator=gen) - 1  # noqa: E731
+    gen = torch.Generator().manual_seed(case.seed)  # on the CPU: the same draws on any device
+
+    def actions():
+        return (2 * torch.rand(n, env.num_actions, generator=gen) - 1).to(env.device)
+
     scale, lower, upper = env.task_cfg.action_scale, env.q_lower, env.q_upper
 
     def random_targets():
         target = env.default_pose + scale * actions()
-        return torch.max(torch.min(target, upper), lower).numpy().astype(np.float64)
+        return torch.max(torch.min(target, upper), lower).cpu().numpy().astype(np.float64)
 
     watch.reset()
     t0 = time.perf_counter()
@@ -147,14 +162,16 @@ def run_case(case: BenchCase) -> dict:
                              "seconds": dict(watch.seconds)}
 
     # (b) the task with random actions
-    env.reset_idx(torch.arange(n))
+    env.reset_idx(torch.arange(n, device=env.device))
     gen.manual_seed(case.seed)
     for _ in range(3):
         env.step(actions())
+    _synchronize(case.device)
     watch.reset()
     t0 = time.perf_counter()
     for _ in range(steps):
         env.step(actions())
+    _synchronize(case.device)
     task_s = time.perf_counter() - t0
     memory["task"] = _tree_rss_mb()
     record["task"] = {"env_steps_per_s": n * steps / task_s, "seconds": dict(watch.seconds)}
@@ -164,7 +181,7 @@ def run_case(case: BenchCase) -> dict:
     from rsl_rl.runners import OnPolicyRunner
 
     with contextlib.redirect_stdout(io.StringIO()):
-        runner = OnPolicyRunner(env, runner_config(cfg), log_dir=None, device="cpu")
+        runner = OnPolicyRunner(env, runner_config(cfg), log_dir=None, device=case.device)
     split_update_threads(runner, plan)
     times: list[tuple[float, float, dict]] = []
 
@@ -223,7 +240,8 @@ def run_isolated(case: BenchCase, timeout: float | None = None) -> dict:
     raise BrachiaError(f"bench case {case.label}: printed no result")
 
 
-def machine() -> dict:
+def machine(device: str = "cpu") -> dict:
+    """The CPU, cores, memory, Python and load; with a CUDA ``device``, the GPU's name."""
     from brachia_cli.threads import available_cores
 
     cpu = platform.processor() or platform.machine()
@@ -245,16 +263,22 @@ def machine() -> dict:
         load = list(__import__("os").getloadavg())
     except OSError:  # pragma: no cover
         load = []
-    return {"cpu": cpu, "cores": available_cores(), "memory_gb": round(mem_gb, 1),
-            "python": platform.python_version(), "platform": platform.platform(),
-            "load_average_at_start": load}
+    out = {"cpu": cpu, "cores": available_cores(), "memory_gb": round(mem_gb, 1),
+           "python": platform.python_version(), "platform": platform.platform(),
+           "load_average_at_start": load}
+    if device.startswith("cuda"):
+        import torch
+
+        out["gpu"] = (torch.cuda.get_device_name(device) if torch.cuda.is_available()
+                      else None)
+    return out
 
 
 def versions() -> dict:
     from importlib.metadata import PackageNotFoundError, version
 
     out = {}
-    for pkg in ("mujoco", "pybullet", "torch", "rsl-rl-lib", "numpy"):
+    for pkg in ("mujoco", "mujoco-mjx", "jax", "pybullet", "torch", "rsl-rl-lib", "numpy"):
         try:
             out[pkg] = version(pkg)
         except PackageNotFoundError:
@@ -271,7 +295,8 @@ def markdown(report: dict) -> str:
         f"- commit: `{report['commit']}`, date {report['date']}",
         f"- machine: {report['machine']['cpu']}, {report['machine']['cores']} cores, "
         f"{report['machine']['memory_gb']} GB; load average at start "
-        f"{', '.join(f'{x:.2f}' for x in report['machine']['load_average_at_start'])}",
+        f"{', '.join(f'{x:.2f}' for x in report['machine']['load_average_at_start'])}"
+        + (f"; GPU {report['machine']['gpu']}" if report["machine"].get("gpu") else ""),
         f"- versions: {', '.join(f'{k} {v}' for k, v in report['versions'].items())}",
         "",
         "Rates are env-steps (policy steps of 4 x 5 ms, one per env) per second over all "
@@ -334,7 +359,8 @@ def markdown(report: dict) -> str:
     return "\n".join(lines)
 
 
-def parse_case(spec: str, threads: int, steps: int, iterations: int) -> BenchCase:
+def parse_case(spec: str, threads: int, steps: int, iterations: int,
+               device: str = "cpu") -> BenchCase:
     """``ENGINE:ENVS[:WORKERS[:LEARN_THREADS]]``, e.g. ``pybullet:1024:2``."""
     parts = spec.split(":")
     try:
@@ -348,14 +374,14 @@ def parse_case(spec: str, threads: int, steps: int, iterations: int) -> BenchCas
                            "with ENVS >= 1, e.g. mujoco:256 or pybullet:1024:2") from None
     return BenchCase(engine=parts[0], num_envs=numbers[0], workers=numbers[1],
                      learn_threads=numbers[2], threads=threads, steps=steps,
-                     iterations=iterations)
+                     iterations=iterations, device=device)
 
 
 def expand(engines, num_envs, workers, threads, steps, iterations,
-           learn_threads=(0,)) -> list[BenchCase]:
+           learn_threads=(0,), device: str = "cpu") -> list[BenchCase]:
     """Every combination, engines outermost."""
     return [BenchCase(engine=engine, num_envs=n, workers=w, threads=threads,
-                      learn_threads=lt, steps=steps, iterations=iterations)
+                      learn_threads=lt, steps=steps, iterations=iterations, device=device)
             for engine in engines for n in num_envs for w in workers for lt in learn_threads]
 
 

@@ -106,3 +106,40 @@ def test_bad_case_specs_are_one_line_errors(spec):
 def test_a_case_with_an_unknown_engine_is_refused():
     result = CliRunner().invoke(cli, ["bench", "--case", "gazebo:64"])
     assert result.exit_code == 2 and "unknown engine" in result.output
+
+
+def test_bench_device_reaches_every_case_and_its_training_config(monkeypatch):
+    from brachia_cli import bench as lib
+    from brachia_cli.train import run
+
+    cases = []
+
+    def no_run(case, timeout=None):
+        cases.append(case)
+        raise BrachiaError("not run")
+
+    monkeypatch.setattr(lib, "run_isolated", no_run)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "get_device_name", lambda device: "test GPU")
+    for args in (["--engine", "mujoco", "--num-envs", "4"], ["--case", "mujoco:4"]):
+        CliRunner().invoke(cli, ["bench", *args, "--device", "cuda:1"],
+                           catch_exceptions=False)
+    assert [c.device for c in cases] == ["cuda:1", "cuda:1"]
+    assert "cuda:1" in cases[0].label
+
+    seen = []
+
+    def no_env(cfg, robot=None, ranks=None):
+        seen.append(cfg)
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(run, "build_env", no_env)
+    with pytest.raises(RuntimeError, match="stop here"):
+        lib.run_case(cases[0])
+    assert seen[0].device == "cuda:1" and seen[0].engine == "mujoco"
+
+
+def test_bench_refuses_cuda_without_a_gpu(monkeypatch):
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    result = CliRunner().invoke(cli, ["bench", "--engine", "mujoco", "--device", "cuda"])
+    assert result.exit_code == 2 and "sees no CUDA device" in result.output

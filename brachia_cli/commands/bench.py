@@ -45,18 +45,27 @@ console = Console()
               help="write the markdown table here (e.g. docs/results/bench.md)")
 @click.option("--timeout", type=click.FloatRange(1), default=1800.0, show_default=True,
               help="seconds one case may take")
+@click.option("--device", default="cpu", show_default=True,
+              help="torch device of the task, the policy and the PPO update, and where a GPU "
+                   "engine (mjx) keeps its worlds: cpu, cuda, cuda:1; CPU engines (mujoco, "
+                   "pybullet) step on the CPU whatever it is")
 def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iterations,
-          json_path, md_path, timeout) -> None:
+          json_path, md_path, timeout, device) -> None:
     """Measure, per engine and env count: the bare engine's ceiling, the task's
     env-steps/s with random actions, training samples/s with PPO updates, their ratios,
     peak memory and where the time goes. Each case runs in a fresh process."""
     from brachia_cli import bench as lib
     from brachia_cli.commands.physics import _commit
 
+    if device.startswith("cuda"):
+        import torch
+
+        if not torch.cuda.is_available():
+            raise BrachiaError(f"--device {device}: torch sees no CUDA device here")
     if specs:
         from brachia_cli import plugins
 
-        cases = [lib.parse_case(spec, threads, steps, iterations) for spec in specs]
+        cases = [lib.parse_case(spec, threads, steps, iterations, device) for spec in specs]
         available = plugins.available("engines")
         for case in cases:
             if case.engine not in available:
@@ -64,13 +73,13 @@ def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iter
                                    f"{', '.join(available)}")
     else:
         cases = lib.expand(engines, num_envs, workers, threads, steps, iterations,
-                           learn_threads)
+                           learn_threads, device)
     report = {
         "command": "brachia bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1
         else "brachia bench",
         "commit": _commit(),
         "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "machine": lib.machine(),
+        "machine": lib.machine(device),
         "versions": lib.versions(),
         "results": [],
     }
