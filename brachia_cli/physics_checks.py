@@ -396,25 +396,29 @@ def scripted_trajectory(robot, policy_dt: float, seconds: float = 2.0) -> np.nda
     return q
 
 
-def sim_to_sim(robot=None, seconds: float = 2.0, config=None) -> CheckResult:
-    """The same scripted 2 s trajectory from the two-hand hang in both engines."""
+def sim_to_sim(robot=None, seconds: float = 2.0, config=None,
+               engines: tuple[str, str] = ("pybullet", "mujoco"),
+               bound: float = SIM2SIM_BOUND) -> CheckResult:
+    """The same scripted 2 s trajectory from the two-hand hang in two engines (the
+    second is the reference whose swing is reported)."""
     from brachia_cli.robot.model import load_robot
 
     robot = robot or load_robot()
     recs = {}
-    for name in ("pybullet", "mujoco"):
+    for name in engines:
         eng = _engine(name, robot, config)
         eng.reset_hanging([0], 0, 0)
         recs[name] = _run(eng, scripted_trajectory(robot, eng.config.policy_dt, seconds))
         eng.close()
-    diff = np.linalg.norm(recs["pybullet"]["base_pos"] - recs["mujoco"]["base_pos"], axis=1)
-    hook_diff = np.linalg.norm(recs["pybullet"]["hook_pos"] - recs["mujoco"]["hook_pos"], axis=2)
-    q_diff = np.abs(recs["pybullet"]["q"] - recs["mujoco"]["q"])
-    swing = float(np.ptp(recs["mujoco"]["base_pos"][:, 0]))
-    ok = float(diff.max()) <= SIM2SIM_BOUND
+    a, b = (recs[name] for name in engines)
+    diff = np.linalg.norm(a["base_pos"] - b["base_pos"], axis=1)
+    hook_diff = np.linalg.norm(a["hook_pos"] - b["hook_pos"], axis=2)
+    q_diff = np.abs(a["q"] - b["q"])
+    swing = float(np.ptp(b["base_pos"][:, 0]))
+    ok = float(diff.max()) <= bound
     return CheckResult(
         "sim_to_sim",
-        "pybullet-vs-mujoco",
+        "-vs-".join(engines),
         ok,
         {
             "seconds": seconds,
@@ -425,7 +429,7 @@ def sim_to_sim(robot=None, seconds: float = 2.0, config=None) -> CheckResult:
             "joint_diff_max_rad": float(q_diff.max()),
             "torso_swing_x_m": swing,
             "target_m": SIM2SIM_TARGET,
-            "bound_m": SIM2SIM_BOUND,
+            "bound_m": bound,
         },
     )
 

@@ -73,7 +73,7 @@ def test_bench_command_writes_its_table_and_json(tmp_path):
 def test_bench_names_an_unknown_engine():
     result = CliRunner().invoke(cli, ["bench", "--engine", "bullet3"])
     assert result.exit_code == 2
-    assert "'bullet3' is not one of 'mujoco', 'pybullet'" in result.output
+    assert "'bullet3' is not one of 'mjx', 'mujoco', 'pybullet'" in result.output
 
 
 def test_many_pybullet_envs_share_clients_by_default():

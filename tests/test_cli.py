@@ -57,6 +57,6 @@ def test_physics_command_runs_a_check_and_writes_json(run, tmp_path):
 def test_physics_unknown_engine_or_check_lists_choices(run):
     result = run("physics", "--engine", "gazebo")
     assert result.exit_code == 2
-    assert "'gazebo' is not one of 'mujoco', 'pybullet'" in result.output
+    assert "'gazebo' is not one of 'mjx', 'mujoco', 'pybullet'" in result.output
     result = run("physics", "--check", "fly")
     assert result.exit_code == 2 and "two_hand_hang" in result.output

@@ -8,7 +8,7 @@ from brachia_cli.engines import EngineConfig, make_engine
 from brachia_cli.engines.base import pd_torque, quat_to_rot, torso_energy
 from brachia_cli.errors import BrachiaError
 
-ENGINES = ["pybullet", "mujoco"]
+ENGINES = ["pybullet", "mujoco", "mjx"]
 
 
 @pytest.fixture(params=ENGINES)
@@ -111,6 +111,9 @@ def test_friction_is_settable_per_env(engine):
     if engine.name == "mujoco":
         hook = engine._hook_geoms[0]
         got = [m.geom_friction[hook, 0] for m in engine.models]
+    elif engine.name == "mjx":  # the world's row on the device
+        hook = engine._hook_geoms[0]
+        got = [float(x) for x in engine._dfields["geom_friction"][:3, hook, 0]]
     else:
         hand = engine._hand_idx[0]
         pairs = zip(engine.clients, engine.robots, strict=True)
@@ -151,7 +154,7 @@ def test_a_bar_index_outside_the_course_is_a_clear_error(engine):
 
 
 def test_unknown_engine_lists_the_available_ones(robot):
-    with pytest.raises(BrachiaError, match="available: mujoco, pybullet"):
+    with pytest.raises(BrachiaError, match="available: mjx, mujoco, pybullet"):
         make_engine("gazebo", robot, resolve_course("hw4"))
 
 

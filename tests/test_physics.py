@@ -4,7 +4,7 @@ import pytest
 
 from brachia_cli import physics_checks as pc
 
-ENGINES = ["pybullet", "mujoco"]
+ENGINES = ["pybullet", "mujoco", "mjx"]
 
 
 @pytest.mark.parametrize("engine", ENGINES)

@@ -48,4 +48,4 @@ def test_ctrl_c_inside_a_command_exits_130_without_a_traceback(monkeypatch):
 @pytest.mark.parametrize("name", ["train", "ablate", "eval", "experiment"])
 def test_engine_options_list_their_choices_in_help(name):
     out = CliRunner().invoke(cli, [name, "--help"]).output
-    assert "[mujoco|pybullet]" in out and "--engine TEXT" not in out
+    assert "[mjx|mujoco|pybullet]" in out and "--engine TEXT" not in out

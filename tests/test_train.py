@@ -76,8 +76,8 @@ def test_bad_reward_and_engine_list_the_choices(tmp_path):
     assert result.exit_code == 2
     assert "choices: wgrl-a, wgrl-b, wgrl-c, wgrl-d" in result.output
     result = run("train", "--engine", "ode", "--runs-dir", str(tmp_path))
-    assert result.exit_code == 2 and "'mujoco', 'pybullet'" in result.output
-    assert "[mujoco|pybullet]" in run("train", "--help").output  # the choices, not TEXT
+    assert result.exit_code == 2 and "'mjx', 'mujoco', 'pybullet'" in result.output
+    assert "[mjx|mujoco|pybullet]" in run("train", "--help").output  # the choices, not TEXT
     bad = tmp_path / "rewards.yaml"
     bad.write_text("format: brachia-rewards\nversion: 1\nterms:\n  spin: {weight: [1, 1]}\n")
     result = run("train", "--reward-config", str(bad), "--runs-dir", str(tmp_path))

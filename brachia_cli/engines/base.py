@@ -62,6 +62,11 @@ class EngineConfig:
     #: where an engine that can run on an accelerator keeps its worlds ("cpu" or "cuda";
     #: "cuda:K" for one GPU of several). The CPU engines accept only "cpu".
     device: str = "cpu"
+    #: MJX's broadphase (engine mjx): per pair type, only this many geom pairs whose
+    #: bounding spheres are nearest are tested, and only this many deepest contacts go to
+    #: the solver (MuJoCo's C engine finds every contact; the agreement tests compare)
+    mjx_max_geom_pairs: int = 48
+    mjx_max_contact_points: int = 64
 
     @property
     def policy_dt(self) -> float:

@@ -66,13 +66,27 @@ _FOUND, _FORCE, _POS = 1, 2, 16  # mjtConDataField bits of a contact sensor's da
 _REDUCE_MAXFORCE, _REDUCE_NETFORCE = 2, 3
 
 
+#: contype bit of the bar end caps in the MJX variant (MJX has no box-cylinder test: the
+#: torso box leaves this bit out of its conaffinity, every other robot geom has it)
+CAP_GROUP = 4
+#: MJX variant: padding bars collide like real ones (every world must have the same
+#: contact pairs) but sit this far below the floor, where nothing reaches them
+PAD_DEPTH = 100.0
+
+
 def build_spec(robot: RobotModel, course: Course, config: EngineConfig,
-               num_bars: int | None = None) -> mujoco.MjSpec:
+               num_bars: int | None = None, mjx: bool = False) -> mujoco.MjSpec:
     """The MuJoCo model of the robot hanging on ``course``, generated from the robot.
 
     Bars are static bodies under one ``course`` body, so that contact sensors can match
     "any bar" as that subtree. ``num_bars`` pads the course with inert, invisible bars, so
     that every env's model has the same sizes and one batched rollout steps them all.
+
+    ``mjx`` builds the variant MJX can run (brachia_cli/engines/mjx_engine.py): no
+    contact sensors (MJX has none that match a subtree; the engine reads its contacts
+    directly), padding bars far below the floor instead of without collisions, and the
+    torso box not colliding with the bar end caps (no box-cylinder test in MJX; the caps
+    are at the bar ends, beyond the hands, where the torso does not go).
     """
     spec = mujoco.MjSpec()
     spec.modelname = f"{robot.name}_{course.name}"
@@ -93,15 +107,15 @@ def build_spec(robot: RobotModel, course: Course, config: EngineConfig,
         padded += [course.bars[-1]] * (num_bars - len(padded))
     for b, bar in enumerate(padded):
         real = b < len(course.bars)
-        group = WORLD_GROUP if real else 0
+        group = WORLD_GROUP if real or mjx else 0
         alpha = 1.0 if real else 0.0
         body = bars.add_body(name=f"bar{b}")
-        c = np.asarray(bar.center)
+        c = np.asarray(bar.center) - (0.0 if real or not mjx else [0.0, 0.0, PAD_DEPTH])
         a = np.asarray(bar.axis)
         half = 0.5 * bar.length
         g = body.add_geom(name=f"bar{b}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                           fromto=list(c - half * a) + list(c + half * a), size=[bar.radius, 0, 0],
-                          contype=group, conaffinity=ROBOT_GROUP if real else 0,
+                          contype=group, conaffinity=ROBOT_GROUP if real or mjx else 0,
                           rgba=[0.6, 0.6, 0.65, alpha])
         g.friction = [config.contact.friction, 0.005, 0.0001]
         g.solref = list(config.contact.mujoco_solref)
@@ -112,8 +126,10 @@ def build_spec(robot: RobotModel, course: Course, config: EngineConfig,
             body.add_geom(name=f"bar{b}_cap{end}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                           fromto=list(p - 0.5 * caps.thickness * a)
                           + list(p + 0.5 * caps.thickness * a),
-                          size=[0.5 * caps.diameter, 0, 0], contype=group,
-                          conaffinity=ROBOT_GROUP if real else 0, rgba=[0.3, 0.3, 0.35, alpha])
+                          size=[0.5 * caps.diameter, 0, 0],
+                          contype=CAP_GROUP if mjx else group,
+                          conaffinity=0 if mjx else (ROBOT_GROUP if real else 0),
+                          rgba=[0.3, 0.3, 0.35, alpha])
 
     # the test-bench stand: a mocap body the torso can be welded to (inactive by default)
     world.add_body(name="fixture", mocap=True, pos=[0, 0, 1])
@@ -157,7 +173,11 @@ def build_spec(robot: RobotModel, course: Course, config: EngineConfig,
                           ctrllimited=mujoco.mjtLimited.mjLIMITED_FALSE,
                           forcerange=[-limit, limit],
                           forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE)
-    _add_sensors(spec, robot)
+    if mjx:
+        for g in spec.geoms:
+            if g.contype == ROBOT_GROUP and g.type != mujoco.mjtGeom.mjGEOM_BOX:
+                g.conaffinity = WORLD_GROUP | CAP_GROUP
+    _add_sensors(spec, robot, contact=not mjx)
     weld = spec.add_equality(name="fixture", type=mujoco.mjtEq.mjEQ_WELD, name1=torso.name,
                              name2="fixture", objtype=mujoco.mjtObj.mjOBJ_BODY)
     weld.active = False
@@ -166,23 +186,25 @@ def build_spec(robot: RobotModel, course: Course, config: EngineConfig,
     return spec
 
 
-def _add_sensors(spec: mujoco.MjSpec, robot: RobotModel) -> None:
+def _add_sensors(spec: mujoco.MjSpec, robot: RobotModel, contact: bool = True) -> None:
     """What the engine path reads back: hand frames, hook-bar and forearm-bar contacts
-    (bars as the ``course`` subtree, so forces are those of the bars on the robot) and
-    the PD actuators' forces."""
+    (bars as the ``course`` subtree, so forces are those of the bars on the robot; left
+    out with ``contact=False``) and the PD actuators' forces."""
     S, Obj = mujoco.mjtSensor, mujoco.mjtObj
     for k, hook in enumerate(robot.hooks):
         for kind, stype in (("pos", S.mjSENS_FRAMEPOS), ("quat", S.mjSENS_FRAMEQUAT),
                             ("linvel", S.mjSENS_FRAMELINVEL), ("angvel", S.mjSENS_FRAMEANGVEL)):
             spec.add_sensor(name=f"hand{k}_{kind}", type=stype, objtype=Obj.mjOBJ_XBODY,
                             objname=hook.link)
+        if not contact:
+            continue
         spec.add_sensor(name=f"hand{k}_net", type=S.mjSENS_CONTACT, objtype=Obj.mjOBJ_XBODY,
                         objname="course", reftype=Obj.mjOBJ_BODY, refname=hook.link,
                         intprm=[_FOUND | _FORCE, _REDUCE_NETFORCE, 1])
         spec.add_sensor(name=f"hand{k}_slots", type=S.mjSENS_CONTACT, objtype=Obj.mjOBJ_XBODY,
                         objname="course", reftype=Obj.mjOBJ_BODY, refname=hook.link,
                         intprm=[_FOUND | _FORCE | _POS, _REDUCE_MAXFORCE, CONTACT_SLOTS])
-    for k, forearm in enumerate(robot.forearm_links):
+    for k, forearm in enumerate(robot.forearm_links if contact else ()):
         spec.add_sensor(name=f"forearm{k}", type=S.mjSENS_CONTACT, objtype=Obj.mjOBJ_XBODY,
                         objname="course", reftype=Obj.mjOBJ_BODY, refname=forearm,
                         intprm=[_FOUND, _REDUCE_NETFORCE, 1])
