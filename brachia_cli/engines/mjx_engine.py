@@ -31,7 +31,8 @@ the start of the last physics step of the period.
 
 from __future__ import annotations
 
-import logging
+import contextlib
+import io
 import os
 
 import numpy as np
@@ -66,16 +67,13 @@ def compilation_cache_dir() -> str:
 
 
 def _import_mjx():
-    """jax and mujoco.mjx; MJX logs at import that MuJoCo Warp is missing (not used)."""
-    quiet = logging.getLogger().level
-    logging.getLogger().setLevel(logging.CRITICAL)
+    """jax and mujoco.mjx; MJX prints at import that MuJoCo Warp is missing (not used)."""
     try:
-        import jax
-        from mujoco import mjx
+        with contextlib.redirect_stdout(io.StringIO()):
+            import jax
+            from mujoco import mjx
     except ImportError as exc:  # pragma: no cover - both are dependencies
         raise BrachiaError(f"engine mjx needs jax and mujoco-mjx: {exc}") from exc
-    finally:
-        logging.getLogger().setLevel(quiet)
     if jax.config.jax_compilation_cache_dir is None:
         jax.config.update("jax_compilation_cache_dir", compilation_cache_dir())
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
