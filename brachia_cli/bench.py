@@ -43,8 +43,9 @@ class BenchCase:
     steps: int = 100  # policy steps timed for bare and task (after warm-up)
     iterations: int = 3  # training iterations timed (after one warm-up iteration)
     seed: int = 0
-    #: torch device of the task, the policy and the PPO update, and where a GPU engine
-    #: (mjx) keeps its worlds; the CPU engines step on the CPU whatever it is (as in train)
+    #: torch device of the policy and the PPO update, and where a GPU engine (mjx) keeps
+    #: its worlds; the CPU engines step on the CPU whatever it is, and the task's tensors
+    #: stay on the CPU (as in train)
     device: str = "cpu"
 
     @property

@@ -38,8 +38,9 @@ class ThreadPlan:
                 "torch_collect": self.torch_collect, "torch_learn": self.torch_learn}
 
 
-#: engines whose adapter runs its own threads inside one process
-THREADED_ENGINES = ("mujoco",)
+#: engines whose adapter runs its own threads inside one process (mjx: XLA's, on the CPU;
+#: on a GPU one process drives it, and workers would each take the GPU)
+THREADED_ENGINES = ("mujoco", "mjx")
 #: fewest envs for which the default plan splits an unthreaded engine over workers
 MIN_ENVS_FOR_WORKERS = 64
 

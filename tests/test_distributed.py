@@ -118,7 +118,9 @@ def test_the_engine_gets_the_device_only_if_it_is_not_a_cpu_engine(monkeypatch, 
     cfg = TrainConfig(engine=engine, seed=5, device="cuda", distributed=True, num_envs=2)
     build_env(cfg, ranks=Ranks(rank=3, local_rank=1, world_size=4))
     assert seen["engine_config"].device == engine_device
-    assert seen["device"] == "cuda:1" and seen["seed"] == 8 and seen["num_envs"] == 2
+    # the task stays on the CPU (built from the engines' numpy read-back); rsl-rl moves
+    # what it needs to the policy's device
+    assert seen["device"] == "cpu" and seen["seed"] == 8 and seen["num_envs"] == 2
 
 
 def test_distributed_without_torchrun_is_one_line_showing_the_command(tmp_path, no_torchrun):

@@ -46,9 +46,9 @@ console = Console()
 @click.option("--timeout", type=click.FloatRange(1), default=1800.0, show_default=True,
               help="seconds one case may take")
 @click.option("--device", default="cpu", show_default=True,
-              help="torch device of the task, the policy and the PPO update, and where a GPU "
-                   "engine (mjx) keeps its worlds: cpu, cuda, cuda:1; CPU engines (mujoco, "
-                   "pybullet) step on the CPU whatever it is")
+              help="torch device of the policy and the PPO update, and where a GPU engine "
+                   "(mjx) keeps its worlds: cpu, cuda, cuda:1; CPU engines (mujoco, "
+                   "pybullet) and the task's tensors stay on the CPU")
 def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iterations,
           json_path, md_path, timeout, device) -> None:
     """Measure, per engine and env count: the bare engine's ceiling, the task's

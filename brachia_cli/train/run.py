@@ -245,8 +245,12 @@ def build_env(cfg: TrainConfig, robot=None, ranks: Ranks | None = None):
     engine_config = EngineConfig(threads=plan.physics_threads, workers=plan.workers,
                                  pybullet_envs_per_client=envs_per_client(cfg),
                                  device="cpu" if cfg.engine in CPU_ENGINES else device)
+    # the task's tensors stay on the CPU whatever the device: they are built from the
+    # engines' numpy read-back (a GPU engine's included, one copy per policy step), and
+    # rsl-rl moves observations, rewards and dones to the policy's device and the
+    # actions back (OnPolicyRunner.learn)
     env = BrachiationEnv(robot, rewards, task, num_envs=cfg.num_envs, engine=cfg.engine,
-                         engine_config=engine_config, device=device)
+                         engine_config=engine_config, device="cpu")
     return env, rewards
 
 
