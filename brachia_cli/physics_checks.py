@@ -27,6 +27,8 @@ from brachia_cli.robot.model import RobotModel
 ENERGY_TOLERANCE = 5.0  # J, SPEC: e_ref reproduced within +-5 J
 SIM2SIM_TARGET = 0.05  # m, SPEC target for the torso-position difference
 SIM2SIM_BOUND = 0.05  # m, the check fails above this
+#: m: MJX (float32) against MuJoCo's C engine (float64) on the same model, 2 s swing
+MJX_BOUND = 1e-3
 
 
 @dataclass
@@ -465,4 +467,8 @@ def run_checks(engines=("pybullet", "mujoco"), names=None, sim2sim: bool = True,
         if progress:
             progress("sim_to_sim")
         results.append(sim_to_sim(robot))
+        if "mjx" in engines:  # the GPU engine against the C engine it was built from
+            if progress:
+                progress("sim_to_sim mjx-vs-mujoco")
+            results.append(sim_to_sim(robot, engines=("mjx", "mujoco"), bound=MJX_BOUND))
     return results

@@ -12,11 +12,11 @@ import pytest
 from brachia_cli import physics_checks as pc
 from brachia_cli.course.resolve import resolve_course
 from brachia_cli.engines import EngineConfig, make_engine
-from brachia_cli.engines.mjx_engine import _PROGRAMS, MIN_WORLDS
+from brachia_cli.engines.mjx_engine import _PROGRAMS, MAX_CPU_WORLDS, MIN_WORLDS
 from brachia_cli.errors import BrachiaError
 
 #: float32 against float64 on the same model: the scripted 2 s swing, torso (m)
-TRAJECTORY_BOUND = 1e-3
+TRAJECTORY_BOUND = pc.MJX_BOUND
 #: the hook a turned wrist freed, 0.8 s after (m)
 RELEASE_BOUND = 5e-3
 #: contact forces of the same hanging state: N, against ~100 N per hook
@@ -109,6 +109,11 @@ def test_small_batches_share_one_compiled_program(robot):
 def test_a_device_it_cannot_use_is_a_clear_error(robot, device, message):
     with pytest.raises(BrachiaError, match=message):
         make_engine("mjx", robot, resolve_course("hw4"), config=EngineConfig(device=device))
+
+
+def test_more_worlds_than_the_cpu_backend_runs_is_a_clear_error(robot):
+    with pytest.raises(BrachiaError, match="use --engine mujoco on a CPU"):
+        make_engine("mjx", robot, resolve_course("hw4"), num_envs=MAX_CPU_WORLDS + 1)
 
 
 def test_the_python_pd_path_is_refused_with_the_engine_that_has_it(robot):

@@ -42,7 +42,9 @@ def _fmt(value) -> str:
                multiple=True, dest="engines")
 @click.option("--check", "names", multiple=True,
               help="check(s) to run (repeatable); default: all")
-@click.option("--no-sim2sim", is_flag=True, help="skip the PyBullet-vs-MuJoCo trajectory check")
+@click.option("--no-sim2sim", is_flag=True,
+              help="skip the PyBullet-vs-MuJoCo trajectory check (and MJX-vs-MuJoCo with "
+                   "--engine mjx)")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False),
               help="write the figures as JSON here")
 def physics(engines, names, no_sim2sim, json_path) -> None:

@@ -55,6 +55,10 @@ _DERIVED = ("body_subtreemass", "body_invweight0", "dof_invweight0", "dof_M0",
 #: worlds and bars are padded up to these, so that small batches (tests, checks,
 #: evaluation) share one compiled program: XLA compiles per shape, ~1 min on a CPU
 MIN_WORLDS, MIN_BARS = 4, 4
+#: on JAX's CPU backend, a batch of 256 worlds hung in its first steps here (every XLA
+#: thread waiting; twice in three tries, jaxlib 0.10.2, 2 cores) while 128 ran; on the CPU
+#: the mjx engine is for agreement checks, and --engine mujoco is 100x faster anyway
+MAX_CPU_WORLDS = 128
 #: compiled programs kept across engines in this process, by model layout
 _PROGRAMS: dict[tuple, tuple] = {}
 
@@ -117,6 +121,10 @@ class MjxEngine(Engine):
         jax, mjx = _import_mjx()
         self._jax, self._mjx = jax, mjx
         self.device = resolve_device(jax, cfg.device)
+        if self.device.platform == "cpu" and self.num_envs > MAX_CPU_WORLDS:
+            raise BrachiaError(f"engine mjx on the CPU: {self.num_envs} worlds; at most "
+                               f"{MAX_CPU_WORLDS} there (XLA's CPU backend hung with 256 "
+                               "here); use --engine mujoco on a CPU, mjx with --device cuda")
         nb = max(self.bar_centre.shape[1], MIN_BARS)
         self._worlds = max(self.num_envs, MIN_WORLDS)  # the batch: padded with copies
 
