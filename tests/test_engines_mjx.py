@@ -44,10 +44,6 @@ def _hang(name, robot):
     return eng
 
 
-def eng_q9(eng):
-    return eng.hanging_pose(2, 2, 3).q[9]
-
-
 def test_contact_read_back_agrees_with_the_c_engine(robot):
     mjx, ref = _hang("mjx", robot), _hang("mujoco", robot)
     a, b = mjx.state, ref.state
@@ -63,13 +59,11 @@ def test_contact_read_back_agrees_with_the_c_engine(robot):
     np.testing.assert_allclose(a.hook_pos[2], b.hook_pos[2], atol=RELEASE_BOUND)
     np.testing.assert_allclose(a.base_ang_vel[2], b.base_ang_vel[2], atol=0.05)
     assert a.hook_bar[1].tolist() == [1, 2]  # the hooks hold the bars they were put on
-    assert a.q[2, 9] < eng_q9(mjx) - 1.0  # the right wrist has turned back in world 2
+    assert a.q[2, 9] < mjx.hanging_pose(2, 2, 3).q[9] - 1.0  # world 2's right wrist turned
     assert np.abs(a.hook_force[0, :, 2]).sum() > 0.9 * 9.81 * robot.total_mass
 
 
 def test_randomised_inertials_match_mujocos_derived_constants(robot):
-    import mujoco
-
     from brachia_cli.engines.mujoco_engine import MujocoEngine
 
     mjx = make_engine("mjx", robot, resolve_course("hw4"), num_envs=2)
@@ -88,7 +82,6 @@ def test_randomised_inertials_match_mujocos_derived_constants(robot):
     # world 0 kept the nominal robot, and the host model is left as it was built
     np.testing.assert_allclose(mjx.fields["body_mass"][0], mjx._nominal_mass)
     np.testing.assert_allclose(mjx._host_model.body_mass, mjx._nominal_mass)
-    assert isinstance(m, mujoco.MjModel)
 
 
 def test_small_batches_share_one_compiled_program(robot):

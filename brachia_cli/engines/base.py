@@ -60,7 +60,8 @@ class EngineConfig:
     #: world). A client costs ~28 MiB before anything is loaded into it.
     pybullet_envs_per_client: int = 1
     #: where an engine that can run on an accelerator keeps its worlds ("cpu" or "cuda";
-    #: "cuda:K" for one GPU of several). The CPU engines accept only "cpu".
+    #: "cuda:K" for one GPU of several). The CPU engines (mujoco, pybullet) ignore it;
+    #: train and bench give them "cpu".
     device: str = "cpu"
     #: MJX's broadphase (engine mjx): per pair type, only this many geom pairs whose
     #: bounding spheres are nearest are tested, and only this many deepest contacts go to

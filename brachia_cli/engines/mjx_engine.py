@@ -56,7 +56,7 @@ _DERIVED = ("body_subtreemass", "body_invweight0", "dof_invweight0", "dof_M0",
 #: evaluation) share one compiled program: XLA compiles per shape, ~1 min on a CPU
 MIN_WORLDS, MIN_BARS = 4, 4
 #: on JAX's CPU backend, a batch of 256 worlds hung in its first steps here (every XLA
-#: thread waiting; twice in three tries, jaxlib 0.10.2, 2 cores) while 128 ran; on the CPU
+#: thread waiting; all 3 tries, one-off scripts, jaxlib 0.10.2, 2 cores) while 128 ran; on the CPU
 #: the mjx engine is for agreement checks, and --engine mujoco is 100x faster anyway
 MAX_CPU_WORLDS = 128
 #: compiled programs kept across engines in this process, by model layout
@@ -111,7 +111,7 @@ class MjxEngine(Engine):
     def _build(self) -> None:
         import mujoco
 
-        from brachia_cli.engines.mujoco_engine import build_spec
+        from brachia_cli.engines.mujoco_engine import build_spec, set_model_indices
 
         cfg = self.config
         if cfg.pd != "engine":
@@ -155,46 +155,23 @@ class MjxEngine(Engine):
                        for f in WORLD_FIELDS}
         for f in ("actuator_gainprm", "actuator_biasprm"):
             self.fields[f] = self.fields[f].copy()
-        nid = mujoco.mj_name2id
-        Obj = mujoco.mjtObj
-        self._qadr = np.array([m.jnt_qposadr[nid(m, Obj.mjOBJ_JOINT, j)]
-                               for j in self.robot.joint_names])
-        self._vadr = np.array([m.jnt_dofadr[nid(m, Obj.mjOBJ_JOINT, j)]
-                               for j in self.robot.joint_names])
-        self._servo = np.array([nid(m, Obj.mjOBJ_ACTUATOR, f"{j}_pd")
-                                for j in self.robot.joint_names])
-        self._link_body = np.array([nid(m, Obj.mjOBJ_BODY, link.name)
-                                    for link in self.robot.links])
-        self._nominal_mass = m.body_mass.copy()
-        self._nominal_inertia = m.body_inertia.copy()
-        self._hook_geoms = np.array([nid(m, Obj.mjOBJ_GEOM, g)
-                                     for h in self.robot.hooks for g in h.collisions])
+        set_model_indices(self, m, nb)
         bar_of = np.full(m.ngeom, -1)
-        self._bar_geoms = []
-        for b in range(nb):
-            for suffix in ("", "_cap0", "_cap1"):
-                gid = nid(m, Obj.mjOBJ_GEOM, f"bar{b}{suffix}")
-                bar_of[gid] = b
-                self._bar_geoms.append(gid)
-        self._bar_geoms = np.array(self._bar_geoms)
+        bar_of[list(self._geom_bar)] = list(self._geom_bar.values())
         hand_of = np.full(m.ngeom, -1)
         forearm_of = np.full(m.ngeom, -1)
         robot_geom = np.zeros(m.ngeom, dtype=bool)
-        for link in self.robot.links:
-            for col in link.collisions:
-                gid = nid(m, Obj.mjOBJ_GEOM, col.name)
-                robot_geom[gid] = True
-                for k, hook in enumerate(self.robot.hooks):
-                    if link.name == hook.link:
-                        hand_of[gid] = k
-                for k, name in enumerate(self.robot.forearm_links):
-                    if link.name == name:
-                        forearm_of[gid] = k
+        hand_link = {hook.link: k for k, hook in enumerate(self.robot.hooks)}
+        forearm_link = {name: k for k, name in enumerate(self.robot.forearm_links)}
+        for gid, (link, _) in self._geom_link.items():
+            robot_geom[gid] = True
+            hand_of[gid] = hand_link.get(link, -1)
+            forearm_of[gid] = forearm_link.get(link, -1)
         sensor = {}
-        for name in (*(f"hand{k}_{f}" for k in range(2)
-                       for f in ("pos", "quat", "linvel", "angvel")),):
-            s = m.sensor(name)
-            sensor[name] = (int(s.adr[0]), int(s.dim[0]))
+        for k in range(2):
+            for field in ("pos", "quat", "linvel", "angvel"):
+                found = m.sensor(f"hand{k}_{field}")
+                sensor[found.name] = (int(found.adr[0]), int(found.dim[0]))
         first = int(m.sensor(f"{self.robot.joints[0].name}_pd_force").adr[0])
         self._write_servo_gains(np.arange(self.num_envs), self.kp, self.kd)
         self._write_servo_gains(np.arange(self.num_envs, self._worlds), self.robot.kp,

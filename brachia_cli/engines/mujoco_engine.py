@@ -222,6 +222,30 @@ def _set_inertial(body, link) -> None:
                         inertia[0, 1], inertia[0, 2], inertia[1, 2]]
 
 
+def set_model_indices(engine, m: mujoco.MjModel, num_bars: int) -> None:
+    """The ids an adapter of a ``build_spec`` model looks fields up by (the MuJoCo and MJX
+    engines share them): joint qpos/dof addresses and PD actuators in SPEC joint order,
+    link bodies, hook geoms, bar geoms (each bar's capsule and caps), geom -> (link,
+    collision name) and geom -> bar, and the nominal masses and inertias."""
+    nid, Obj = mujoco.mj_name2id, mujoco.mjtObj
+    joints = engine.robot.joint_names
+    engine._qadr = np.array([m.jnt_qposadr[nid(m, Obj.mjOBJ_JOINT, j)] for j in joints])
+    engine._vadr = np.array([m.jnt_dofadr[nid(m, Obj.mjOBJ_JOINT, j)] for j in joints])
+    engine._servo = np.array([nid(m, Obj.mjOBJ_ACTUATOR, f"{j}_pd") for j in joints])
+    engine._link_body = np.array([nid(m, Obj.mjOBJ_BODY, link.name)
+                                  for link in engine.robot.links])
+    engine._hook_geoms = np.array([nid(m, Obj.mjOBJ_GEOM, g)
+                                   for h in engine.robot.hooks for g in h.collisions])
+    # geom id -> (robot link, geom name) or bar index (the same ids in every env)
+    engine._geom_link = {nid(m, Obj.mjOBJ_GEOM, col.name): (link.name, col.name)
+                         for link in engine.robot.links for col in link.collisions}
+    engine._geom_bar = {nid(m, Obj.mjOBJ_GEOM, f"bar{b}{suffix}"): b
+                        for b in range(num_bars) for suffix in ("", "_cap0", "_cap1")}
+    engine._bar_geoms = np.array(list(engine._geom_bar))
+    engine._nominal_inertia = m.body_inertia.copy()
+    engine._nominal_mass = m.body_mass.copy()
+
+
 class MujocoEngine(Engine):
     name = "mujoco"
 
@@ -241,35 +265,11 @@ class MujocoEngine(Engine):
             [] if self._batched else [mujoco.MjData(model) for model in self.models])
         self._scratch = mujoco.MjData(m)
         nid = mujoco.mj_name2id
-        self._qadr = np.array([m.jnt_qposadr[nid(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
-                               for j in self.robot.joint_names])
-        self._vadr = np.array([m.jnt_dofadr[nid(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
-                               for j in self.robot.joint_names])
+        set_model_indices(self, m, nb)
         self._act = np.array([nid(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j)
                               for j in self.robot.joint_names])
-        self._servo = np.array([nid(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{j}_pd")
-                                for j in self.robot.joint_names])
-        self._link_body = np.array([nid(m, mujoco.mjtObj.mjOBJ_BODY, link.name)
-                                    for link in self.robot.links])
         self._torso = self._link_body[0]
         self._hands = np.array([nid(m, mujoco.mjtObj.mjOBJ_BODY, h.link) for h in self.robot.hooks])
-        self._hook_geoms = np.array([nid(m, mujoco.mjtObj.mjOBJ_GEOM, g)
-                                     for h in self.robot.hooks for g in h.collisions])
-        # geom id -> (robot link, geom name) or bar index (the same ids in every env)
-        self._geom_link = {}
-        for link in self.robot.links:
-            for col in link.collisions:
-                self._geom_link[nid(m, mujoco.mjtObj.mjOBJ_GEOM, col.name)] = (link.name, col.name)
-        self._geom_bar = {}
-        self._bar_geoms = []
-        for b in range(nb):
-            for suffix in ("", "_cap0", "_cap1"):
-                gid = nid(m, mujoco.mjtObj.mjOBJ_GEOM, f"bar{b}{suffix}")
-                self._geom_bar[gid] = b
-                self._bar_geoms.append(gid)
-        self._bar_geoms = np.array(self._bar_geoms)
-        self._nominal_inertia = m.body_inertia.copy()
-        self._nominal_mass = m.body_mass.copy()
         self._force6 = np.zeros(6)
         self._vel6 = np.zeros(6)
         for model in self.models:
