@@ -51,6 +51,11 @@ class WaypointConfig:
     threshold_step: float = 0.01  # growth per curriculum update
     threshold_max: float = 0.6
     min_segment: float = 0.05  # m: floor for a segment length when normalising
+    #: after w5 is passed (the target stays w5 until the reach counts), l~ and cos theta
+    #: stay on the w4 -> w5 leg. Without it the leg is w5 -> w5, of length min_segment:
+    #: a hand 30 cm from w5 had l~ = 6 and r_pos = -9 per second, so passing w5 without
+    #: seating at once cost more than not passing it (docs/wgrl.md)
+    keep_last_leg: bool = True
     curriculum_interval: int = 24  # policy steps between curriculum updates (one rollout)
     #: a waypoint is decided only once at least this many ended phases voted on it;
     #: until then its votes carry over to the next update (a few phases are noise)
@@ -131,6 +136,8 @@ class TaskConfig:
             wp_data["w2_anchor"] = "support"  # likewise
         if wp_data and "pass_check" not in wp_data:
             wp_data["pass_check"] = "point"  # likewise
+        if wp_data and "keep_last_leg" not in wp_data:
+            wp_data["keep_last_leg"] = False  # likewise
         wp = WaypointConfig(**{k: tuple(v) if isinstance(v, list) else v
                                for k, v in wp_data.items()})
         rnd = RandomizationConfig(**{k: tuple(v) if isinstance(v, list) else v

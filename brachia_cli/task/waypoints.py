@@ -146,7 +146,10 @@ class WaypointTracker:
         self.advanced = active & (pass_dist < self.threshold[idx])
         if self.advanced.any():
             ids = self.advanced.nonzero(as_tuple=True)[0]
-            self.p_prev[ids] = ref[ids]
+            # past w5 the target stays w5: with ``keep_last_leg`` so does its leg (from
+            # w4), else the leg shrinks to min_segment and l~ grows fourfold or more
+            moves = ids if not self.cfg.keep_last_leg else ids[self.index[ids] < NUM_WAYPOINTS - 1]
+            self.p_prev[moves] = ref[moves]
             self.index[ids] += 1
             # distance to the new target, so the next step's progress is measured fairly
             self._last_dist[ids] = self._distance(ids, hand[ids])

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import torch
 
+from brachia_cli.errors import BrachiaError
+
 #: coefficient of the ℓ̃² penalty in r_pos (a) and (d); paper §IV: ``cos θ − 0.25 ℓ̃²``
 DISTANCE_PENALTY = 0.25
 
@@ -162,9 +164,20 @@ def hook_orientation(env) -> torch.Tensor:
     return _as_float(env.hook_roll_yaw.square().sum(dim=(1, 2)))
 
 
-def hook_lin_vel(env) -> torch.Tensor:
-    """Hook Lin. Vel.: ``Σ_hands ‖v_hook‖²``. Table III row 8. ``env.hook_vel`` (N, 2, 3)."""
-    return _as_float(env.hook_vel.square().sum(dim=(1, 2)))
+def hook_lin_vel(env, hands: str = "both") -> torch.Tensor:
+    """Hook Lin. Vel.: ``Σ_hands ‖v_hook‖²``. Table III row 8. ``env.hook_vel`` (N, 2, 3).
+
+    ``hands``: ``"both"`` (the paper's row read literally) or ``"support"``, the hook on
+    the bar only: a reaching hand swings at 1-2 m/s, so on both hands the term taxes the
+    reach itself (docs/wgrl.md, "What the reward pays for letting go").
+    """
+    if hands == "both":
+        return _as_float(env.hook_vel.square().sum(dim=(1, 2)))
+    if hands != "support":
+        raise BrachiaError(f"reward term hook_lin_vel: params.hands {hands!r} is not "
+                           "'both' or 'support'")
+    n = torch.arange(env.num_envs, device=env.hook_vel.device)
+    return _as_float(env.hook_vel[n, env.support_hand.long()].square().sum(dim=1))
 
 
 def base_position(env) -> torch.Tensor:
