@@ -8,7 +8,7 @@ actor and start, the discounted return from the start (gamma 0.99, as training),
 undiscounted sum per term over the 3 s, and when the reaching hook came off its bar.
 If the follower's return is below the policy's, the reward pays for hanging on.
 
-    python scripts/release_returns.py [RUN] [--rewards FILE]
+    python scripts/release_returns.py [RUN] [--rewards FILE] [--short-last-leg]
 """
 
 import argparse
@@ -74,14 +74,22 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("run", nargs="?")
     ap.add_argument("--rewards", default=str(DEFAULT_REWARDS))
+    ap.add_argument("--short-last-leg", action="store_true",
+                    help="the follower's task with keep_last_leg off (the design before it)")
     args = ap.parse_args()
+    follower_task = TaskConfig()
+    if args.short_last_leg:
+        follower_task = replace(follower_task, waypoints=replace(follower_task.waypoints,
+                                                                 keep_last_leg=False))
     robot = load_robot()
     policy = load_policy(args.run, robot) if args.run else None
     rewards = load_reward_config(args.rewards)
     print(f"rewards: {args.rewards}; gamma {GAMMA}; {ENVS} envs x {SECONDS} s, MuJoCo; "
-          "the follower with today's task defaults, the policy with its saved task")
+          "the follower with today's task defaults"
+          + (" but keep_last_leg off" if args.short_last_leg else "")
+          + ", the policy with its saved task")
     for start in ("two-bar", "one-bar"):
-        measure(TaskConfig(), rewards, start, "follower")
+        measure(follower_task, rewards, start, "follower")
         if policy:
             task = TaskConfig.from_dict(policy.train_config["task"])
             measure(task, rewards, start, "policy", policy)

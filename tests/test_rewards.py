@@ -204,6 +204,23 @@ def test_hook_lin_vel_sums_squared_speed_over_both_hands():
     vel[3, 1] = torch.tensor([3.0, 0.0, 4.0])
     env = make_env(hook_vel=vel)
     assert_close(rewards.hook_lin_vel(env), [10.0, 0.0, 0.0, 25.0])
+    assert_close(rewards.hook_lin_vel(env, hands="both"), [10.0, 0.0, 0.0, 25.0])
+
+
+def test_hook_lin_vel_on_the_support_hook_only_ignores_the_reaching_hand():
+    vel = torch.zeros(N, 2, 3)
+    vel[:, 0] = torch.tensor([1.0, 0.0, 0.0])  # left: 1 (m/s)^2
+    vel[:, 1] = torch.tensor([0.0, 2.0, 0.0])  # right: 4 (m/s)^2
+    support = torch.tensor([0, 1, 0, 1])  # the hand on the bar
+    env = make_env(hook_vel=vel, support_hand=support, reaching_hand=1 - support)
+    assert_close(rewards.hook_lin_vel(env, hands="support"), [1.0, 4.0, 1.0, 4.0])
+
+
+def test_hook_lin_vel_names_a_bad_hands_parameter():
+    from brachia_cli.errors import BrachiaError
+
+    with pytest.raises(BrachiaError, match="hook_lin_vel: params.hands 'reaching'"):
+        rewards.hook_lin_vel(make_env(), hands="reaching")
 
 
 def test_base_position_and_orientation_are_squares():

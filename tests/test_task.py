@@ -213,6 +213,13 @@ def test_configs_saved_before_the_reference_field_keep_the_arc_centre():
     assert (new.reference, new.pass_check) == ("tip", "swept")
 
 
+def test_configs_saved_before_keep_last_leg_keep_the_short_last_leg():
+    old = TaskConfig().to_dict()
+    del old["waypoints"]["keep_last_leg"]
+    assert TaskConfig.from_dict(old).waypoints.keep_last_leg is False
+    assert TaskConfig.from_dict(TaskConfig().to_dict()).waypoints.keep_last_leg is True
+
+
 def test_an_unknown_pass_check_is_a_clear_error(robot, rewards):
     cfg = replace(QUIET, waypoints=replace(QUIET.waypoints, pass_check="nearby"))
     with pytest.raises(BrachiaError, match="waypoints.pass_check: 'nearby'"):

@@ -295,3 +295,17 @@ def test_a_reach_and_a_done_on_the_same_step_count_the_phase_once(robot):
     assert wp.phases_voted.tolist() == [2] * 5  # one phase each, not two for env 0
     assert wp.phases_passed.tolist() == [1 + (passed_1 > k) for k in range(5)]
     env.close()
+
+
+@pytest.mark.parametrize("keep, seg", [(True, 1.0), (False, 0.05)])
+def test_past_w5_the_distance_is_normalised_on_the_last_leg_or_min_segment(keep, seg):
+    t = tracker(1, threshold_start=0.1, keep_last_leg=keep)
+    t.start_phase(torch.tensor([0]), square_points(1), torch.tensor([[0.0, 0.0]]),
+                  index=torch.tensor([4]))  # target w5 = (5, 0), previous w4 = (4, 0)
+    t.update(torch.tensor([[4.95, 0.0]]))  # passes w5: the target stays w5
+    assert t.advanced.item() and t.index.item() == NUM_WAYPOINTS
+    t.update(torch.tensor([[5.0, 0.3]]))  # 0.3 from w5
+    assert t.dist_norm.item() == pytest.approx(0.3 / seg)
+    if keep:  # the direction is still that of the w4 -> w5 leg
+        assert t.p_prev.tolist() == [[4.0, 0.0]]
+        assert t.cos_theta.item() == pytest.approx(0.0, abs=1e-6)
