@@ -1,7 +1,8 @@
 """Loading a trained policy from a brachia checkpoint, safely and with clear errors.
 
 A policy is named by a checkpoint file, a run directory, a run name or a shipped policy
-name, found by :func:`brachia_cli.runs.resolve_checkpoint` (which owns the run layout).
+name, found by :func:`brachia_cli.runs.resolve_checkpoint` (which owns the run layout); no
+name is the shipped default policy.
 Checkpoints are read with ``torch.load(weights_only=True)``
 (no pickled code runs) and checked against the robot: joint names and order, and the
 observation layout, must match, or loading stops with one line saying what differs.
@@ -69,8 +70,8 @@ def load_checkpoint(path: Path) -> dict:
     return ckpt
 
 
-def load_policy(policy: str | Path, robot, runs_dir: str | Path | None = None) -> Policy:
-    """Load the actor of a brachia checkpoint for ``robot``."""
+def load_policy(policy: str | Path | None, robot, runs_dir: str | Path | None = None) -> Policy:
+    """Load the actor of a brachia checkpoint for ``robot`` (None: the shipped default)."""
     from rsl_rl.models import MLPModel
 
     path = resolve_checkpoint(policy, runs_dir)

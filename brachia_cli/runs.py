@@ -10,7 +10,11 @@ A run directory, as ``brachia train`` writes it (``runs/<name>/``)::
 
 The runs committed under ``docs/results/runs/`` use the older layout, ``latest.pt`` at the
 run's root; both are read. A shipped policy is a run directory under ``policies/<name>/``
-(its checkpoint inside, either layout); ``policies/default/`` is the default one.
+(its checkpoint inside, either layout), written by ``brachia ship RUN --name NAME``
+(brachia_cli/ship.py says what else it holds); ``policies/default/`` is the default one,
+used when a command is given no ``--policy``. ``$BRACHIA_POLICIES`` names another folder
+of shipped policies instead of the repository's ``policies/`` (the tests ship into a
+temporary one).
 
 ``--policy`` is resolved in this order, the first match wins:
 
@@ -19,6 +23,9 @@ run's root; both are read. A shipped policy is a run directory under ``policies/
    (``os.pathsep``-separated), ``./runs``, the repository's ``runs/`` and the committed
    ``docs/results/runs/``;
 3. a shipped policy name, ``policies/<name>/``.
+
+No ``--policy`` at all means the shipped default, ``policies/default/``
+(:func:`default_policy`), or one line saying that none is shipped and how to get one.
 
 Results are written under the run (``results/``), or where ``--out`` says. The committed
 runs and the shipped policies are part of the repository and never written to: their
@@ -34,6 +41,7 @@ from brachia_cli import PROJECT_ROOT
 from brachia_cli.errors import BrachiaError
 
 RUNS_ENV = "BRACHIA_RUNS"
+POLICIES_ENV = "BRACHIA_POLICIES"
 CONFIG_FILE = "config.yaml"
 METRICS_FILE = "metrics.jsonl"
 CHECKPOINT_DIR = "checkpoints"
@@ -41,7 +49,7 @@ LATEST = "latest.pt"
 RESULTS_DIR = "results"
 #: runs committed with the repository (older layout: latest.pt at the run root)
 COMMITTED_RUNS = PROJECT_ROOT / "docs" / "results" / "runs"
-#: shipped policies, one run directory each
+#: shipped policies, one run directory each (``$BRACHIA_POLICIES`` overrides it)
 POLICIES_DIR = PROJECT_ROOT / "policies"
 DEFAULT_POLICY = "default"
 
@@ -124,16 +132,38 @@ def resolve_run(name_or_path: str | Path, runs_dir: str | Path | None = None) ->
                        f"and under {looked})")
 
 
+def policies_dir() -> Path:
+    """Where shipped policies live: ``$BRACHIA_POLICIES`` if set, else ``policies/``."""
+    env = os.environ.get(POLICIES_ENV)
+    return Path(env) if env else POLICIES_DIR
+
+
 def shipped_policy(name: str) -> Path | None:
     """The checkpoint of the shipped policy ``name`` (``policies/<name>/``), if shipped."""
     if Path(name).name != name:
         return None
-    folder = POLICIES_DIR / name
+    folder = policies_dir() / name
     return checkpoint_in(folder) if folder.is_dir() else None
 
 
-def resolve_checkpoint(policy: str | Path, runs_dir: str | Path | None = None) -> Path:
-    """The checkpoint file ``policy`` names (see the module doc for the order)."""
+def default_policy() -> Path:
+    """The checkpoint of the shipped default policy: what a command without ``--policy``
+    runs."""
+    found = shipped_policy(DEFAULT_POLICY)
+    if found is None:
+        raise BrachiaError(
+            f"no --policy given, and no default policy is shipped ({policies_dir()}/"
+            f"{DEFAULT_POLICY}/ holds no checkpoint): give --policy RUN, or ship a trained "
+            f"run as the default with `brachia ship RUN`"
+        )
+    return found
+
+
+def resolve_checkpoint(policy: str | Path | None, runs_dir: str | Path | None = None) -> Path:
+    """The checkpoint file ``policy`` names (see the module doc for the order); None is the
+    shipped default policy."""
+    if policy is None:
+        return default_policy()
     path = Path(policy)
     if path.is_file():
         return path
@@ -150,12 +180,12 @@ def resolve_checkpoint(policy: str | Path, runs_dir: str | Path | None = None) -
         return found
     if name == DEFAULT_POLICY:
         raise BrachiaError(f"no policy {name!r}: brachia ships no default policy yet "
-                           f"({POLICIES_DIR}/{name}/ is missing); give a checkpoint file, "
-                           "a run directory or a run name")
+                           f"({policies_dir()}/{name}/ is missing); give a checkpoint file, "
+                           "a run directory or a run name, or ship one with `brachia ship RUN`")
     looked = ", ".join(f"{folder}/" for folder in search_path(runs_dir))
     raise BrachiaError(
         f"no policy {name!r}: not a checkpoint file, a run directory, a run name under "
-        f"{looked} or a shipped policy under {POLICIES_DIR}/"
+        f"{looked} or a shipped policy under {policies_dir()}/"
     )
 
 
@@ -173,7 +203,8 @@ def is_read_only(path: Path) -> bool:
     """Inside the repository's committed runs or shipped policies (never written to)."""
     resolved = Path(path).resolve()
     return any(resolved.is_relative_to(root.resolve()) for root in (COMMITTED_RUNS,
-                                                                    POLICIES_DIR))
+                                                                    POLICIES_DIR,
+                                                                    policies_dir()))
 
 
 def writable_run_dir(checkpoint: Path, runs_dir: str | Path | None = None) -> Path:

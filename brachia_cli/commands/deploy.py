@@ -45,8 +45,10 @@ def _keyboard(keys, stop: threading.Event) -> None:
 @click.command("deploy")
 @click.option("--port", "ports", multiple=True, default=("can0",), show_default=True,
               help="CAN port(s) (SocketCAN at 1 Mbit/s; repeatable); 'virtual' with --hil")
-@click.option("--policy", default=None, help="checkpoint, run directory, run name, or a "
-              "model from `brachia export` (default: hold the default pose)")
+@click.option("--policy", default=None, help="checkpoint, run directory, run name, shipped "
+              "policy name (`default`: policies/default/) or a model from `brachia export`; "
+              "default: no policy, hold the default pose (a policy never runs on the robot "
+              "unless named)")
 @click.option("--imu", "imu_name", default=None,
               help="IMU driver plugin (brachia.imus): sim (with --hil), wt901, ...")
 @click.option("--imu-port", default="/dev/ttyUSB0", show_default=True)

@@ -16,7 +16,12 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from brachia_cli.commands.options import engine_option, runs_dir_option, threads_option
+from brachia_cli.commands.options import (
+    engine_option,
+    policy_option,
+    runs_dir_option,
+    threads_option,
+)
 from brachia_cli.errors import BrachiaError
 
 console = Console()
@@ -86,7 +91,7 @@ def _total_table(totals: dict[str, dict], title: str) -> Table:
     return table
 
 
-def _load(policy: str, course: str, runs_dir: str | None):
+def _load(policy: str | None, course: str, runs_dir: str | None):
     from brachia_cli.course.resolve import resolve_course
     from brachia_cli.policy import load_policy
     from brachia_cli.robot.model import load_robot
@@ -123,8 +128,7 @@ def _steps(seconds: float) -> int:
 
 
 @click.command("eval")
-@click.option("--policy", required=True,
-              help="checkpoint file, run directory, run name or shipped policy name")
+@policy_option()
 @click.option("--course", default="flat400", show_default=True, help="course name or file")
 @click.option("--episodes", type=click.IntRange(1), default=10, show_default=True)
 @click.option("--seconds", type=click.FloatRange(0.1), default=60.0, show_default=True,
@@ -163,8 +167,7 @@ def eval_(policy, course, episodes, seconds, seed, engine, no_randomize, out_dir
 
 
 @click.command("sim2sim")
-@click.option("--policy", required=True,
-              help="checkpoint file, run directory, run name or shipped policy name")
+@policy_option()
 @click.option("--course", default="flat400", show_default=True)
 @click.option("--episodes", type=click.IntRange(1), default=5, show_default=True)
 @click.option("--seconds", type=click.FloatRange(0.1), default=30.0, show_default=True)
@@ -244,8 +247,7 @@ EXPERIMENTS = {
 
 @click.command("experiment")
 @click.argument("name", type=click.Choice(sorted(EXPERIMENTS)))
-@click.option("--policy", required=True,
-              help="checkpoint file, run directory, run name or shipped policy name")
+@policy_option()
 @engine_option("mujoco")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--out", "out_dir", help="folder for the report (default: <run>/results/)")

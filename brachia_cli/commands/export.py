@@ -7,20 +7,14 @@ from pathlib import Path
 import click
 from rich.console import Console
 
-from brachia_cli.commands.options import runs_dir_option
+from brachia_cli.commands.options import policy_option, runs_dir_option
 from brachia_cli.export import FORMATS, default_export_path, export_policy, sidecar_path
 
 console = Console()
 
 
 @click.command("export")
-@click.option(
-    "--policy",
-    "policy_name",
-    required=True,
-    metavar="RUN_OR_CHECKPOINT",
-    help="Checkpoint file, run directory, run name or shipped policy name.",
-)
+@policy_option("policy_name", metavar="RUN_OR_CHECKPOINT")
 @click.option(
     "--format", "fmt", type=click.Choice(list(FORMATS)), required=True, help="Model file format."
 )
@@ -32,7 +26,7 @@ console = Console()
     "(for a committed run or shipped policy: in RUNS_DIR/NAME/).",
 )
 @runs_dir_option()
-def export(policy_name: str, fmt: str, output: Path | None, runs_dir: str | None) -> None:
+def export(policy_name: str | None, fmt: str, output: Path | None, runs_dir: str | None) -> None:
     """Export a policy's actor: raw (N, 27) observations in, (N, 10) actions out.
 
     The observation normaliser is inside the model. A sidecar <model>.json next to it holds

@@ -25,3 +25,12 @@ def runs_dir_option():
     return click.option("--runs-dir", default=None,
                         help="look run names up here first (then: $BRACHIA_RUNS, ./runs, the "
                              "repository's runs/ and docs/results/runs/)")
+
+
+def policy_option(dest: str = "policy", what: str = "checkpoint file, run directory, run name "
+                  "or shipped policy name", **kwargs):
+    """``--policy``, optional: without it the shipped default policy (brachia_cli/runs.py's
+    ``default_policy``) runs."""
+    return click.option("--policy", dest, default=None,
+                        help=f"{what}; default: the shipped default policy, policies/default/ "
+                             "(made by `brachia ship RUN`)", **kwargs)

@@ -1,0 +1,36 @@
+"""``brachia ship``: a trained run as a shipped policy, ``policies/<name>/``."""
+
+from __future__ import annotations
+
+import click
+from rich.console import Console
+
+from brachia_cli import runs
+from brachia_cli.commands.options import runs_dir_option
+
+console = Console()
+
+
+@click.command("ship")
+@click.argument("run", metavar="RUN")
+@click.option("--name", default=runs.DEFAULT_POLICY, show_default=True,
+              help="folder under policies/ (a plain name); 'default' is what commands "
+                   "without --policy run")
+@click.option("--force", is_flag=True, help="replace an existing policies/NAME/")
+@runs_dir_option()
+def ship(run: str, name: str, force: bool, runs_dir: str | None) -> None:
+    """Ship RUN (run directory, run name or checkpoint) as policies/NAME/: its checkpoint,
+    config, metrics and code state, the actor exported to TorchScript and ONNX with their
+    sidecars, the training figures, and a README with the commands that reproduce and
+    evaluate it. $BRACHIA_POLICIES names another folder than the repository's policies/.
+    """
+    from brachia_cli.commands.physics import _commit
+    from brachia_cli.ship import check_name, ship_policy
+
+    check_name(name)  # before loading torch and the checkpoint
+    shipped = ship_policy(run, name, force=force, runs_dir=runs_dir, commit=_commit())
+    for note in shipped.skipped:
+        console.print(f"[yellow]not drawn:[/] {note}", highlight=False, soft_wrap=True)
+    console.print(
+        f"shipped iteration {shipped.iteration} of {shipped.source} as [bold]{shipped.path}[/] "
+        f"({len(shipped.files)} files; see its README.md)", highlight=False, soft_wrap=True)

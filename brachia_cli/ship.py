@@ -1,0 +1,335 @@
+"""Shipping a trained run as a policy: ``policies/<name>/``, all a user needs to run it and
+to know where it came from.
+
+:func:`ship_policy` turns whatever ``--policy`` resolves (a run directory, a run name, a
+checkpoint; brachia_cli/runs.py) into a run directory under :func:`runs.policies_dir`::
+
+    checkpoints/latest.pt    the checkpoint --policy resolved (the layout runs.py reads first)
+    config.yaml              the run's training config (from the checkpoint if the run has none)
+    metrics.jsonl            one line per training iteration, if the run has it
+    git/                     the code state rsl-rl recorded when training started, if present
+    policy.pt, policy.onnx   the actor as brachia_cli/export.py exports it, each with its
+                             <model>.json sidecar
+    curves_<metric>.png      learning curves, as ``brachia plot curves RUN`` draws them
+    curriculum.png           the waypoint curriculum, as ``brachia plot curriculum RUN``
+    README.md                source, iteration, date, commit, the commands that reproduce the
+                             policy and those that evaluate it
+
+The folder is built beside its destination under a hidden name and renamed into place, so
+``policies/<name>/`` is always either the previous policy or the whole new one, never part
+of either (an existing one is replaced only with ``force``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+from dataclasses import dataclass, replace
+from datetime import datetime, timezone
+from pathlib import Path
+
+import yaml
+
+from brachia_cli import PROJECT_ROOT, runs
+from brachia_cli.errors import BrachiaError
+
+#: learning-curve figures drawn for a shipped policy (metrics.jsonl keys)
+CURVE_METRICS = ("bars_reached", "mean_reward")
+CURRICULUM_FIGURE = "curriculum.png"
+README = "README.md"
+GIT_DIR = "git"  # where rsl-rl's runner stores the code state of a run
+MODEL_STEM = "policy"
+#: TrainConfig fields that say how a run was executed, not what it learned
+HOW_IT_RAN = ("run_name", "runs_dir", "device", "distributed", "threads", "workers",
+              "learn_threads", "save_interval")
+#: TrainConfig fields `brachia train` sets from its options (the command below gives them)
+TRAIN_OPTIONS = ("reward", "reward_config", "ablation", "engine", "num_envs", "iterations",
+                 "stage1_iterations", "seed", "symmetry", "task.waypoints.threshold_start")
+
+
+@dataclass(frozen=True)
+class Shipped:
+    """What :func:`ship_policy` wrote."""
+
+    path: Path  # policies/<name>/
+    source: Path  # the checkpoint it was shipped from
+    iteration: int
+    files: tuple[str, ...]  # relative to ``path``
+    skipped: tuple[str, ...]  # figures that could not be drawn, each with why
+
+
+def check_name(name: str) -> str:
+    """``name`` if it is a plain folder name (the policy's folder under policies/)."""
+    if name in ("", "..") or Path(name).name != name or (os.altsep and os.altsep in name):
+        raise BrachiaError(f"--name {name!r}: a shipped policy's name is a plain folder name "
+                           "(no slashes), e.g. default")
+    return name
+
+
+def ship_policy(policy: str | Path, name: str = runs.DEFAULT_POLICY, force: bool = False,
+                runs_dir: str | Path | None = None, commit: str = "unknown",
+                robot=None) -> Shipped:
+    """Ship the policy ``policy`` names as ``policies/<name>/`` (see the module doc)."""
+    from brachia_cli.policy import load_policy
+
+    check_name(name)
+    root = runs.policies_dir()
+    dest = root / name
+    if dest.exists() and not dest.is_dir():
+        raise BrachiaError(f"{dest}: exists and is not a folder")
+    if dest.exists() and not force:
+        raise BrachiaError(f"{dest} already exists: pass --force to replace it, or ship under "
+                           "another --name")
+    checkpoint = runs.resolve_checkpoint(policy, runs_dir)
+    run = runs.run_of_checkpoint(checkpoint)
+    if dest.exists() and run.resolve() == dest.resolve():
+        raise BrachiaError(f"{checkpoint}: already the shipped policy {name!r}; ship it under "
+                           "another --name")
+    if robot is None:
+        from brachia_cli.robot.model import load_robot
+
+        robot = load_robot()
+    loaded = load_policy(checkpoint, robot)  # refuse a checkpoint that does not load first
+
+    staging = root / f".{name}.shipping-{os.getpid()}"
+    shutil.rmtree(staging, ignore_errors=True)
+    try:
+        staging.mkdir(parents=True)
+        skipped = _fill(staging, dest, run, checkpoint, loaded, robot, commit)
+        files = tuple(sorted(str(p.relative_to(staging)) for p in staging.rglob("*")
+                             if p.is_file()))
+        _move_into_place(staging, dest)
+    except OSError as exc:
+        raise BrachiaError(f"{dest}: cannot ship the policy ({exc.strerror or exc})") from exc
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return Shipped(dest, checkpoint, loaded.iteration, files, tuple(skipped))
+
+
+def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
+          commit: str) -> list[str]:
+    """Write everything into ``folder`` (renamed to ``dest`` afterwards); returns the
+    figures left out, each with why."""
+    from brachia_cli.export import FORMATS, export_policy
+
+    _copy_atomic(checkpoint, runs.latest_checkpoint(folder))
+    config_file = run / runs.CONFIG_FILE
+    if config_file.is_file():
+        shutil.copy2(config_file, folder / runs.CONFIG_FILE)
+    else:  # a bare checkpoint: its config is inside it
+        (folder / runs.CONFIG_FILE).write_text(yaml.safe_dump(policy.train_config,
+                                                              sort_keys=False))
+    if (run / runs.METRICS_FILE).is_file():
+        shutil.copy2(run / runs.METRICS_FILE, folder / runs.METRICS_FILE)
+    if (run / GIT_DIR).is_dir():
+        shutil.copytree(run / GIT_DIR, folder / GIT_DIR)
+    # the sidecars name the checkpoint where it will be, not where it is being written
+    shipped = replace(policy, path=runs.latest_checkpoint(dest))
+    models = [export_policy(shipped, folder / (MODEL_STEM + suffix), fmt, robot)
+              for fmt, suffix in FORMATS.items()]
+    figures, skipped = _draw_figures(folder)
+    config = yaml.safe_load((folder / runs.CONFIG_FILE).read_text()) or {}
+    (folder / README).write_text(_readme(dest, run, checkpoint, policy, config, commit,
+                                         models, figures, skipped))
+    return skipped
+
+
+def _copy_atomic(src: Path, dst: Path) -> None:
+    """Copy to a temporary file in ``dst``'s folder, then rename: never half a file."""
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.tmp")
+    try:
+        shutil.copyfile(src, tmp)
+        os.replace(tmp, dst)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _move_into_place(staging: Path, dest: Path) -> None:
+    if not dest.exists():
+        os.replace(staging, dest)
+        return
+    old = dest.with_name(f".{dest.name}.replaced-{os.getpid()}")
+    shutil.rmtree(old, ignore_errors=True)
+    os.replace(dest, old)
+    os.replace(staging, dest)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _draw_figures(folder: Path) -> tuple[list[str], list[str]]:
+    """The figures of ``brachia plot curves`` and ``plot curriculum`` for the shipped run;
+    a figure the metrics cannot give (an old run, no metrics) is skipped, with why."""
+    if not (folder / runs.METRICS_FILE).is_file():
+        return [], [f"figures: the run has no {runs.METRICS_FILE}"]
+    from brachia_cli.analysis.curves import plot_curriculum, plot_learning_curves
+
+    drawn, skipped = [], []
+    for metric in CURVE_METRICS:
+        out = folder / f"curves_{metric}.png"
+        try:
+            plot_learning_curves([folder], out, metric=metric, bars=False)
+            drawn.append(out.name)
+        except BrachiaError as exc:
+            skipped.append(f"{out.name}: {exc}")
+    try:
+        drawn.append(plot_curriculum(folder, folder / CURRICULUM_FIGURE).name)
+    except BrachiaError as exc:
+        skipped.append(f"{CURRICULUM_FIGURE}: {exc}")
+    return drawn, skipped
+
+
+# --------------------------------------------------------------------------- README
+
+
+def _shown(path: Path) -> str:
+    """A path as a user at the repository root would type it."""
+    path = Path(path).absolute()
+    try:
+        return str(path.relative_to(PROJECT_ROOT))
+    except ValueError:
+        return str(path)
+
+
+def train_command(config: dict, iterations: int) -> str:
+    """The ``brachia train`` command that trains ``config``'s run for ``iterations``,
+    built from the saved fields `brachia train` has options for (config.yaml does not
+    record the command line)."""
+    threshold = config.get("task", {}).get("waypoints", {}).get("threshold_start")
+    args = ["brachia", "train", "--engine", config.get("engine", "pybullet"),
+            "--num-envs", config.get("num_envs", 64), "--seed", config.get("seed", 0),
+            "--reward", config.get("reward", "wgrl-d")]
+    if config.get("reward_config"):
+        args += ["--reward-config", config["reward_config"]]
+    if config.get("ablation"):
+        args += ["--ablation", config["ablation"]]
+    if threshold is not None:
+        args += ["--threshold-start", threshold]
+    if config.get("stage1_iterations") is not None:
+        args += ["--stage1-iterations", config["stage1_iterations"]]
+    if config.get("symmetry"):
+        args.append("--symmetry")
+    if config.get("device", "cpu") != "cpu":
+        args += ["--device", config["device"]]
+    args += ["--iterations", iterations, "--run-name", config.get("run_name", "RUN")]
+    return " ".join(str(a) for a in args)
+
+
+def _flat(data: dict, prefix: str = "") -> dict:
+    """Nested mappings as {"a.b.c": value}, lists and tuples alike (as JSON has them)."""
+    flat = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            flat.update(_flat(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = json.loads(json.dumps(value, default=str))
+    return flat
+
+
+def unreproduced(config: dict) -> list[str]:
+    """What the train command cannot give: config fields `brachia train` has no option
+    for whose saved value differs from this brachia's default, and reward weights that
+    differ from what the reward config gives today. One line each."""
+    from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
+    from brachia_cli.train.run import TrainConfig
+
+    saved = {k: v for k, v in config.items() if k not in ("resolved", "rewards")}
+    try:
+        saved = TrainConfig.from_dict(saved).to_dict()
+    except (TypeError, ValueError, BrachiaError) as exc:
+        return [f"config.yaml does not load as this brachia's training config ({exc})"]
+    default = _flat(TrainConfig().to_dict())
+    notes = [f"`{key}`: {value!r} (this brachia's default: {default.get(key)!r})"
+             for key, value in _flat(saved).items()
+             if key not in TRAIN_OPTIONS and key.split(".")[0] not in HOW_IT_RAN
+             and value != default.get(key)]
+    if "rewards" in config:
+        try:
+            today = load_reward_config(config.get("reward_config") or DEFAULT_REWARDS,
+                                       config.get("reward", "wgrl-d"), config.get("ablation"))
+            if _flat(today.to_dict()) != _flat(config["rewards"]):
+                notes.append("the reward weights: the reward config gives other weights "
+                             "today; config.yaml's `rewards` holds the ones trained with")
+        except BrachiaError as exc:
+            notes.append(f"the reward config: {exc}")
+    return notes
+
+
+def _code_states(run: Path) -> list[str]:
+    """The commits rsl-rl recorded in ``run/git/*.diff`` (one per repository)."""
+    states = []
+    for diff in sorted((run / GIT_DIR).glob("*.diff")):
+        match = re.search(r"--- git commit ---\s*([0-9a-f]{7,40})", diff.read_text())
+        if match:
+            states.append(f"{diff.stem} {match[1][:12]}")
+    return states
+
+
+def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commit: str,
+            models: list[Path], figures: list[str], skipped: list[str]) -> str:
+    from brachia_cli.export import sidecar_path
+
+    name, where = dest.name, _shown(dest)
+    done = policy.iteration + 1
+    trained = f"{done} iteration{'' if done == 1 else 's'}"
+    total = config.get("resolved", {}).get("total_iterations", config.get("iterations"))
+    threshold = config.get("task", {}).get("waypoints", {}).get("threshold_start")
+    date = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    code = ", ".join(_code_states(run)) or "not recorded"
+    lines = [
+        f"# Shipped policy `{name}`",
+        "",
+        f"Shipped by `brachia ship` on {date}, brachia commit {commit}.",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| source run | `{_shown(run)}` |",
+        f"| checkpoint | `{_shown(checkpoint)}`, iteration {policy.iteration} ({trained} "
+        f"trained{f' of {total}' if total else ''}) |",
+        f"| trained with | engine {config.get('engine')}, {config.get('num_envs')} envs, "
+        f"seed {config.get('seed')}, reward {config.get('reward')}"
+        f"{', ablation ' + str(config['ablation']) if config.get('ablation') else ''}, "
+        f"reward config {config.get('reward_config') or 'bundled'}, threshold start "
+        f"{threshold} |",
+        f"| training code | {code} (`git/`) |",
+        "",
+        "## Files",
+        "",
+        f"- `{runs.CHECKPOINT_DIR}/{runs.LATEST}`: the checkpoint; `{runs.CONFIG_FILE}`: its "
+        "training config"
+        + (f"; `{runs.METRICS_FILE}`: one line per iteration"
+           if (run / runs.METRICS_FILE).is_file() else "")
+        + (f"; `{GIT_DIR}/`: the code state at training" if (run / GIT_DIR).is_dir() else "")
+        + ".",
+    ]
+    lines += [f"- `{m.name}` with `{sidecar_path(m).name}`: the actor exported "
+              "(`brachia export`), raw observations in, actions out." for m in models]
+    lines += [f"- `{f}`: the waypoint curriculum (`brachia plot curriculum`)."
+              if f == CURRICULUM_FIGURE else f"- `{f}`: learning curve (`brachia plot curves`)."
+              for f in figures]
+    lines += [f"- not drawn: {s}" for s in skipped]
+    lines += ["", "## Reproduce", "",
+              "config.yaml does not record the command line; this one is built from its "
+              f"fields and trains to the shipped iteration ({trained}):", "",
+              "```", train_command(config, done),
+              f"brachia ship {config.get('run_name', 'RUN')} --name {name}", "```", ""]
+    notes = unreproduced(config)
+    if notes:
+        lines += ["`brachia train` has no option for these, and the run differs in them from "
+                  "this brachia's defaults: train at the commit under *training code* to "
+                  "reproduce it (config.yaml has the values trained with):", ""]
+        lines += [f"- {note}" for note in notes] + [""]
+    policy_arg = "" if name == runs.DEFAULT_POLICY else f" --policy {where}"
+    lines += ["## Evaluate", ""]
+    if not policy_arg:
+        lines += ["The default policy: commands given no `--policy` run it.", ""]
+    lines += ["```",
+              f"brachia eval{policy_arg} --course flat400 --engine mujoco",
+              f"brachia sim2sim{policy_arg}",
+              f"brachia experiment flat400{policy_arg}",
+              f"brachia deploy --hil --course hw4 --policy {where}/{MODEL_STEM}.pt --yes",
+              "```", "",
+              f"Reports go to `runs/{name}/results/` (a shipped policy is never written to).",
+              ""]
+    return "\n".join(lines)

@@ -1,0 +1,165 @@
+"""``brachia ship``: a trained run becomes policies/<name>/ with everything to run it and
+reproduce it; commands given no ``--policy`` run the shipped default, or say in one line
+that none is shipped. Everything ships into a temporary $BRACHIA_POLICIES, never into the
+repository's policies/."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+import torch
+from click.testing import CliRunner
+
+from brachia_cli import runs
+from brachia_cli.cli import cli
+from brachia_cli.policy import load_exported_policy, load_policy
+from brachia_cli.task.observations import ACTOR_DIM
+
+# torch deprecates TorchScript, but a TorchScript file is what brachia exports
+pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
+
+SHIPPED_FILES = {"checkpoints/latest.pt", "config.yaml", "metrics.jsonl", "git/main.diff",
+                 "policy.pt", "policy.pt.json", "policy.onnx", "policy.onnx.json",
+                 "curves_bars_reached.png", "curves_mean_reward.png", "curriculum.png",
+                 "README.md"}
+
+
+def brachia(*args: str):
+    return CliRunner().invoke(cli, list(args))
+
+
+def one_error_line(result) -> str:
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.output, result.output
+    return lines[0]
+
+
+def listing(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*")) if folder.exists() \
+        else None
+
+
+@pytest.fixture(scope="module")
+def shipped(tmp_path_factory):
+    """(run dir, policies dir) after a one-iteration run is shipped as the default policy;
+    $BRACHIA_POLICIES points at the temporary policies dir for the whole module."""
+    real = listing(runs.POLICIES_DIR)
+    root = tmp_path_factory.mktemp("ship")
+    policies = root / "policies"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(runs.POLICIES_ENV, str(policies))
+        result = brachia("train", "--engine", "mujoco", "--num-envs", "2", "--iterations", "1",
+                         "--runs-dir", str(root / "runs"), "--run-name", "tiny")
+        assert result.exit_code == 0, result.output
+        result = brachia("ship", str(root / "runs" / "tiny"))
+        assert result.exit_code == 0, result.output
+        yield root / "runs" / "tiny", policies
+    assert listing(runs.POLICIES_DIR) == real  # the repository's policies/ untouched
+
+
+def test_ship_writes_the_policy_folder_and_every_file_loads(shipped, robot):
+    run, policies = shipped
+    folder = policies / runs.DEFAULT_POLICY
+    files = {str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file()}
+    assert files == SHIPPED_FILES
+    assert [p.name for p in policies.iterdir()] == ["default"]  # no staging folder left
+    for name in ("config.yaml", "metrics.jsonl", "git/main.diff"):
+        assert (folder / name).read_bytes() == (run / name).read_bytes()
+    assert (folder / "checkpoints/latest.pt").read_bytes() == \
+        (run / "checkpoints/latest.pt").read_bytes()
+    for figure in ("curves_bars_reached.png", "curves_mean_reward.png", "curriculum.png"):
+        assert (folder / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    policy = load_policy(folder, robot)
+    assert policy.path == folder / "checkpoints" / "latest.pt" and policy.iteration == 0
+    obs = torch.randn(4, ACTOR_DIM, generator=torch.Generator().manual_seed(0))
+    for model in ("policy.pt", "policy.onnx"):
+        if model.endswith(".onnx"):
+            pytest.importorskip("onnxruntime")
+        exported = load_exported_policy(folder / model, robot)
+        # the sidecar names the shipped checkpoint, not the staging folder it was built in
+        assert exported.sidecar["source"]["checkpoint"] == str(policy.path.resolve())
+        torch.testing.assert_close(exported.act(obs), policy.act(obs), atol=1e-5, rtol=1e-5)
+
+
+def test_the_readme_says_where_it_came_from_and_how_to_reproduce_it(shipped):
+    run, policies = shipped
+    readme = (policies / "default" / "README.md").read_text()
+    assert str(run) in readme and "iteration 0 (1 iteration trained of 1)" in readme
+    assert re.search(r"brachia commit ([0-9a-f]{7}(-dirty)?|unknown)\.", readme)
+    assert re.search(r"\| training code \| main [0-9a-f]{12} \(`git/`\) \|", readme)
+    assert ("brachia train --engine mujoco --num-envs 2 --seed 0 --reward wgrl-d "
+            "--threshold-start 0.03 --iterations 1 --run-name tiny") in readme
+    assert "brachia ship tiny --name default" in readme
+    assert "\nbrachia eval --course flat400" in readme  # the default needs no --policy
+    assert "has no option for these" not in readme  # nothing but the options differs
+
+
+def test_ship_refuses_to_replace_a_policy_without_force(shipped):
+    run, policies = shipped
+    folder = policies / "again"
+    assert brachia("ship", str(run), "--name", "again").exit_code == 0
+    (folder / "stale.txt").write_text("left from before")
+    line = one_error_line(brachia("ship", str(run), "--name", "again"))
+    assert "already exists" in line and "--force" in line
+    assert (folder / "stale.txt").is_file()  # untouched
+    result = brachia("ship", str(run), "--name", "again", "--force")
+    assert result.exit_code == 0, result.output
+    assert not (folder / "stale.txt").exists()  # replaced whole, not merged
+    assert (folder / "checkpoints" / "latest.pt").is_file()
+    assert sorted(p.name for p in policies.iterdir()) == ["again", "default"]
+
+
+@pytest.mark.parametrize("name", ["a/b", "..", "../escape", ""])
+def test_a_name_that_is_not_a_plain_folder_name_is_one_line(shipped, name):
+    run, policies = shipped
+    before = listing(policies)
+    line = one_error_line(brachia("ship", str(run), "--name", name))
+    assert "plain folder name" in line
+    assert listing(policies) == before
+
+
+def test_eval_and_export_without_policy_run_the_shipped_default(shipped, tmp_path):
+    _, policies = shipped
+    checkpoint = policies / "default" / "checkpoints" / "latest.pt"
+    report = tmp_path / "eval.json"
+    result = brachia("eval", "--course", "hw4", "--episodes", "1", "--seconds", "0.2",
+                     "--json", str(report))
+    assert result.exit_code == 0, result.output
+    assert json.loads(report.read_text())["policy"] == str(checkpoint)
+    out = tmp_path / "p.pt"
+    result = brachia("export", "--format", "torchscript", "-o", str(out))
+    assert result.exit_code == 0, result.output
+    source = json.loads((tmp_path / "p.pt.json").read_text())["source"]
+    assert source["checkpoint"] == str(checkpoint.resolve())
+
+
+@pytest.mark.parametrize("command", [["eval"], ["sim2sim"], ["experiment", "hw4"],
+                                     ["export", "--format", "onnx", "-o", "x.onnx"]])
+def test_without_policy_and_nothing_shipped_is_one_line_saying_how(command, tmp_path,
+                                                                   monkeypatch):
+    monkeypatch.setenv(runs.POLICIES_ENV, str(tmp_path / "none"))
+    monkeypatch.chdir(tmp_path)
+    line = one_error_line(brachia(*command))
+    assert "no --policy given" in line and f"{tmp_path / 'none'}/default/" in line
+    assert "--policy RUN" in line and "brachia ship RUN" in line
+    assert not (tmp_path / "x.onnx").exists()
+
+
+def test_ship_help_says_the_default_and_loads_no_heavy_library():
+    import subprocess
+    import sys
+
+    from test_startup import HEAVY, PROBE
+
+    result = brachia("ship", "--help")
+    assert result.exit_code == 0 and "--force" in result.output and "default" in result.output
+    out = subprocess.run([sys.executable, "-c", PROBE.format(heavy=HEAVY), "ship", "--help"],
+                         capture_output=True, text=True, check=True).stdout
+    assert json.loads(out.strip().splitlines()[-1]) == []
+    for command in (["eval"], ["export"]):
+        text = " ".join(brachia(*command, "--help").output.split())  # unwrapped
+        assert "shipped default policy" in text and "policies/default/" in text
