@@ -112,7 +112,8 @@ def test_curriculum_grows_a_threshold_only_when_more_phases_passed_than_not():
 
 
 def test_curriculum_runs_every_interval_steps_on_the_phases_ended_since():
-    t = tracker(2, threshold_start=0.5, curriculum_interval=3, curriculum_min_phases=2)
+    t = tracker(2, threshold_start=0.5, curriculum_interval=3, curriculum_min_phases=2,
+                threshold_max=0.6)
     t.start_phase(torch.tensor([0, 1]), square_points(2), torch.zeros(2, 2))
     t.update(torch.tensor([[1.0, 0.0], [1.0, 0.0]]))  # both envs pass w1 at once
     t.end_phase(torch.tensor([0, 1]), False)  # and then fall
@@ -138,6 +139,23 @@ def test_a_perfect_policy_drives_every_threshold_to_its_cap():
     assert intervals == 57  # (0.6 - 0.03) / 0.01
     assert t.threshold.tolist() == pytest.approx([0.6] * 5)
     assert t.pass_rate().tolist() == [1.0] * 5
+
+
+def test_each_waypoint_has_its_own_cap_and_starts_at_most_there():
+    caps = (0.6, 0.6, 0.6, 0.6, 0.3)
+    t = tracker(16, threshold_start=0.35, threshold_step=0.01, threshold_max=caps)
+    assert t.threshold.tolist() == pytest.approx([0.35] * 4 + [0.3])  # w5 starts at its cap
+    for _ in range(40):
+        end_phases(t, [0] * 16, reached=True)
+        t.update_curriculum()
+    assert t.threshold.tolist() == pytest.approx(list(caps))
+
+
+def test_a_threshold_cap_of_the_wrong_length_is_a_clear_error():
+    from brachia_cli.errors import BrachiaError
+
+    with pytest.raises(BrachiaError, match="waypoints.threshold_max"):
+        tracker(1, threshold_max=(0.6, 0.3))
 
 
 def test_phases_that_fail_at_w2_grow_w1_only():

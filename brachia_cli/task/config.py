@@ -49,7 +49,10 @@ class WaypointConfig:
     w5: tuple[float, float] = (0.035, -0.005)  # relative to the target bar
     threshold_start: float = 0.03  # initial normalised threshold (paper: 0.03)
     threshold_step: float = 0.01  # growth per curriculum update
-    threshold_max: float = 0.6
+    #: the cap of each waypoint's threshold, or one cap for all. w5's stays at 0.3: at
+    #: 0.6 its ball (8 cm) took in tips still behind the target bar, and a run learned to
+    #: pass w5 there and never go over the bar (docs/results/training.md)
+    threshold_max: float | tuple[float, ...] = (0.6, 0.6, 0.6, 0.6, 0.3)
     min_segment: float = 0.05  # m: floor for a segment length when normalising
     #: after w5 is passed (the target stays w5 until the reach counts), l~ and cos theta
     #: stay on the w4 -> w5 leg. Without it the leg is w5 -> w5, of length min_segment:

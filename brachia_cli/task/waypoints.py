@@ -54,7 +54,13 @@ class WaypointTracker:
         self.points = torch.zeros(num_envs, NUM_WAYPOINTS, 2, device=device)  # (N, 5, 2)
         self.index = torch.zeros(num_envs, dtype=torch.long, device=device)
         self.p_prev = torch.zeros(num_envs, 2, device=device)
-        self.threshold = torch.full((NUM_WAYPOINTS,), cfg.threshold_start, device=device)
+        cap = torch.as_tensor(cfg.threshold_max, dtype=torch.float32, device=device)
+        if cap.numel() not in (1, NUM_WAYPOINTS):
+            raise BrachiaError(f"waypoints.threshold_max: {cfg.threshold_max!r} is not one "
+                               f"number or {NUM_WAYPOINTS}")
+        self.threshold_cap = cap.expand(NUM_WAYPOINTS).clone()  # (5,)
+        self.threshold = torch.full((NUM_WAYPOINTS,), cfg.threshold_start,
+                                    device=device).minimum(self.threshold_cap)
         self.cos_theta = torch.zeros(num_envs, device=device)
         self.dist_norm = torch.ones(num_envs, device=device)
         self.progress = torch.zeros(num_envs, device=device)
@@ -198,14 +204,14 @@ class WaypointTracker:
         """The paper's rule over the phases that ended since the last update: a
         waypoint's threshold grows when more of the phases that voted on it passed it
         than did not. Growth is additive, ``threshold_step`` per update, capped at
-        ``threshold_max``. A waypoint with fewer than ``curriculum_min_phases`` votes is
+        ``threshold_max`` (one cap, or one per waypoint). A waypoint with fewer than ``curriculum_min_phases`` votes is
         not decided: its votes carry over to the next update. Returns the mask of
         waypoints that grew."""
         voted, passed = self.phases_voted, self.phases_passed
         decided = (voted >= self.cfg.curriculum_min_phases) & (voted > 0)
         grow = decided & (passed > voted - passed)
         self.threshold = torch.where(
-            grow, (self.threshold + self.cfg.threshold_step).clamp(max=self.cfg.threshold_max),
+            grow, (self.threshold + self.cfg.threshold_step).minimum(self.threshold_cap),
             self.threshold,
         )
         rate = passed.float() / voted.clamp(min=1).float()

@@ -127,6 +127,14 @@ def wgrl_success(env) -> torch.Tensor:
 # --------------------------------------------------------------------------------------------
 
 
+def reach(env) -> torch.Tensor:
+    """``𝕀{the reach counts this step}``: the reaching hook has held the target bar for
+    ``reach_hold_steps``. Not a Table III row: the event that ``bars_reached`` counts, as
+    r_succ is for a waypoint, so that seating the hook pays when it happens and not only
+    over the rest of the episode (a reward file gives it ``per_second: false``)."""
+    return _as_float(env.reached)
+
+
 def support_grasp(env) -> torch.Tensor:
     """Support-Hand Grasp: ``𝕀{support-hand grasp}``. Table III row 4.
 
