@@ -3,6 +3,7 @@
 import json
 
 import pytest
+import torch
 from click.testing import CliRunner
 
 from brachia_cli.cli import cli
@@ -52,7 +53,14 @@ def test_every_threshold_grows_under_the_follower_from_two_bar_starts():
     docs/results/follower.md)."""
     r = follower_curriculum("mujoco", "two-bar", num_envs=16, seconds=30.0, threshold=0.3)
     final = r["thresholds"][-1]
-    assert all(t > 0.3 + 0.005 for t in final), final
+    caps = torch.as_tensor(r["threshold_max"]).expand(5).tolist()
+    # w5 starts at its cap (0.3): it cannot grow, so its phases must pass it instead,
+    # more often than not in every decided interval (the rule that would grow it)
+    grew = [t > 0.3 + 0.005 or (cap < 0.3 + 1e-6 and t == pytest.approx(cap))
+            for t, cap in zip(final, caps, strict=True)]
+    assert all(grew), (final, caps)
+    w5_rates = [rates[4] for rates in r["pass_rates"] if rates[4] > 0]
+    assert w5_rates and min(w5_rates) > 0.5, w5_rates
 
 
 def test_follower_command_reports_rates_and_writes_json(tmp_path):

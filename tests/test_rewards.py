@@ -53,6 +53,7 @@ def make_env(**overrides) -> SimpleNamespace:
         hook_bar=torch.full((N, 2), -1, dtype=torch.long),
         target_bar=torch.full((N,), 2, dtype=torch.long),
         terminated=torch.zeros(N, dtype=torch.bool),
+        reached=torch.zeros(N, dtype=torch.bool),
     )
     for key, value in overrides.items():
         setattr(env, key, value)
@@ -205,6 +206,11 @@ def test_hook_lin_vel_sums_squared_speed_over_both_hands():
     env = make_env(hook_vel=vel)
     assert_close(rewards.hook_lin_vel(env), [10.0, 0.0, 0.0, 25.0])
     assert_close(rewards.hook_lin_vel(env, hands="both"), [10.0, 0.0, 0.0, 25.0])
+
+
+def test_reach_fires_on_the_step_the_reach_counts():
+    env = make_env(reached=torch.tensor([False, True, False, True]))
+    assert_close(rewards.reach(env), [0.0, 1.0, 0.0, 1.0])
 
 
 def test_hook_lin_vel_on_the_support_hook_only_ignores_the_reaching_hand():

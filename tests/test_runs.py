@@ -30,6 +30,7 @@ def elsewhere(tmp_path, monkeypatch):
     cwd.mkdir()
     monkeypatch.chdir(cwd)
     monkeypatch.delenv(runs.RUNS_ENV, raising=False)
+    monkeypatch.delenv(runs.POLICIES_ENV, raising=False)
     monkeypatch.setattr(runs, "COMMITTED_RUNS", tmp_path / "committed")
     monkeypatch.setattr(runs, "POLICIES_DIR", tmp_path / "policies")
     return tmp_path
