@@ -102,3 +102,15 @@ def test_the_readme_policy_names_a_committed_run_with_a_checkpoint():
     for name in names:
         ckpt = runs.resolve_checkpoint(name, runs_dir=runs.COMMITTED_RUNS)
         assert runs.is_read_only(ckpt)
+
+
+def test_the_readme_commands_without_a_policy_have_a_shipped_default(monkeypatch):
+    """README's 'Then' commands give no --policy: the repository ships policies/default/."""
+    from brachia_cli.policy import load_policy
+    from brachia_cli.robot.model import load_robot
+
+    monkeypatch.delenv(runs.POLICIES_ENV, raising=False)
+    ckpt = runs.default_policy()
+    assert ckpt.is_relative_to(runs.POLICIES_DIR / runs.DEFAULT_POLICY)
+    assert runs.is_read_only(ckpt)
+    assert load_policy(None, load_robot()).path == ckpt
