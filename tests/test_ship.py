@@ -20,7 +20,9 @@ from brachia_cli.task.observations import ACTOR_DIM
 # torch deprecates TorchScript, but a TorchScript file is what brachia exports
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
 
-SHIPPED_FILES = {"checkpoints/latest.pt", "config.yaml", "metrics.jsonl", "git/main.diff",
+#: rsl-rl names the code-state diff after the checkout's folder ("main", a CI clone's, ...)
+GIT_DIFF = f"git/{runs.PROJECT_ROOT.name}.diff"
+SHIPPED_FILES = {"checkpoints/latest.pt", "config.yaml", "metrics.jsonl", GIT_DIFF,
                  "policy.pt", "policy.pt.json", "policy.onnx", "policy.onnx.json",
                  "curves_bars_reached.png", "curves_mean_reward.png", "curriculum.png",
                  "README.md"}
@@ -66,7 +68,7 @@ def test_ship_writes_the_policy_folder_and_every_file_loads(shipped, robot):
     files = {str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file()}
     assert files == SHIPPED_FILES
     assert [p.name for p in policies.iterdir()] == ["default"]  # no staging folder left
-    for name in ("config.yaml", "metrics.jsonl", "git/main.diff"):
+    for name in ("config.yaml", "metrics.jsonl", GIT_DIFF):
         assert (folder / name).read_bytes() == (run / name).read_bytes()
     assert (folder / "checkpoints/latest.pt").read_bytes() == \
         (run / "checkpoints/latest.pt").read_bytes()
@@ -90,7 +92,8 @@ def test_the_readme_says_where_it_came_from_and_how_to_reproduce_it(shipped):
     readme = (policies / "default" / "README.md").read_text()
     assert str(run) in readme and "iteration 0 (1 iteration trained of 1)" in readme
     assert re.search(r"brachia commit ([0-9a-f]{7}(-dirty)?|unknown)\.", readme)
-    assert re.search(r"\| training code \| main [0-9a-f]{12} \(`git/`\) \|", readme)
+    assert re.search(rf"\| training code \| {re.escape(runs.PROJECT_ROOT.name)} [0-9a-f]{{12}} "
+                     r"\(`git/`\) \|", readme)
     assert ("brachia train --engine mujoco --num-envs 2 --seed 0 --reward wgrl-d "
             "--threshold-start 0.03 --iterations 1 --run-name tiny") in readme
     assert "brachia ship tiny --name default" in readme
