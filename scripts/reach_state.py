@@ -7,8 +7,9 @@ its saved task (training starts: random bars, phases and mid-reach starts; rando
 courses and bodies) and thresholds held at their caps. Every second prints the histogram
 of waypoint indices (0..5: the target is w_{index+1}; 5 = past w5), the reaches so far,
 for the envs whose target is w2: how many have the reaching hook on a bar and how many
-started the phase with the hooks on two bars; for the envs whose target is w5: the median tip position (along, up) from the target
-bar's axis, the reaching elbow, the support elbow and the torso's forward speed.
+started the phase with the hooks on two bars; for the envs whose target is w5: the median
+tip position (along, up) from the target bar's axis, the reaching elbow, the support
+elbow and the torso's horizontal speed.
 
     python scripts/reach_state.py RUN
 """
@@ -40,15 +41,16 @@ def main(run: str) -> None:
     obs = env.get_observations()
     reaches = 0
     per_second = int(round(1.0 / env.dt))
-    print(f"{policy.path} (iteration {policy.iteration}); thresholds {env.waypoints.threshold.tolist()}")
+    thresholds = [round(x, 3) for x in env.waypoints.threshold.tolist()]
+    print(f"{policy.path} (iteration {policy.iteration}); thresholds {thresholds}")
     for t in range(int(round(SECONDS / env.dt))):
         obs, _, _, _ = env.step(policy.act(obs["policy"]))
         reaches += int(env.reached.sum())
         if (t + 1) % per_second:
             continue
         index = env.waypoints.index
-        line = (f"t={(t + 1) * env.dt:.0f} s  index 0..5: {torch.bincount(index, minlength=6).tolist()}"
-                f"  reaches so far {reaches}")
+        counts = torch.bincount(index, minlength=6).tolist()
+        line = f"t={(t + 1) * env.dt:.0f} s  index 0..5: {counts}  reaches so far {reaches}"
         to_w2 = index == 1
         if to_w2.any():
             hooked = env.hook_touch[n, env.phase][to_w2].float().mean()

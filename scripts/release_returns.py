@@ -1,6 +1,7 @@
 """What the reward pays for letting go: the follower's release against a policy's hang.
 
-Runs one reaching phase per env (MuJoCo, 16 envs, 3 s, thresholds held at 0.5, the
+Runs one reaching phase per env (MuJoCo, 16 envs, 3 s, thresholds held at 0.5 or a
+waypoint's lower cap (w5: 0.3 since the per-waypoint caps), the
 bundled reward file or REWARDS) from a two-bar and a one-bar hanging start, driven by the
 scripted follower (with today's task defaults) and, if RUN is given, by that run's policy
 (deterministic, with its saved task configuration). Prints, per
@@ -59,10 +60,12 @@ def measure(task, rewards, start, actor, policy=None):
         held |= touching
     env.close()
     released = release_step >= 0
+    when = ""
+    if released.any():
+        when = f", median at {release_step[released].float().median() * env.dt:.2f} s"
     print(f"\n{actor} / {start}: discounted return {ret.mean():+.3f} "
-          f"(median {ret.median():+.3f}, min {ret.min():+.3f}, max {ret.max():+.3f}); released {int(released.sum())}"
-          f"/{ENVS}, fell {int(fell.sum())}/{ENVS}" + (f", median at {release_step[released].float().median() * env.dt:.2f} s"
-                        if released.any() else ""))
+          f"(median {ret.median():+.3f}, min {ret.min():+.3f}, max {ret.max():+.3f}); "
+          f"released {int(released.sum())}/{ENVS}, fell {int(fell.sum())}/{ENVS}{when}")
     print("  per env: " + " ".join(f"{r:+.1f}" for r in ret.tolist()))
     print("  r_pos per env: " + " ".join(f"{r:+.1f}" for r in sums["wgrl_position"].tolist()))
     for k, v in sums.items():

@@ -154,7 +154,7 @@ class WaypointTracker:
             ids = self.advanced.nonzero(as_tuple=True)[0]
             # past w5 the target stays w5: with ``keep_last_leg`` so does its leg (from
             # w4), else the leg shrinks to min_segment and l~ grows fourfold or more
-            moves = ids if not self.cfg.keep_last_leg else ids[self.index[ids] < NUM_WAYPOINTS - 1]
+            moves = ids[self.index[ids] < NUM_WAYPOINTS - 1] if self.cfg.keep_last_leg else ids
             self.p_prev[moves] = ref[moves]
             self.index[ids] += 1
             # distance to the new target, so the next step's progress is measured fairly
@@ -204,9 +204,9 @@ class WaypointTracker:
         """The paper's rule over the phases that ended since the last update: a
         waypoint's threshold grows when more of the phases that voted on it passed it
         than did not. Growth is additive, ``threshold_step`` per update, capped at
-        ``threshold_max`` (one cap, or one per waypoint). A waypoint with fewer than ``curriculum_min_phases`` votes is
-        not decided: its votes carry over to the next update. Returns the mask of
-        waypoints that grew."""
+        ``threshold_max`` (one cap, or one per waypoint). A waypoint with fewer than
+        ``curriculum_min_phases`` votes is not decided: its votes carry over to the next
+        update. Returns the mask of waypoints that grew."""
         voted, passed = self.phases_voted, self.phases_passed
         decided = (voted >= self.cfg.curriculum_min_phases) & (voted > 0)
         grow = decided & (passed > voted - passed)
