@@ -13,7 +13,7 @@ from rich.console import Console
 from brachia_cli import plugins
 from brachia_cli.commands.options import engine_option
 from brachia_cli.errors import BrachiaError
-from brachia_cli.task.config import R_POS_VARIANTS, TaskConfig
+from brachia_cli.task.config import R_POS_VARIANTS, TaskConfig, load_task_config
 
 console = Console()
 
@@ -58,6 +58,9 @@ _LOG_EVERY = click.option(
               help=f"r_pos variant: {', '.join(R_POS_VARIANTS)}")
 @click.option("--reward-config", type=click.Path(dir_okay=False),
               help="reward YAML (default: the bundled Table III weights)")
+@click.option("--task-config", type=click.Path(dir_okay=False),
+              help="task YAML (format: brachia-task): TaskConfig fields over the defaults, "
+                   "e.g. docs/results/configs/task_deadline.yaml")
 @click.option("--ablation", default=None,
               help="keep only these WGRL terms: '+'-joined subset of pos, prog, succ; or none")
 @engine_option("pybullet")
@@ -93,7 +96,7 @@ _LOG_EVERY = click.option(
 @click.option("--threshold-start", type=click.FloatRange(0, 1, min_open=True), default=None,
               help="initial waypoint threshold (default 0.03, the paper's)")
 @_LOG_EVERY
-def train(reward, reward_config, ablation, engine, num_envs, threads, device, distributed,
+def train(reward, reward_config, task_config, ablation, engine, num_envs, threads, device, distributed,
           workers, iterations, stage1_iterations, seed, run_name, runs_dir, resume, symmetry,
           save_interval, threshold_start, log_every) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
@@ -128,7 +131,7 @@ def train(reward, reward_config, ablation, engine, num_envs, threads, device, di
         _report(run_training(cfg, resume=True, console=console, log_every=log_every))
         return
     _check_choices(reward, engine)
-    task = TaskConfig()
+    task = load_task_config(task_config) if task_config else TaskConfig()
     if threshold_start is not None:
         task = replace(task, waypoints=replace(task.waypoints, threshold_start=threshold_start))
     cfg = TrainConfig(

@@ -107,6 +107,12 @@ class TaskConfig:
     mid_reach_prob: float = 0.25
     mid_reach_speed: tuple[float, float] = (-0.3, 0.6)
     reach_hold_steps: int = 10  # the reaching hook must hold the target bar 0.2 s
+    #: training only: a reaching phase that has not reached its bar this many seconds
+    #: after it began (a reset or the last reach) ends the episode as a failure, with
+    #: the termination penalty (logged as ``Episode/stalls``). 0 = off. Without it a
+    #: policy may hang, or park its hand short of the bar, collecting r_pos for the
+    #: whole episode (docs/wgrl.md, "A deadline for the reach").
+    phase_timeout_s: float = 0.0
     fall_drop: float = 1.3  # m below the support bar: fallen
     no_contact_steps: int = 25  # 0.5 s with neither hook on a bar: fallen
     #: (left bar, right bar, phase) for every reset, e.g. (0, 0, 1) for evaluation:
@@ -153,3 +159,59 @@ class TaskConfig:
         if "mid_reach_speed" in data:
             data["mid_reach_speed"] = tuple(data["mid_reach_speed"])
         return cls(waypoints=wp, randomization=rnd, noise=noise, **data)
+
+
+def load_task_config(path) -> TaskConfig:
+    """A task file (``format: brachia-task``, ``version: 1``, ``task:`` a mapping of
+    :class:`TaskConfig` fields, nested ``waypoints`` / ``randomization`` / ``noise``
+    allowed) over the defaults: a field the file does not name keeps its default. An
+    unknown field or a value of the wrong kind is a one-line error naming the file."""
+    from pathlib import Path
+
+    import yaml
+
+    from brachia_cli.errors import BrachiaError
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise BrachiaError(f"{path}: cannot read task config: {exc.strerror}") from exc
+    except yaml.YAMLError as exc:
+        raise BrachiaError(f"{path}: YAML syntax error: {exc}") from exc
+    if not isinstance(data, dict) or data.get("format") != "brachia-task":
+        raise BrachiaError(f"{path}: not a brachia task config (expected 'format: brachia-task')")
+    if data.get("version") != 1:
+        raise BrachiaError(f"{path}: field 'version': {data.get('version')!r} is not "
+                           "supported (supported: 1)")
+    fields = data.get("task") or {}
+    if not isinstance(fields, dict):
+        raise BrachiaError(f"{path}: field 'task': must be a mapping of task fields")
+    merged = TaskConfig().to_dict()
+
+    def merge(into: dict, new: dict, where: str) -> None:
+        for key, value in new.items():
+            if key not in into:
+                raise BrachiaError(f"{path}: unknown task field '{where}{key}'; choices: "
+                                   f"{', '.join(sorted(into))}")
+            if isinstance(into[key], dict):
+                if not isinstance(value, dict):
+                    raise BrachiaError(f"{path}: field '{where}{key}' must be a mapping")
+                merge(into[key], value, f"{where}{key}.")
+            else:
+                into[key] = value
+
+    merge(merged, fields, "")
+    try:
+        cfg = TaskConfig.from_dict(merged)
+    except (TypeError, ValueError) as exc:
+        raise BrachiaError(f"{path}: {exc}") from exc
+    for name in ("episode_s", "phase_timeout_s", "mid_reach_prob", "same_bar_start_prob"):
+        value = getattr(cfg, name)
+        if not isinstance(value, int | float) or isinstance(value, bool) or value < 0:
+            raise BrachiaError(f"{path}: field '{name}': {value!r} must be a number >= 0")
+    for name in ("mid_reach_prob", "same_bar_start_prob"):
+        if getattr(cfg, name) > 1:
+            raise BrachiaError(f"{path}: field '{name}': {getattr(cfg, name)!r} must be "
+                               "at most 1")
+    return cfg

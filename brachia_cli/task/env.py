@@ -125,6 +125,8 @@ class BrachiationEnv(VecEnv):
         self.reach_bar = torch.zeros(n, dtype=torch.long)
         self.hold_steps = torch.zeros(n, dtype=torch.long)
         self.no_contact_steps = torch.zeros(n, dtype=torch.long)
+        self.phase_steps = torch.zeros(n, dtype=torch.long)  # steps since the phase began
+        self.stalled = torch.zeros(n, dtype=torch.bool)
         self.bars_reached = torch.zeros(n)
         self.terminated = torch.zeros(n, dtype=torch.bool)
         self.time_out = torch.zeros(n, dtype=torch.bool)
@@ -185,6 +187,7 @@ class BrachiationEnv(VecEnv):
             self._ingest(state)
             self._push_histories()
         self.episode_length_buf += 1
+        self.phase_steps += 1
         self.common_step_counter += 1
         with timer.section("waypoints"):
             self._update_phase()
@@ -274,6 +277,7 @@ class BrachiationEnv(VecEnv):
         self.bars_reached[env_ids] = 0.0
         self.hold_steps[env_ids] = 0
         self.no_contact_steps[env_ids] = 0
+        self.phase_steps[env_ids] = 0
         self.actions[env_ids] = 0.0
         self.last_actions[env_ids] = 0.0
         self.q_target[env_ids] = torch.as_tensor(q, dtype=torch.float32)
@@ -405,6 +409,7 @@ class BrachiationEnv(VecEnv):
             self.target_bar[ids] = self.support_bar[ids] + 1
             self.phase[ids] = 1 - self.phase[ids]
             self.hold_steps[ids] = 0
+            self.phase_steps[ids] = 0
             # the curriculum's record: a reach passed all five waypoints
             self.waypoints.end_phase(ids, torch.ones(len(ids), dtype=torch.bool))
             self._start_phase(ids)
@@ -419,7 +424,12 @@ class BrachiationEnv(VecEnv):
             self.no_contact_steps >= self.task_cfg.no_contact_steps)
         fallen |= ~torch.isfinite(self.base_pos).all(dim=1)
         course_done = self.target_bar >= self.num_bars
-        self.terminated = fallen
+        timeout = self.task_cfg.phase_timeout_s
+        if timeout > 0 and self.training:  # the reach's deadline (training only)
+            self.stalled = ~fallen & (self.phase_steps >= int(round(timeout / self.dt)))
+        else:
+            self.stalled = torch.zeros_like(fallen)
+        self.terminated = fallen | self.stalled
         self.time_out = ~fallen & ((self.episode_length_buf >= self.max_episode_length)
                                    | course_done)
 
@@ -476,7 +486,9 @@ class BrachiationEnv(VecEnv):
     def _episode_log(self, ids) -> dict:
         log = self.reward_manager.reset(ids)
         log["Episode/bars_reached"] = float(self.bars_reached[ids].mean())
-        log["Episode/falls"] = float(self.terminated[ids].float().mean())
+        log["Episode/falls"] = float((self.terminated & ~self.stalled)[ids].float().mean())
+        if self.task_cfg.phase_timeout_s > 0:
+            log["Episode/stalls"] = float(self.stalled[ids].float().mean())
         log["Episode/length_s"] = float(self.episode_length_buf[ids].float().mean() * self.dt)
         return log
 
