@@ -144,6 +144,38 @@ def test_a_fall_is_a_failure_not_a_time_out_and_is_penalised(robot, rewards):
     env.close()
 
 
+def test_a_stalled_phase_is_a_penalised_failure_in_training_only(robot, rewards):
+    """phase_timeout_s: a phase that has not reached its bar by the deadline ends the
+    episode as a failure with the termination penalty, logged as a stall, not a fall;
+    an env that is not training (evaluation, measurement) has no deadline."""
+    cfg = replace(QUIET, phase_timeout_s=0.2)  # 10 policy steps
+    env = make_env(robot, rewards, cfg=cfg)
+    for step in range(10):
+        _, rew, done, extras = env.step(torch.zeros(2, 10))
+        assert done.all() == (step == 9)
+    assert not extras["time_outs"].any()
+    assert (rew < -70 * 0.9).all()  # the termination penalty
+    assert extras["log"]["Episode/stalls"] == 1.0 and extras["log"]["Episode/falls"] == 0.0
+    assert env.phase_steps.tolist() == [0, 0]  # reset with the episode
+    env.training = False
+    for _ in range(15):
+        _, _, done, _ = env.step(torch.zeros(2, 10))
+        assert not done.any()
+    env.close()
+
+
+def test_a_reach_restarts_the_phase_deadline(robot, rewards):
+    env = make_env(robot, rewards, n=1, cfg=replace(QUIET, phase_timeout_s=10.0))
+    env.step(torch.zeros(1, 10))
+    assert env.phase_steps.tolist() == [1]
+    env.hold_steps[:] = env.task_cfg.reach_hold_steps  # the next step counts a reach
+    env.hook_engaged[:] = True
+    env.hook_bar[0, env.phase[0]] = env.target_bar[0]
+    env._update_phase()
+    assert env.bars_reached.tolist() == [1.0] and env.phase_steps.tolist() == [0]
+    env.close()
+
+
 def test_a_scripted_reach_counts_a_bar_and_flips_the_phase(robot, rewards):
     """Hanging from bar 0 (left) with the torso on the stand, the right hook is brought
     over bar 1 and lowered onto it, then the stand lets go: once the new grip holds, the

@@ -84,6 +84,36 @@ def test_bad_reward_and_engine_list_the_choices(tmp_path):
     assert result.exit_code == 2 and "no reward plugin 'spin'" in result.output
 
 
+def test_a_task_config_file_sets_task_fields_and_bad_ones_are_named(tmp_path):
+    good = tmp_path / "task.yaml"
+    good.write_text("format: brachia-task\nversion: 1\n"
+                    "task: {phase_timeout_s: 3.5, waypoints: {threshold_step: 0.02}}\n")
+    result = run("train", "--task-config", str(good), "--engine", "mujoco", "--num-envs",
+                 "4", "--iterations", "1", "--runs-dir", str(tmp_path), "--run-name", "t")
+    assert result.exit_code == 0, result.output
+    task = yaml.safe_load((tmp_path / "t" / "config.yaml").read_text())["task"]
+    assert task["phase_timeout_s"] == 3.5 and task["waypoints"]["threshold_step"] == 0.02
+    assert task["critic_waypoints"] is True  # a field the file does not name: the default
+    for text, message in [
+        ("format: brachia-task\nversion: 1\ntask: {phase_timeout: 3}\n",
+         "unknown task field 'phase_timeout'"),
+        ("format: brachia-task\nversion: 1\ntask: {waypoints: {w9: [0, 0]}}\n",
+         "unknown task field 'waypoints.w9'"),
+        ("format: brachia-task\nversion: 1\ntask: {mid_reach_prob: 1.5}\n",
+         "'mid_reach_prob': 1.5 must be at most 1"),
+        ("format: brachia-task\nversion: 1\ntask: {phase_timeout_s: -1}\n",
+         "'phase_timeout_s': -1 must be a number >= 0"),
+        ("version: 1\ntask: {}\n", "not a brachia task config"),
+        ("format: brachia-task\nversion: 2\n", "'version': 2 is not supported"),
+        ("format: brachia-task\nversion: 1\ntask: [1, 2\n", "YAML syntax error"),
+    ]:
+        good.write_text(text)
+        result = run("train", "--task-config", str(good), "--runs-dir", str(tmp_path))
+        assert result.exit_code == 2, text
+        assert message in result.output and str(good) in result.output, result.output
+        assert "Traceback" not in result.output
+
+
 def test_symmetry_augmentation_trains(tmp_path):
     result = run("train", "--symmetry", "--num-envs", "4", "--engine", "mujoco",
                  "--iterations", "1", "--runs-dir", str(tmp_path), "--run-name", "sym")
