@@ -39,14 +39,16 @@ from brachia_cli.errors import BrachiaError
 CURVE_METRICS = ("bars_reached", "mean_reward")
 CURRICULUM_FIGURE = "curriculum.png"
 README = "README.md"
+TASK_FILE = "task.yaml"  # the run's task, as `brachia train --task-config` reads it
 GIT_DIR = "git"  # where rsl-rl's runner stores the code state of a run
 MODEL_STEM = "policy"
 #: TrainConfig fields that say how a run was executed, not what it learned
 HOW_IT_RAN = ("run_name", "runs_dir", "device", "distributed", "threads", "workers",
               "learn_threads", "save_interval")
 #: TrainConfig fields `brachia train` sets from its options (the command below gives them)
+#: (every ``task.`` field: the shipped task.yaml gives them through --task-config)
 TRAIN_OPTIONS = ("reward", "reward_config", "ablation", "engine", "num_envs", "iterations",
-                 "stage1_iterations", "seed", "symmetry", "task.waypoints.threshold_start")
+                 "stage1_iterations", "seed", "symmetry", "task")
 
 
 @dataclass(frozen=True)
@@ -70,11 +72,21 @@ def check_name(name: str) -> str:
 
 def ship_policy(policy: str | Path, name: str = runs.DEFAULT_POLICY, force: bool = False,
                 runs_dir: str | Path | None = None, commit: str = "unknown",
-                robot=None) -> Shipped:
-    """Ship the policy ``policy`` names as ``policies/<name>/`` (see the module doc)."""
+                robot=None, notes: str | Path | None = None) -> Shipped:
+    """Ship the policy ``policy`` names as ``policies/<name>/`` (see the module doc);
+    ``notes``: a Markdown file whose text goes into the README (what was measured of the
+    policy), so that shipping again with --force keeps it."""
     from brachia_cli.policy import load_policy
 
     check_name(name)
+    notes_text = None
+    if notes is not None:
+        try:
+            notes_text = Path(notes).read_text().strip()
+        except OSError as exc:
+            raise BrachiaError(f"--notes {notes}: cannot read it ({exc.strerror})") from exc
+        except UnicodeDecodeError as exc:
+            raise BrachiaError(f"--notes {notes}: not UTF-8 text") from exc
     root = runs.policies_dir()
     dest = root / name
     if dest.exists() and not dest.is_dir():
@@ -97,7 +109,7 @@ def ship_policy(policy: str | Path, name: str = runs.DEFAULT_POLICY, force: bool
     shutil.rmtree(staging, ignore_errors=True)
     try:
         staging.mkdir(parents=True)
-        skipped = _fill(staging, dest, run, checkpoint, loaded, robot, commit)
+        skipped = _fill(staging, dest, run, checkpoint, loaded, robot, commit, notes_text)
         files = tuple(sorted(str(p.relative_to(staging)) for p in staging.rglob("*")
                              if p.is_file()))
         _move_into_place(staging, dest)
@@ -109,7 +121,7 @@ def ship_policy(policy: str | Path, name: str = runs.DEFAULT_POLICY, force: bool
 
 
 def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
-          commit: str) -> list[str]:
+          commit: str, notes: str | None = None) -> list[str]:
     """Write everything into ``folder`` (renamed to ``dest`` afterwards); returns the
     figures left out, each with why."""
     from brachia_cli.export import FORMATS, export_policy
@@ -131,8 +143,12 @@ def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
               for fmt, suffix in FORMATS.items()]
     figures, skipped = _draw_figures(folder)
     config = yaml.safe_load((folder / runs.CONFIG_FILE).read_text()) or {}
+    (folder / TASK_FILE).write_text(
+        "# the task this policy was trained on: brachia train --task-config this file\n"
+        + yaml.safe_dump({"format": "brachia-task", "version": 1,
+                          "task": config.get("task", {})}, sort_keys=False))
     (folder / README).write_text(_readme(dest, run, checkpoint, policy, config, commit,
-                                         models, figures, skipped))
+                                         models, figures, skipped, notes))
     return skipped
 
 
@@ -192,10 +208,10 @@ def _shown(path: Path) -> str:
         return str(path)
 
 
-def train_command(config: dict, iterations: int) -> str:
+def train_command(config: dict, iterations: int, task_file: str | None = None) -> str:
     """The ``brachia train`` command that trains ``config``'s run for ``iterations``,
     built from the saved fields `brachia train` has options for (config.yaml does not
-    record the command line)."""
+    record the command line); ``task_file``: the task.yaml shipped with it."""
     threshold = config.get("task", {}).get("waypoints", {}).get("threshold_start")
     args = ["brachia", "train", "--engine", config.get("engine", "pybullet"),
             "--num-envs", config.get("num_envs", 64), "--seed", config.get("seed", 0),
@@ -204,6 +220,8 @@ def train_command(config: dict, iterations: int) -> str:
         args += ["--reward-config", config["reward_config"]]
     if config.get("ablation"):
         args += ["--ablation", config["ablation"]]
+    if task_file:
+        args += ["--task-config", task_file]
     if threshold is not None:
         args += ["--threshold-start", threshold]
     if config.get("stage1_iterations") is not None:
@@ -267,7 +285,8 @@ def _code_states(run: Path) -> list[str]:
 
 
 def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commit: str,
-            models: list[Path], figures: list[str], skipped: list[str]) -> str:
+            models: list[Path], figures: list[str], skipped: list[str],
+            notes: str | None = None) -> str:
     from brachia_cli.export import sidecar_path
 
     name, where = dest.name, _shown(dest)
@@ -294,12 +313,17 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
         f"{threshold} |",
         f"| training code | {code} (`git/`) |",
         "",
+    ]
+    if notes:
+        lines += [notes, ""]
+    lines += [
         "## Files",
         "",
         f"- `{runs.CHECKPOINT_DIR}/{runs.LATEST}`: the checkpoint; `{runs.CONFIG_FILE}`: its "
         "training config"
         + (f"; `{runs.METRICS_FILE}`: one line per iteration"
            if (run / runs.METRICS_FILE).is_file() else "")
+        + f"; `{TASK_FILE}`: its task, for `brachia train --task-config`"
         + (f"; `{GIT_DIR}/`: the code state at training" if (run / GIT_DIR).is_dir() else "")
         + ".",
     ]
@@ -312,7 +336,7 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
     lines += ["", "## Reproduce", "",
               "config.yaml does not record the command line; this one is built from its "
               f"fields and trains to the shipped iteration ({trained}):", "",
-              "```", train_command(config, done),
+              "```", train_command(config, done, f"{where}/{TASK_FILE}"),
               f"brachia ship {config.get('run_name', 'RUN')} --name {name}", "```", ""]
     notes = unreproduced(config)
     if notes:

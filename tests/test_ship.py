@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 
 import pytest
 import torch
@@ -25,7 +26,7 @@ GIT_DIFF = f"git/{runs.PROJECT_ROOT.name}.diff"
 SHIPPED_FILES = {"checkpoints/latest.pt", "config.yaml", "metrics.jsonl", GIT_DIFF,
                  "policy.pt", "policy.pt.json", "policy.onnx", "policy.onnx.json",
                  "curves_bars_reached.png", "curves_mean_reward.png", "curriculum.png",
-                 "README.md"}
+                 "README.md", "task.yaml"}
 
 
 def brachia(*args: str):
@@ -95,10 +96,36 @@ def test_the_readme_says_where_it_came_from_and_how_to_reproduce_it(shipped):
     assert re.search(rf"\| training code \| {re.escape(runs.PROJECT_ROOT.name)} [0-9a-f]{{12}} "
                      r"\(`git/`\) \|", readme)
     assert ("brachia train --engine mujoco --num-envs 2 --seed 0 --reward wgrl-d "
+            f"--task-config {policies / 'default' / 'task.yaml'} "
             "--threshold-start 0.03 --iterations 1 --run-name tiny") in readme
     assert "brachia ship tiny --name default" in readme
     assert "\nbrachia eval --course flat400" in readme  # the default needs no --policy
     assert "has no option for these" not in readme  # nothing but the options differs
+
+
+def test_the_shipped_task_file_is_the_runs_task_and_notes_go_into_the_readme(shipped,
+                                                                           tmp_path):
+    import yaml
+
+    from brachia_cli.task.config import load_task_config
+    from brachia_cli.train.run import TrainConfig
+
+    run, policies = shipped
+    saved = TrainConfig.from_dict({k: v for k, v in yaml.safe_load(
+        (run / "config.yaml").read_text()).items() if k != "resolved"})
+    assert load_task_config(policies / "default" / "task.yaml") == saved.task
+    notes = tmp_path / "notes.md"
+    notes.write_text("## What it does (measured)\n\nIt hangs: 0 bars in 10 trials.\n")
+    result = brachia("ship", str(run), "--name", "noted", "--notes", str(notes))
+    assert result.exit_code == 0, result.output
+    readme = (policies / "noted" / "README.md").read_text()
+    assert "## What it does (measured)\n\nIt hangs: 0 bars in 10 trials.\n" in readme
+    assert readme.index("What it does") < readme.index("## Files")
+    line = one_error_line(brachia("ship", str(run), "--name", "other", "--notes",
+                                  str(tmp_path / "none.md")))
+    assert "--notes" in line and "none.md" in line and "cannot read it" in line
+    assert not (policies / "other").exists()
+    shutil.rmtree(policies / "noted")  # the module's other tests count the shipped folders
 
 
 def test_ship_refuses_to_replace_a_policy_without_force(shipped):

@@ -17,8 +17,10 @@ console = Console()
               help="folder under policies/ (a plain name); 'default' is what commands "
                    "without --policy run")
 @click.option("--force", is_flag=True, help="replace an existing policies/NAME/")
+@click.option("--notes", type=click.Path(dir_okay=False), default=None,
+              help="a Markdown file put into the README (what was measured of the policy)")
 @runs_dir_option()
-def ship(run: str, name: str, force: bool, runs_dir: str | None) -> None:
+def ship(run: str, name: str, force: bool, notes: str | None, runs_dir: str | None) -> None:
     """Ship RUN (run directory, run name or checkpoint) as policies/NAME/: its checkpoint,
     config, metrics and code state, the actor exported to TorchScript and ONNX with their
     sidecars, the training figures, and a README with the commands that reproduce and
@@ -28,7 +30,8 @@ def ship(run: str, name: str, force: bool, runs_dir: str | None) -> None:
     from brachia_cli.ship import check_name, ship_policy
 
     check_name(name)  # before loading torch and the checkpoint
-    shipped = ship_policy(run, name, force=force, runs_dir=runs_dir, commit=_commit())
+    shipped = ship_policy(run, name, force=force, runs_dir=runs_dir, commit=_commit(),
+                          notes=notes)
     for note in shipped.skipped:
         console.print(f"[yellow]not drawn:[/] {note}", highlight=False, soft_wrap=True)
     console.print(
