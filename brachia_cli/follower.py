@@ -5,6 +5,10 @@ An "oracle" for tests and measurement, never used for training. It drives a
 into the engine's PD), reading privileged state (torso pose, hook positions, the current
 target waypoint) that a policy does not see:
 
+0. **pump** (optional, ``pump_s`` > 0, only from a hang with both hooks on one bar): both
+   shoulders drive the torso in a phase-locked square-ish wave of the body's swing about
+   the bar, which pumps the swing up (a still robot cannot reach the next bar); at the
+   chosen phase of the swing (``pump_release_phase``) the follower goes on to the turn;
 1. **turn**: if the reaching hook holds its bar, the hand turns backward about the bar
    (shoulder pitch back, wrist flexed back: the tip rises over the bar, toward w1, and
    the hook's opening turns forward) while the support arm bends slightly;
@@ -29,9 +33,10 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from brachia_cli.robot.kinematics import arm_geometry, arm_ik
+from brachia_cli.robot.kinematics import arm_geometry, arm_ik, link_frames
 
-RELEASE, TRACK, SEAT = 0, 1, 2
+PUMP, RELEASE, TRACK, SEAT = 0, 1, 2, 3
+SHOULDER_PITCH = [1, 6]  # both arms' shoulder pitch joints (SPEC order)
 
 
 def _from_bar_axis(env, points: torch.Tensor, bars: torch.Tensor) -> torch.Tensor:
@@ -61,6 +66,21 @@ class FollowerConfig:
     pull_up: float = 0.9  # support arm length (fraction of full reach) for w4-w5
     integral_gain: float = 0.1  # per step, on the reaching arm's joint error
     integral_max: float = 0.3  # rad
+    #: s: the longest pump before the release (0: no pump, the turn starts at once). Only
+    #: from a hang with both hooks on one bar (``docs/results/follower_pump.md``)
+    pump_s: float = 0.0
+    #: rad: both shoulders' pitch targets move by ``pump_shoulder * u``, with
+    #: u = tanh((θ̇ cos δ + Ω θ sin δ) / pump_rate) (θ the body's centre of mass angle
+    #: about the bar, forward positive; Ω = 2π / ``pump_period``; δ = ``pump_phase``)
+    pump_shoulder: float = 1.5
+    pump_phase: float = -1.4  # rad: δ, the drive's shift from the swing velocity
+    pump_rate: float = 0.1  # rad/s: the swing speed at which the drive saturates
+    pump_period: float = 1.9  # s: the hanging robot's swing period (measured, MuJoCo)
+    #: rad: the pump stops once the body has swung this far forward (or at ``pump_s``)
+    pump_swing: float = 0.45
+    #: rad: the turn starts at this phase of the swing, atan2(Ω θ, θ̇): 0 at the bottom
+    #: swinging forward, π/2 the forward peak, -π/2 the backward peak
+    pump_release_phase: float = math.pi / 2
 
 
 class WaypointFollower:
@@ -80,6 +100,18 @@ class WaypointFollower:
         self.command = np.zeros((n, 3))  # the commanded tip point (world)
         self.turned = np.zeros(n)  # the hand's pitch in the torso frame after the turn
         self.integral = np.zeros((n, 10))
+        masses = np.array([link.mass for link in robot.links])
+        self._link_mass = masses / masses.sum()  # (L,) fractions of the robot's mass
+        self._link_com = [(link.name, np.append(link.com, 1.0)) for link in robot.links]
+        self.swing = np.zeros(n)  # rad: θ, the centre of mass angle about the bar
+        self.swing_rate = np.zeros(n)  # rad/s: θ̇, low-passed
+        self.swing_phase = np.full(n, math.nan)  # rad: atan2(Ω θ, θ̇) at the last step
+        #: what the body did before the turn began: the largest forward swing (rad) and
+        #: torso forward speed (m/s), the swing angle and the pump's length there (s)
+        self.swing_peak = np.full(n, -math.inf)
+        self.speed_peak = np.full(n, -math.inf)
+        self.swing_at_release = np.full(n, math.nan)
+        self.pumped_s = np.zeros(n)
         self.phase = env.phase.clone()
         self.bars = env.bars_reached.clone()
         self.restart(np.arange(n))
@@ -93,8 +125,18 @@ class WaypointFollower:
         n = torch.arange(env.num_envs)
         arc = env.hook_pos[n, env.phase]
         on_bar = (_from_bar_axis(env, arc, env.reach_bar) < 0.05).numpy()[ids]
-        self.stage[ids] = np.where(on_bar, RELEASE, TRACK)
+        # a swing about one bar can be pumped; hanging from two bars, the body cannot swing
+        one_bar = (env.reach_bar == env.support_bar).numpy()[ids]
+        pump = on_bar & one_bar & (self.cfg.pump_s > 0)
+        self.stage[ids] = np.where(pump, PUMP, np.where(on_bar, RELEASE, TRACK))
         self.clock[ids] = 0
+        self.swing[ids] = self._swing_angle()[ids]
+        self.swing_rate[ids] = 0.0
+        self.swing_phase[ids] = math.nan
+        self.swing_peak[ids] = -math.inf
+        self.speed_peak[ids] = -math.inf
+        self.swing_at_release[ids] = math.nan
+        self.pumped_s[ids] = 0.0
         self.start_q[ids] = env.q_target[ids].double().numpy()
         self.command[ids] = env._reaching_point()[ids].double().numpy()
         self.turned[ids] = 0.0
@@ -115,9 +157,19 @@ class WaypointFollower:
         n = torch.arange(env.num_envs)
         # (N,) the reaching hook's arc centre from the bar it leaves
         self.arc_from_bar = _from_bar_axis(env, env.hook_pos[n, env.phase], env.reach_bar)
+        before_turn = (self.stage == PUMP) | ((self.stage == RELEASE) & (self.clock == 0))
+        if before_turn.any():
+            self._measure_swing(before_turn)
         reach = np.zeros((env.num_envs, 10), dtype=bool)  # joints under the integral term
         for e in range(env.num_envs):
             arm = int(env.phase[e])
+            if self.stage[e] == PUMP:
+                targets[e] = self._pump(e)
+                if self.stage[e] == PUMP:
+                    self.clock[e] += 1
+                    continue
+            if self.stage[e] == RELEASE and self.clock[e] == 0:
+                self.swing_at_release[e] = self.swing[e]
             if self.stage[e] == RELEASE and self.clock[e] >= cfg.release_steps:
                 self.stage[e] = TRACK
                 self.command[e] = env._reaching_point()[e].double().numpy()
@@ -137,6 +189,66 @@ class WaypointFollower:
         targets = np.clip(targets + self.integral, env.robot.lower, env.robot.upper)
         actions = (targets - env.default_pose.double().numpy()) / env.task_cfg.action_scale
         return torch.as_tensor(actions, dtype=torch.float32)
+
+    def _swing_angle(self) -> np.ndarray:
+        """(N,) θ: the robot's centre of mass angle about the support bar, from straight
+        below it, forward positive (nominal link masses; the swing's slow mode: the torso
+        pitching on its shoulders moves the torso origin far more than the whole body)."""
+        env = self.env
+        n = torch.arange(env.num_envs)
+        centre = env.bar_centre[n, env.support_bar].double().numpy()
+        fwd = env.bar_forward[n, env.support_bar].double().numpy()
+        q, pos = env.q.double().numpy(), env.base_pos.double().numpy()
+        rot = env.base_rot.double().numpy()
+        theta = np.empty(env.num_envs)
+        for e in range(env.num_envs):
+            base = np.eye(4)
+            base[:3, :3], base[:3, 3] = rot[e], pos[e]
+            frames = link_frames(env.robot, q[e], base)
+            com = sum(m * (frames[name] @ c)[:3]
+                      for m, (name, c) in zip(self._link_mass, self._link_com, strict=True))
+            d = com - centre[e]
+            theta[e] = math.atan2(d @ fwd[e], -d[2])
+        return theta
+
+    def _measure_swing(self, ids: np.ndarray) -> None:
+        """θ and a low-passed θ̇ for the envs ``ids`` (N,) bool, and what the body
+        reached before the turn."""
+        env = self.env
+        theta = self._swing_angle()
+        rate = (theta - self.swing) / env.dt
+        fresh = self.clock == 0  # no previous angle in this phase
+        rate = np.where(fresh, 0.0, 0.7 * self.swing_rate + 0.3 * rate)
+        self.swing = np.where(ids, theta, self.swing)
+        self.swing_rate = np.where(ids, rate, self.swing_rate)
+        n = torch.arange(env.num_envs)
+        speed = (env.base_lin_vel * env.bar_forward[n, env.support_bar]).sum(-1).numpy()
+        self.swing_peak = np.where(ids, np.maximum(self.swing_peak, theta), self.swing_peak)
+        self.speed_peak = np.where(ids, np.maximum(self.speed_peak, speed), self.speed_peak)
+
+    def _pump(self, e: int) -> np.ndarray:
+        """Both shoulders drive the swing; hands over to the turn (stage RELEASE) at the
+        release phase once the swing is large enough or the time is up."""
+        cfg = self.cfg
+        omega = 2 * math.pi / cfg.pump_period
+        theta, rate = self.swing[e], self.swing_rate[e]
+        drive = rate * math.cos(cfg.pump_phase) + omega * theta * math.sin(cfg.pump_phase)
+        q = self.start_q[e].copy()
+        q[SHOULDER_PITCH] += cfg.pump_shoulder * math.tanh(drive / cfg.pump_rate)
+        elapsed = self.clock[e] * self.env.dt
+        ready = elapsed >= cfg.pump_s or self.swing_peak[e] >= cfg.pump_swing
+        # the swing's phase, 0 at the bottom swinging forward; the turn starts when it
+        # crosses the release phase (within a quarter swing of it: not on a wrap)
+        phase, last = math.atan2(omega * theta, rate), self.swing_phase[e]
+        self.swing_phase[e] = phase
+        r = cfg.pump_release_phase
+        crossed = last < r <= phase and phase - last < math.pi / 2  # False on a NaN
+        if ready and (crossed or elapsed >= cfg.pump_s + cfg.pump_period):
+            self.stage[e] = RELEASE
+            self.clock[e] = 0
+            self.start_q[e] = q  # the turn starts from the pumped posture
+            self.pumped_s[e] = elapsed
+        return q
 
     def _release(self, e: int, arm: int) -> np.ndarray:
         cfg = self.cfg
@@ -270,7 +382,34 @@ def run_follower(engine: str = "mujoco", start: str = "two-bar", num_envs: int =
 
     env = _phase_env(TaskConfig(), engine, start, num_envs, threshold, randomize, seed)
     follower = WaypointFollower(env, config)
-    return {"actor": "follower", **measure_phases(env, follower.act, seconds, start)}
+    cfg = follower.cfg
+    names = ("swing_peak", "speed_peak", "swing_at_release", "pumped_s")
+    first = {name: np.full(num_envs, math.nan) for name in names}  # of the first phase
+
+    def act():
+        actions = follower.act()
+        live = (env.bars_reached == 0).numpy()  # a reach restarts the follower's record
+        for name in names:
+            first[name][live] = getattr(follower, name)[live]
+        return actions
+
+    rates = measure_phases(env, act, seconds, start)
+    turned = ~np.isnan(first["swing_at_release"])  # the turn began (the pump ended)
+
+    def median(name: str, scale: float = 1.0) -> float | None:
+        return float(scale * np.median(first[name][turned])) if turned.any() else None
+
+    deg = 180 / math.pi
+    return {"actor": "follower", **rates, "pump_s": cfg.pump_s,
+            "pump_release_phase_deg": deg * cfg.pump_release_phase if cfg.pump_s else None,
+            # medians over the envs whose turn began: the largest forward swing of the
+            # body's centre of mass about the bar and the torso's largest forward speed
+            # before it, the swing angle where it began, and how long the pump ran
+            "swing_peak_deg": median("swing_peak", deg),
+            "speed_peak_m_s": median("speed_peak"),
+            "swing_at_release_deg": median("swing_at_release", deg),
+            "pumped_s": median("pumped_s"),
+            "turn_started": float(turned.mean())}
 
 
 def run_policy(policy, engine: str = "mujoco", start: str = "two-bar", num_envs: int = 16,

@@ -24,17 +24,41 @@ console = Console()
 @click.option("--threshold", "thresholds", multiple=True, type=click.FloatRange(0, 1,
               min_open=True), help="waypoint threshold(s) l~_th (repeatable); "
               "default: the configured start (0.03)")
+@click.option("--pump", "pumps", multiple=True, type=click.FloatRange(min=0),
+              help="pump a swing for up to SECONDS before the release, from one-bar "
+              "hangs (repeatable; 0 = no pump, the default)")
+@click.option("--pump-release", "pump_releases", multiple=True, type=float,
+              help="the swing phase (deg) at which a pumped release starts: 0 the bottom "
+              "swinging forward, 90 the forward peak (the default), -90 the backward peak "
+              "(repeatable)")
+@click.option("--pump-swing", default=None, type=click.FloatRange(min=0),
+              help="stop pumping once the body swings this far forward (deg; default 26)")
 @click.option("--policy", default=None,
               help="measure this trained policy the same way instead of the follower "
               "(which waypoint stops it, how near it gets to w4)")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False),
               help="write the rates as JSON here")
-def follower(engines, starts, num_envs, seconds, thresholds, policy, json_path) -> None:
+def follower(engines, starts, num_envs, seconds, thresholds, pumps, pump_releases, pump_swing,
+             policy, json_path) -> None:
     """Scripted waypoint follower (an oracle, never used for training): per engine and
     start type, the fraction of envs (randomised courses, masses, friction) whose
     reaching hook released, passed each waypoint, passed all five, and hooked the
     target bar in one reaching phase. docs/wgrl.md explains what it does."""
-    from brachia_cli.follower import run_follower, run_policy
+    import math
+    from dataclasses import replace
+
+    from brachia_cli.follower import FollowerConfig, run_follower, run_policy
+
+    base = FollowerConfig()
+    if pump_swing is not None:
+        base = replace(base, pump_swing=math.radians(pump_swing))
+    configs = []  # one follower per pump time and release phase (one row for no pump)
+    for pump_s in pumps or (0.0,):
+        for release in (pump_releases or (None,)) if pump_s > 0 else (None,):
+            cfg = replace(base, pump_s=pump_s)
+            if release is not None:
+                cfg = replace(cfg, pump_release_phase=math.radians(release))
+            configs.append(cfg)
 
     actor = None
     if policy is not None:
@@ -49,20 +73,28 @@ def follower(engines, starts, num_envs, seconds, thresholds, policy, json_path) 
             for start in starts or ("one-bar", "two-bar"):
                 for threshold in thresholds or (None,):
                     if actor is None:
-                        rows.append(run_follower(engine, start, num_envs, seconds, threshold))
+                        rows.extend(run_follower(engine, start, num_envs, seconds, threshold,
+                                                 config=cfg) for cfg in configs)
                     else:
                         rows.append(run_policy(actor, engine, start, num_envs, seconds,
                                                threshold))
     who = "waypoint follower" if actor is None else f"policy {actor.path.parent.parent.name}"
     table = Table(title=f"{who}, {num_envs} envs, {seconds:g} s")
-    for col in ("engine", "start", "l~_th", "released", "w1", "w2", "w3", "w4", "w5",
-                "all five", "reached", "fell", "to w4"):
+    pumped = actor is None and any(r["pump_s"] > 0 for r in rows)
+    pump_cols = ("pump", "release at°", "swing°", "v fwd") if pumped else ()
+    for col in ("engine", "start", "l~_th", *pump_cols, "released", "w1", "w2", "w3", "w4",
+                "w5", "all five", "reached", "fell", "to w4"):
         table.add_column(col, justify="right")
     for r in rows:
         pct = lambda x: f"{100 * x:.0f} %"  # noqa: E731
-        table.add_row(r["engine"], r["start"], f"{r['threshold']:.2f}", pct(r["released"]),
-                      *[pct(p) for p in r["passed"]], pct(r["all_five"]), pct(r["reached"]),
-                      pct(r["fell"]), f"{100 * r['closest_to_w4_m']:.0f} cm")
+        pump = ()
+        if pumped:  # the medians before the turn: forward swing (deg), torso speed (m/s)
+            num = lambda x, fmt: "-" if x is None else format(x, fmt)  # noqa: E731
+            pump = (f"{r['pump_s']:g} s", num(r["pump_release_phase_deg"], ".0f"),
+                    num(r["swing_peak_deg"], ".0f"), num(r["speed_peak_m_s"], ".2f"))
+        table.add_row(r["engine"], r["start"], f"{r['threshold']:.2f}", *pump,
+                      pct(r["released"]), *[pct(p) for p in r["passed"]], pct(r["all_five"]),
+                      pct(r["reached"]), pct(r["fell"]), f"{100 * r['closest_to_w4_m']:.0f} cm")
     console.print(table)
     if json_path:
         import platform
