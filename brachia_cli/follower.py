@@ -79,8 +79,9 @@ class FollowerConfig:
     #: rad: the pump stops once the body has swung this far forward (or at ``pump_s``)
     pump_swing: float = 0.45
     #: rad: the turn starts at this phase of the swing, atan2(Ω θ, θ̇): 0 at the bottom
-    #: swinging forward, π/2 the forward peak, -π/2 the backward peak
-    pump_release_phase: float = math.pi / 2
+    #: swinging forward, π/2 the forward peak, -π/2 the backward peak (π/4, halfway up
+    #: the forward swing, passed w3-w4 most often of -π/2, 0, π/4, π/2: follower_pump.md)
+    pump_release_phase: float = math.pi / 4
 
 
 class WaypointFollower:

@@ -7,7 +7,7 @@ import torch
 from click.testing import CliRunner
 
 from brachia_cli.cli import cli
-from brachia_cli.follower import follower_curriculum, run_follower
+from brachia_cli.follower import FollowerConfig, follower_curriculum, run_follower
 
 # Measured with `brachia follower` (docs/results/follower.md); the bounds leave margin
 # for 8 envs instead of 16.
@@ -84,3 +84,20 @@ def test_follower_command_measures_a_trained_policy_the_same_way(tmp_path):
     assert result.exit_code == 0, result.output
     row = json.loads(out.read_text())["results"][0]
     assert row["actor"].endswith(".pt") and row["start"] == "one-bar"
+
+
+def test_the_pump_swings_the_body_before_the_release():
+    """From a still one-bar hang the pump (both shoulders, phase-locked to the swing)
+    swings the body forward well past where it hangs before the hook turns; without it
+    the turn starts from the still hang (about -3 degrees, 0 m/s).
+    Measured with these 4 envs: a median forward swing of 12.5 degrees and a torso speed
+    of 0.89 m/s after 4 s of pumping (docs/results/follower_pump.md: 24-32 degrees after
+    6-7.5 s, 16 envs)."""
+    still = run_follower("mujoco", "one-bar", num_envs=4, seconds=0.2, threshold=0.3)
+    pumped = run_follower("mujoco", "one-bar", num_envs=4, seconds=5.0, threshold=0.3,
+                          config=FollowerConfig(pump_s=3.0))
+    assert still["pump_s"] == 0 and still["swing_peak_deg"] < 0
+    assert pumped["turn_started"] == 1.0  # every pump ended in the turn, in time
+    assert 3.0 <= pumped["pumped_s"] <= 3.0 + FollowerConfig().pump_period
+    assert pumped["swing_peak_deg"] > still["swing_peak_deg"] + 6, pumped["swing_peak_deg"]
+    assert pumped["speed_peak_m_s"] > 0.3 > still["speed_peak_m_s"]

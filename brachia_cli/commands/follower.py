@@ -29,8 +29,8 @@ console = Console()
               "hangs (repeatable; 0 = no pump, the default)")
 @click.option("--pump-release", "pump_releases", multiple=True, type=float,
               help="the swing phase (deg) at which a pumped release starts: 0 the bottom "
-              "swinging forward, 90 the forward peak (the default), -90 the backward peak "
-              "(repeatable)")
+              "swinging forward, 45 (the default) halfway up, 90 the forward peak, -90 the "
+              "backward peak (repeatable)")
 @click.option("--pump-swing", default=None, type=click.FloatRange(min=0),
               help="stop pumping once the body swings this far forward (deg; default 26)")
 @click.option("--policy", default=None,
