@@ -14,6 +14,8 @@ Definitions (per episode):
 - *fall*: the episode ended in failure (task termination), not by time or course end.
 - *distance*: along-course distance from the start bar to the last support bar.
 - *time per bar*: episode time / bars reached.
+- *left / right*: the attempts and successes above split by the reaching hand (the
+  paper's left/right asymmetry); each hand's counts sum to the totals.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from brachia_cli.task.config import TaskConfig
 ATTEMPT_RADIUS = 0.08  # m
 ATTEMPT_EXIT = 0.12  # m
 START = (0, 0, 1)  # left bar, right bar, phase (1: the right hand reaches first)
+HANDS = ("left", "right")  # hand index = the phase in which that hand reaches
 
 
 @dataclass
@@ -45,6 +48,16 @@ class EpisodeMetrics:
     distance_m: float
     duration_s: float
     time_per_bar_s: float | None
+    left_reach_attempts: int = 0
+    left_reach_successes: int = 0
+    left_reach_success_rate: float | None = None
+    right_reach_attempts: int = 0
+    right_reach_successes: int = 0
+    right_reach_success_rate: float | None = None
+
+
+def _rate(successes: int, attempts: int) -> float | None:
+    return successes / attempts if attempts else None
 
 
 def check_start(robot, course: Course) -> None:
@@ -109,6 +122,8 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
     misses = torch.zeros(n, dtype=torch.long)
     regrasps = torch.zeros(n, dtype=torch.long)
     misses_in_phase = torch.zeros(n, dtype=torch.long)
+    hand_attempts = torch.zeros(n, 2, dtype=torch.long)  # (num_envs, left/right)
+    hand_successes = torch.zeros(n, 2, dtype=torch.long)
     in_attempt = torch.zeros(n, dtype=torch.bool)
     final_bar = env.support_bar.clone()
     rows = torch.arange(n)
@@ -130,9 +145,11 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         d = (hook - bar).norm(dim=-1)
         start_attempt = live & ~in_attempt & (d < ATTEMPT_RADIUS)
         attempts += start_attempt.long()
+        hand_attempts[rows, reaching] += start_attempt.long()
         in_attempt |= start_attempt
         success = live & env.reached
         successes += success.long()
+        hand_successes[rows, reaching] += success.long()
         regrasps += (success & (misses_in_phase > 0)).long()
         misses_in_phase = torch.where(success, torch.zeros_like(misses_in_phase),
                                       misses_in_phase)
@@ -162,14 +179,21 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         bars = int(env.bars_reached[e])
         duration = float(steps[e]) * dt
         att = int(attempts[e])
+        per_hand = {}
+        for h, hand in enumerate(HANDS):
+            h_att, h_succ = int(hand_attempts[e, h]), int(hand_successes[e, h])
+            per_hand.update({f"{hand}_reach_attempts": h_att,
+                             f"{hand}_reach_successes": h_succ,
+                             f"{hand}_reach_success_rate": _rate(h_succ, h_att)})
         episodes.append(EpisodeMetrics(
             episode=e, bars_reached=bars, reach_attempts=att,
             reach_successes=int(successes[e]),
-            reach_success_rate=(int(successes[e]) / att) if att else None,
+            reach_success_rate=_rate(int(successes[e]), att),
             misses=int(misses[e]), regrasps=int(regrasps[e]), fell=bool(fell[e]),
             distance_m=float(distances[final_bar[e]] - distances[start_bar[e]]),
             duration_s=duration,
             time_per_bar_s=(duration / bars) if bars else None,
+            **per_hand,
         ))
     out = {"episodes": episodes}
     if traces:
@@ -182,6 +206,12 @@ def summarize(episodes: list[EpisodeMetrics]) -> dict:
     succ = sum(e.reach_successes for e in episodes)
     bars = [e.bars_reached for e in episodes]
     tpb = [e.time_per_bar_s for e in episodes if e.time_per_bar_s is not None]
+    per_hand = {}
+    for hand in HANDS:
+        h_att = sum(getattr(e, f"{hand}_reach_attempts") for e in episodes)
+        h_succ = sum(getattr(e, f"{hand}_reach_successes") for e in episodes)
+        per_hand.update({f"{hand}_reach_attempts": h_att, f"{hand}_reach_successes": h_succ,
+                         f"{hand}_reach_success_rate": _rate(h_succ, h_att)})
     return {
         "episodes": len(episodes),
         "bars_reached_mean": float(np.mean(bars)),
@@ -196,6 +226,7 @@ def summarize(episodes: list[EpisodeMetrics]) -> dict:
         "falls": sum(e.fell for e in episodes),
         "distance_m_mean": float(np.mean([e.distance_m for e in episodes])),
         "time_per_bar_s_mean": float(np.mean(tpb)) if tpb else None,
+        **per_hand,
     }
 
 

@@ -13,7 +13,7 @@ from brachia_cli.course.model import Bar, Course
 from brachia_cli.course.resolve import resolve_course
 from brachia_cli.engines.base import EngineConfig
 from brachia_cli.errors import BrachiaError
-from brachia_cli.evaluate import make_eval_env, run_episodes
+from brachia_cli.evaluate import EpisodeMetrics, make_eval_env, run_episodes, summarize
 from brachia_cli.policy import load_policy
 from brachia_cli.robot.kinematics import arm_ik
 from brachia_cli.sim2sim import sim2sim
@@ -43,6 +43,9 @@ def test_eval_cli_reports_per_episode_and_total_and_writes_json_and_traces(check
     for key in ("bars_reached_mean", "reach_attempts", "reach_success_rate", "regrasps",
                 "falls", "distance_m_mean", "time_per_bar_s_mean"):
         assert key in report["total"]
+    for e in [*report["per_episode"], report["total"]]:
+        for what in ("attempts", "successes"):
+            assert e[f"left_reach_{what}"] + e[f"right_reach_{what}"] == e[f"reach_{what}"]
     assert report["per_episode"][0]["duration_s"] == pytest.approx(1.0)
     trace = np.load(tmp_path / "tr" / "episode_000.npz")
     assert trace["base_pos"].shape == (50, 3) and trace["q"].shape == (50, 10)
@@ -76,7 +79,36 @@ def test_a_scripted_reach_is_one_attempt_one_success_and_one_bar(robot):
     assert ep.reach_attempts == 1 and ep.reach_successes == 1 and ep.misses == 0
     assert ep.reach_success_rate == 1.0 and not ep.fell
     assert ep.distance_m == pytest.approx(0.4)
+    # the right hand reaches first (phase 1): the reach is the right hand's
+    assert (ep.right_reach_attempts, ep.right_reach_successes) == (1, 1)
+    assert (ep.left_reach_attempts, ep.left_reach_successes) == (0, 0)
+    assert ep.right_reach_success_rate == 1.0 and ep.left_reach_success_rate is None
     env.close()
+
+
+def test_per_hand_reach_counts_sum_to_the_totals_in_the_summary():
+    def episode(i, left, right):  # (attempts, successes) for each hand
+        att, succ = left[0] + right[0], left[1] + right[1]
+        return EpisodeMetrics(
+            episode=i, bars_reached=succ, reach_attempts=att, reach_successes=succ,
+            reach_success_rate=succ / att if att else None, misses=att - succ, regrasps=0,
+            fell=False, distance_m=0.4 * succ, duration_s=10.0,
+            time_per_bar_s=10.0 / succ if succ else None,
+            left_reach_attempts=left[0], left_reach_successes=left[1],
+            left_reach_success_rate=left[1] / left[0] if left[0] else None,
+            right_reach_attempts=right[0], right_reach_successes=right[1],
+            right_reach_success_rate=right[1] / right[0] if right[0] else None)
+
+    total = summarize([episode(0, (3, 1), (4, 4)), episode(1, (1, 0), (2, 1))])
+    assert (total["left_reach_attempts"], total["left_reach_successes"]) == (4, 1)
+    assert (total["right_reach_attempts"], total["right_reach_successes"]) == (6, 5)
+    assert total["left_reach_attempts"] + total["right_reach_attempts"] \
+        == total["reach_attempts"] == 10
+    assert total["left_reach_successes"] + total["right_reach_successes"] \
+        == total["reach_successes"] == 6
+    assert total["left_reach_success_rate"] == pytest.approx(0.25)
+    assert total["right_reach_success_rate"] == pytest.approx(5 / 6)
+    assert summarize([episode(0, (0, 0), (2, 2))])["left_reach_success_rate"] is None
 
 
 def test_a_fall_is_counted(robot):
