@@ -250,19 +250,28 @@ EXPERIMENTS = {
 @policy_option()
 @engine_option("mujoco")
 @click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--episodes", type=click.IntRange(1), default=None,
+              help="quick checks only: this many trials instead of the paper's")
+@click.option("--seconds", type=click.FloatRange(0.1), default=None,
+              help="quick checks only: this time limit per trial instead of the paper's")
 @click.option("--out", "out_dir", help="folder for the report (default: <run>/results/)")
 @click.option("--json", "json_path", help="write the report to exactly this file")
 @threads_option()
 @runs_dir_option()
-def experiment(name, policy, engine, seed, out_dir, json_path, threads, runs_dir) -> None:
+def experiment(name, policy, engine, seed, episodes, seconds, out_dir, json_path, threads,
+               runs_dir) -> None:
     """One of the paper's experiments, as one command (trial counts as in the paper).
 
     The report goes to <run>/results/experiment_NAME.json (never into docs/ unless
-    --json says so)."""
+    --json says so); `as_paper` in it is false where --episodes or --seconds changed
+    the paper's trials."""
     from brachia_cli.evaluate import evaluate
     from brachia_cli.progress import report_progress
 
-    spec = EXPERIMENTS[name]
+    as_paper = episodes is None and seconds is None
+    spec = dict(EXPERIMENTS[name])
+    spec["episodes"] = episodes or spec["episodes"]
+    spec["seconds"] = seconds or spec["seconds"]
     robot, pol, crs = _load(policy, spec["course"], runs_dir)
     path = _report_path(pol, json_path, out_dir, runs_dir, f"experiment_{name}")
     config = _engine_config(engine, spec["episodes"], threads)
@@ -272,7 +281,8 @@ def experiment(name, policy, engine, seed, out_dir, json_path, threads, runs_dir
         report = evaluate(pol, robot, crs, engine, spec["episodes"], spec["seconds"], seed,
                           engine_config=config,
                           on_step=_episode_progress(reporter, episodes=spec["episodes"]))
-    report.update({"experiment": name, "paper": spec["paper"], "policy": str(pol.path)})
+    report.update({"experiment": name, "paper": spec["paper"], "as_paper": as_paper,
+                   "policy": str(pol.path), "policy_iteration": pol.iteration})
     console.print(_episode_table(report, f"experiment {name} ({crs.name}, {engine})"))
     console.print(_total_table({engine: report["total"]}, f"total; paper: {spec['paper']}"))
     _write_json(path, report)
