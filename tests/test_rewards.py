@@ -54,6 +54,8 @@ def make_env(**overrides) -> SimpleNamespace:
         target_bar=torch.full((N,), 2, dtype=torch.long),
         support_bar=torch.zeros(N, dtype=torch.long),
         bar_forward=torch.tensor([1.0, 0.0, 0.0]).repeat(N, 3, 1),
+        bar_centre=torch.zeros(N, 3, 3),
+        base_pos=torch.zeros(N, 3),
         terminated=torch.zeros(N, dtype=torch.bool),
         reached=torch.zeros(N, dtype=torch.bool),
     )
@@ -234,6 +236,21 @@ def test_forward_swing_pays_forward_torso_speed_only_with_the_reaching_hook_free
 
     with pytest.raises(BrachiaError, match="forward_swing: params.cap 0"):
         rewards.forward_swing(env, cap=0)
+
+
+def test_torso_ahead_pays_the_torso_ahead_of_the_support_bar_up_to_span():
+    centre = torch.zeros(N, 3, 3)
+    centre[:, 1, 0] = 0.4  # bar 1 at x = 0.4
+    pos = torch.tensor([[0.1, 0.3, -1.0], [0.3, 0.0, -0.8], [0.9, 0.0, -1.0],
+                        [0.6, 0.0, -1.0]])
+    env = make_env(bar_centre=centre, base_pos=pos, support_bar=torch.tensor([0, 1, 0, 1]))
+    # ahead 0.1 (the lateral 0.3 ignored); 0.1 behind bar 1: 0; 0.9 capped at 0.4; 0.2
+    assert_close(rewards.torso_ahead(env), [0.25, 0.0, 1.0, 0.5])
+    assert_close(rewards.torso_ahead(env, span=0.2), [0.5, 0.0, 1.0, 1.0])
+    from brachia_cli.errors import BrachiaError
+
+    with pytest.raises(BrachiaError, match="torso_ahead: params.span -1"):
+        rewards.torso_ahead(env, span=-1)
 
 
 def test_hook_lin_vel_on_the_support_hook_only_ignores_the_reaching_hand():

@@ -151,6 +151,23 @@ def forward_swing(env, cap: float = 1.0) -> torch.Tensor:
     return _as_float(speed * free)
 
 
+def torso_ahead(env, span: float = 0.4) -> torch.Tensor:
+    """``clip(d, 0, span) / span``: d, how far (m) the torso is ahead of the support bar
+    along its forward axis. Not a Table III row. Hanging from one bar, the body's centre
+    of mass settles below it, so the torso is ahead only at the forward end of a swing,
+    or to stay, once the reaching hook holds the next bar (where a reach leaves it about
+    half a bar interval ahead); after the reach the support bar is the next one and d
+    starts again from behind. Rocking the torso on its shoulders moves it a few cm; a
+    swing moves it tens of cm: the term pays the swing that carries the hand, which a
+    still robot needs (docs/results/follower.md: 28 cm short of w4)."""
+    if not span > 0:
+        raise BrachiaError(f"reward term torso_ahead: params.span {span!r} must be > 0 (m)")
+    n = torch.arange(env.num_envs, device=env.base_pos.device)
+    centre = env.bar_centre[n, env.support_bar]
+    ahead = ((env.base_pos - centre) * env.bar_forward[n, env.support_bar]).sum(-1)
+    return _as_float(ahead.clamp(0.0, span) / span)
+
+
 def support_grasp(env) -> torch.Tensor:
     """Support-Hand Grasp: ``𝕀{support-hand grasp}``. Table III row 4.
 
