@@ -92,20 +92,28 @@ _LOG_EVERY = click.option(
               help="continue RUN (a run directory, or a name under --runs-dir) where it "
                    "stopped")
 @click.option("--symmetry", is_flag=True, help="left/right mirror data augmentation")
+@click.option("--init-from", "init_from", default=None, metavar="RUN",
+              help="fine-tune: start from RUN's (run, name or checkpoint) networks and "
+                   "curriculum, with a fresh optimiser and the noise capped at --init-std")
+@click.option("--init-std", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="initial action noise std (default 1.0); with --init-from, its cap")
+@click.option("--entropy-coef", type=click.FloatRange(min=0), default=None,
+              help="PPO entropy bonus (default 0.01)")
 @click.option("--save-interval", type=click.IntRange(1), default=50, show_default=True)
 @click.option("--threshold-start", type=click.FloatRange(0, 1, min_open=True), default=None,
               help="initial waypoint threshold (default 0.03, the paper's)")
 @_LOG_EVERY
 def train(reward, reward_config, task_config, ablation, engine, num_envs, threads, device, distributed,
           workers, iterations, stage1_iterations, seed, run_name, runs_dir, resume, symmetry,
-          save_interval, threshold_start, log_every) -> None:
+          save_interval, threshold_start, log_every, init_from, init_std,
+          entropy_coef) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
 
     The cores are shared between the physics and the PPO update by brachia itself
     (`--threads`, `--workers`; no OMP_NUM_THREADS needed). A run is written to
     RUNS_DIR/RUN_NAME (see brachia_cli/runs.py for the layout)."""
     from brachia_cli import runs
-    from brachia_cli.train.run import TrainConfig
+    from brachia_cli.train.run import PPOConfig, TrainConfig
     from brachia_cli.train.run import train as run_training
 
     runs_dir = str(runs.default_runs_dir(runs_dir))
@@ -134,8 +142,18 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
     task = load_task_config(task_config) if task_config else TaskConfig()
     if threshold_start is not None:
         task = replace(task, waypoints=replace(task.waypoints, threshold_start=threshold_start))
+    if init_from:
+        try:
+            init_from = str(runs.resolve_checkpoint(init_from, runs_dir).absolute())
+        except BrachiaError as exc:
+            raise BrachiaError(f"--init-from {init_from}: {exc}") from exc
+    ppo = PPOConfig()
+    if init_std is not None:
+        ppo = replace(ppo, init_std=init_std)
+    if entropy_coef is not None:
+        ppo = replace(ppo, entropy_coef=entropy_coef)
     cfg = TrainConfig(
-        task=task,
+        task=task, ppo=ppo, init_from=init_from,
         reward=reward, reward_config=reward_config, ablation=ablation, engine=engine,
         num_envs=num_envs, iterations=iterations, stage1_iterations=stage1_iterations,
         seed=seed, run_name=run_name or f"{reward}-s{seed}", runs_dir=runs_dir,

@@ -87,6 +87,10 @@ class TrainConfig:
     #: ``init_at_random_ep_len``, on in Legged Gym): without it all envs time out on the
     #: same step, every 1000 steps, and the curriculum's pass counts drop to zero together
     random_episode_start: bool = True
+    #: a checkpoint to start from (fine-tuning): its actor, critic and observation
+    #: normalisers, and its waypoint curriculum; a fresh optimiser, iterations from 0, and
+    #: the action noise std capped at ``ppo.init_std`` (docs/wgrl.md, "Fine-tuning")
+    init_from: str | None = None
     ppo: PPOConfig = field(default_factory=PPOConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
 
@@ -319,6 +323,26 @@ def _load_latest(latest: Path) -> dict:
     return loaded
 
 
+def _init_from(runner, env, cfg: TrainConfig) -> None:
+    """Start ``runner`` and ``env`` from ``cfg.init_from``'s networks and curriculum, the
+    action noise std capped at ``cfg.ppo.init_std``."""
+    source = Path(cfg.init_from)
+    loaded = _load_latest(source)
+    actor = dict(loaded["actor_state_dict"])
+    for key in ("distribution.std_param", "std"):
+        if key in actor:
+            actor[key] = actor[key].clamp(max=cfg.ppo.init_std)
+    try:
+        runner.alg.load({**loaded, "actor_state_dict": actor}, {"actor": True, "critic": True},
+                        True)
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()
+        raise BrachiaError(f"--init-from {source}: its networks do not fit this run's "
+                           f"(observations, hidden layers): {first[1] if len(first) > 1 else first[0]}"
+                           .strip()) from exc
+    env.waypoints.load_state_dict(loaded["infos"]["env"]["waypoints"])  # its thresholds
+
+
 def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None,
           quiet: bool = False, log_every: int = 10) -> dict:
     """Run (or resume) a training run; returns a summary dict.
@@ -406,6 +430,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         _atomic_torch_save(saved, latest)
 
     start_it = 0
+    if cfg.init_from and not resume:
+        _init_from(runner, env, cfg)
     if resume:
         runner.alg.load(loaded, None, True)
         env.load_state_dict(loaded["infos"]["env"])
