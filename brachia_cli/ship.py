@@ -46,9 +46,10 @@ MODEL_STEM = "policy"
 HOW_IT_RAN = ("run_name", "runs_dir", "device", "distributed", "threads", "workers",
               "learn_threads", "save_interval")
 #: TrainConfig fields `brachia train` sets from its options (the command below gives them)
-#: (every ``task.`` field: the shipped task.yaml gives them through --task-config)
+#: (and every ``task.`` field when the shipped task.yaml gives them through --task-config)
 TRAIN_OPTIONS = ("reward", "reward_config", "ablation", "engine", "num_envs", "iterations",
-                 "stage1_iterations", "seed", "symmetry", "task")
+                 "stage1_iterations", "seed", "symmetry", "task.waypoints.threshold_start",
+                 "init_from", "ppo.init_std", "ppo.entropy_coef")
 
 
 @dataclass(frozen=True)
@@ -212,6 +213,8 @@ def train_command(config: dict, iterations: int, task_file: str | None = None) -
     """The ``brachia train`` command that trains ``config``'s run for ``iterations``,
     built from the saved fields `brachia train` has options for (config.yaml does not
     record the command line); ``task_file``: the task.yaml shipped with it."""
+    from brachia_cli.train.run import PPOConfig
+
     threshold = config.get("task", {}).get("waypoints", {}).get("threshold_start")
     args = ["brachia", "train", "--engine", config.get("engine", "pybullet"),
             "--num-envs", config.get("num_envs", 64), "--seed", config.get("seed", 0),
@@ -228,6 +231,12 @@ def train_command(config: dict, iterations: int, task_file: str | None = None) -
         args += ["--stage1-iterations", config["stage1_iterations"]]
     if config.get("symmetry"):
         args.append("--symmetry")
+    if config.get("init_from"):
+        args += ["--init-from", _shown(Path(config["init_from"]))]
+    ppo, default_ppo = config.get("ppo", {}), PPOConfig()
+    for key, option in (("init_std", "--init-std"), ("entropy_coef", "--entropy-coef")):
+        if key in ppo and ppo[key] != getattr(default_ppo, key):
+            args += [option, ppo[key]]
     if config.get("device", "cpu") != "cpu":
         args += ["--device", config["device"]]
     args += ["--iterations", iterations, "--run-name", config.get("run_name", "RUN")]
@@ -245,10 +254,12 @@ def _flat(data: dict, prefix: str = "") -> dict:
     return flat
 
 
-def unreproduced(config: dict) -> list[str]:
+def unreproduced(config: dict, task_file_given: bool = True) -> list[str]:
     """What the train command cannot give: config fields `brachia train` has no option
     for whose saved value differs from this brachia's default, and reward weights that
-    differ from what the reward config gives today. One line each."""
+    differ from what the reward config gives today. One line each. With
+    ``task_file_given`` (the shipped task.yaml, passed by the command) no task field is
+    missing from the command."""
     from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
     from brachia_cli.train.run import TrainConfig
 
@@ -261,6 +272,7 @@ def unreproduced(config: dict) -> list[str]:
     notes = [f"`{key}`: {value!r} (this brachia's default: {default.get(key)!r})"
              for key, value in _flat(saved).items()
              if key not in TRAIN_OPTIONS and key.split(".")[0] not in HOW_IT_RAN
+             and not (task_file_given and key.startswith("task."))
              and value != default.get(key)]
     if "rewards" in config:
         try:

@@ -128,6 +128,23 @@ def test_the_shipped_task_file_is_the_runs_task_and_notes_go_into_the_readme(shi
     shutil.rmtree(policies / "noted")  # the module's other tests count the shipped folders
 
 
+def test_a_fine_tuned_run_on_its_own_task_is_reproduced_by_the_command(tmp_path):
+    from brachia_cli.ship import train_command, unreproduced
+    from brachia_cli.train.run import TrainConfig
+
+    config = TrainConfig(engine="mujoco", num_envs=256, init_from=str(tmp_path / "base.pt"),
+                         run_name="tuned").to_dict()
+    config["ppo"].update(init_std=0.1, entropy_coef=0.0)
+    config["task"]["episode_s"] = 8.0
+    command = train_command(config, 500, "policies/tuned/task.yaml")
+    assert (f"--task-config policies/tuned/task.yaml --threshold-start 0.03 --init-from "
+            f"{tmp_path / 'base.pt'} --init-std 0.1 --entropy-coef 0.0 --iterations 500") \
+        in command
+    assert unreproduced(config) == []
+    assert unreproduced(config, task_file_given=False) == [
+        "`task.episode_s`: 8.0 (this brachia's default: 20.0)"]
+
+
 def test_ship_refuses_to_replace_a_policy_without_force(shipped):
     run, policies = shipped
     folder = policies / "again"

@@ -114,6 +114,42 @@ def test_a_task_config_file_sets_task_fields_and_bad_ones_are_named(tmp_path):
         assert "Traceback" not in result.output
 
 
+def test_init_from_fine_tunes_a_run_with_its_networks_curriculum_and_capped_noise(tmp_path):
+    result = run("train", "--engine", "mujoco", "--num-envs", "4", "--iterations", "1",
+                 "--threshold-start", "0.2", "--runs-dir", str(tmp_path), "--run-name", "base")
+    assert result.exit_code == 0, result.output
+    base = torch.load(tmp_path / "base" / "checkpoints" / "latest.pt", weights_only=True)
+    result = run("train", "--engine", "mujoco", "--num-envs", "4", "--iterations", "1",
+                 "--init-from", "base", "--init-std", "0.25", "--entropy-coef", "0",
+                 "--runs-dir", str(tmp_path), "--run-name", "tuned")
+    assert result.exit_code == 0, result.output
+    config = yaml.safe_load((tmp_path / "tuned" / "config.yaml").read_text())
+    assert config["init_from"] == str((tmp_path / "base" / "checkpoints" / "latest.pt"))
+    assert config["ppo"]["init_std"] == 0.25 and config["ppo"]["entropy_coef"] == 0.0
+    tuned = torch.load(tmp_path / "tuned" / "checkpoints" / "latest.pt", weights_only=True)
+    assert tuned["iter"] == 0  # iterations from 0: a new run
+    # one update from the base's weights: close to them, not a fresh initialisation
+    w = "mlp.0.weight"
+    drift = (tuned["actor_state_dict"][w] - base["actor_state_dict"][w]).abs().max()
+    assert drift < 0.05
+    # the noise starts at the cap (the base's is 1.0) and moves only by one update
+    std = tuned["actor_state_dict"]["distribution.std_param"]
+    assert (std - 0.25).abs().max() < 0.05
+    # the base's curriculum (its thresholds started at 0.2, not the default 0.03)
+    assert tuned["infos"]["env"]["waypoints"]["threshold"].min() >= 0.2 - 1e-6
+    result = run("train", "--init-from", "nothing-here", "--runs-dir", str(tmp_path))
+    assert result.exit_code == 2 and "--init-from nothing-here" in result.output
+    assert "Traceback" not in result.output
+    task = tmp_path / "task.yaml"  # a critic without the waypoint inputs: other shapes
+    task.write_text("format: brachia-task\nversion: 1\ntask: {critic_waypoints: false}\n")
+    result = run("train", "--engine", "mujoco", "--num-envs", "4", "--iterations", "1",
+                 "--init-from", "base", "--task-config", str(task),
+                 "--runs-dir", str(tmp_path), "--run-name", "misfit")
+    assert result.exit_code == 2, result.output
+    assert "its networks do not fit this run's" in result.output
+    assert "Traceback" not in result.output
+
+
 def test_symmetry_augmentation_trains(tmp_path):
     result = run("train", "--symmetry", "--num-envs", "4", "--engine", "mujoco",
                  "--iterations", "1", "--runs-dir", str(tmp_path), "--run-name", "sym")
