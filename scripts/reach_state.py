@@ -9,7 +9,11 @@ of waypoint indices (0..5: the target is w_{index+1}; 5 = past w5), the reaches 
 for the envs whose target is w2: how many have the reaching hook on a bar and how many
 started the phase with the hooks on two bars; for the envs whose target is w5: the median
 tip position (along, up) from the target bar's axis, the reaching elbow, the support
-elbow and the torso's horizontal speed.
+elbow and the torso's horizontal speed; then how far the torso is ahead of the support
+bar, and the reaching shoulder's distance from the target bar's axis (in the sagittal
+plane) against the arm's full reach (shoulder to the hook's arc centre, arm straight; a
+seated hook has its arc centre about on the bar's axis): a distance above the reach
+means the bar is out of reach from where the body is, whatever the arm does.
 
     python scripts/reach_state.py RUN
 """
@@ -20,6 +24,7 @@ from dataclasses import replace
 import torch
 
 from brachia_cli.policy import load_policy
+from brachia_cli.robot.kinematics import arm_geometry
 from brachia_cli.robot.model import load_robot
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.env import BrachiationEnv
@@ -42,6 +47,10 @@ def main(run: str) -> None:
     reaches = 0
     per_second = int(round(1.0 / env.dt))
     thresholds = [round(x, 3) for x in env.waypoints.threshold.tolist()]
+    geometry = [arm_geometry(robot, k) for k in range(2)]
+    shoulders = torch.tensor([list(g[0]) for g in geometry], dtype=torch.float32)  # torso
+    arc = robot.hooks[0].arc_centre
+    full_reach = geometry[0][1] + geometry[0][2] + float(torch.tensor(arc[[0, 2]]).norm())
     print(f"{policy.path} (iteration {policy.iteration}); thresholds {thresholds}")
     for t in range(int(round(SECONDS / env.dt))):
         obs, _, _, _ = env.step(policy.act(obs["policy"]))
@@ -70,6 +79,15 @@ def main(run: str) -> None:
             line += (f"\n    toward w5: tip from the target bar {tip[:, 0].median():+.1f} along, "
                      f"{tip[:, 1].median():+.1f} up (cm); reaching elbow {reach_elbow:+.2f}, "
                      f"support elbow {support_elbow:+.2f} rad; torso {speed:.2f} m/s")
+            sup = env.bar_centre[n, env.support_bar]
+            ahead = ((env.base_pos - sup) * env.bar_forward[n, env.support_bar]).sum(-1)
+            shoulder = env.base_pos + torch.einsum("nij,nj->ni", env.base_rot,
+                                                   shoulders[env.phase])
+            gap = (env._sagittal(shoulder) - bar).norm(dim=-1)[to_w5]
+            line += (f"\n      torso ahead of the support bar {ahead[to_w5].median() * 100:+.1f} "
+                     f"cm; reaching shoulder to the target bar {gap.median() * 100:.1f} cm "
+                     f"(min {gap.min() * 100:.1f}) against a full reach of "
+                     f"{full_reach * 100:.1f} cm")
         print(line)
     env.close()
 

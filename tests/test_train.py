@@ -124,7 +124,7 @@ def test_init_from_fine_tunes_a_run_with_its_networks_curriculum_and_capped_nois
                  "--runs-dir", str(tmp_path), "--run-name", "tuned")
     assert result.exit_code == 0, result.output
     config = yaml.safe_load((tmp_path / "tuned" / "config.yaml").read_text())
-    assert config["init_from"] == str((tmp_path / "base" / "checkpoints" / "latest.pt"))
+    assert config["init_from"] == str(tmp_path / "base" / "checkpoints" / "latest.pt")
     assert config["ppo"]["init_std"] == 0.25 and config["ppo"]["entropy_coef"] == 0.0
     tuned = torch.load(tmp_path / "tuned" / "checkpoints" / "latest.pt", weights_only=True)
     assert tuned["iter"] == 0  # iterations from 0: a new run

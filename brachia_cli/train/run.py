@@ -336,10 +336,10 @@ def _init_from(runner, env, cfg: TrainConfig) -> None:
         runner.alg.load({**loaded, "actor_state_dict": actor}, {"actor": True, "critic": True},
                         True)
     except RuntimeError as exc:
-        first = str(exc).strip().splitlines()
+        lines = str(exc).strip().splitlines()
+        detail = (lines[1] if len(lines) > 1 else lines[0]).strip()
         raise BrachiaError(f"--init-from {source}: its networks do not fit this run's "
-                           f"(observations, hidden layers): {first[1] if len(first) > 1 else first[0]}"
-                           .strip()) from exc
+                           f"(observations, hidden layers): {detail}") from exc
     env.waypoints.load_state_dict(loaded["infos"]["env"]["waypoints"])  # its thresholds
 
 
