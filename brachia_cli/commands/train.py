@@ -104,8 +104,8 @@ _LOG_EVERY = click.option(
               help="initial waypoint threshold (default 0.03, the paper's)")
 @_LOG_EVERY
 def train(reward, reward_config, task_config, ablation, engine, num_envs, threads, device,
-          distributed, workers, iterations, stage1_iterations, seed, run_name, runs_dir, resume, symmetry,
-          save_interval, threshold_start, log_every, init_from, init_std,
+          distributed, workers, iterations, stage1_iterations, seed, run_name, runs_dir,
+          resume, symmetry, save_interval, threshold_start, log_every, init_from, init_std,
           entropy_coef) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
 
