@@ -1,12 +1,12 @@
 reward: wgrl-d
-reward_config: docs/results/configs/wgrl_release.yaml
+reward_config: docs/results/configs/wgrl_seat.yaml
 ablation: null
 engine: mujoco
 num_envs: 256
 iterations: 6000
 stage1_iterations: null
 seed: 0
-run_name: wgrl9-release-s0
+run_name: wgrl9-finetune-s0
 runs_dir: runs
 symmetry: false
 save_interval: 50
@@ -17,6 +17,7 @@ workers: 0
 learn_threads: 0
 envs_per_client: 0
 random_episode_start: true
+init_from: /work/main/docs/results/runs/wgrl9-shortmid-s0/latest.pt
 ppo:
   num_steps_per_env: 24
   learning_rate: 0.001
@@ -25,7 +26,7 @@ ppo:
   clip_param: 0.2
   gamma: 0.99
   lam: 0.95
-  entropy_coef: 0.01
+  entropy_coef: 0.0
   value_loss_coef: 1.0
   desired_kl: 0.01
   max_grad_norm: 1.0
@@ -38,20 +39,21 @@ ppo:
   - 256
   - 128
   - 64
-  init_std: 1.0
+  init_std: 0.1
 task:
-  episode_s: 20.0
+  episode_s: 8.0
   action_scale: 0.5
   action_clip: 5.0
   num_bars: 12
   bar_spacing: 0.4
   max_start_bar: 2
   same_bar_start_prob: 0.5
-  mid_reach_prob: 0.25
+  mid_reach_prob: 0.5
   mid_reach_speed:
   - -0.3
   - 0.6
   reach_hold_steps: 10
+  phase_timeout_s: 0.0
   fall_drop: 1.3
   no_contact_steps: 25
   fixed_start: null
@@ -80,7 +82,12 @@ task:
     - -0.005
     threshold_start: 0.3
     threshold_step: 0.01
-    threshold_max: 0.6
+    threshold_max:
+    - 0.6
+    - 0.6
+    - 0.6
+    - 0.6
+    - 0.3
     min_segment: 0.05
     keep_last_leg: true
     curriculum_interval: 24
@@ -137,6 +144,12 @@ rewards:
       - 2.0
       - 0.3
       plugin: bars_reached
+    reach:
+      weight:
+      - 5.0
+      - 5.0
+      plugin: reach
+      per_second: false
     mechanical_energy:
       weight:
       - 0.0
