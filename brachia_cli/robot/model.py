@@ -13,12 +13,11 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-import yaml
 import yourdfpy
 from lxml import etree
 
 from brachia_cli import DEFAULT_ROBOT, ROBOTS_DIR  # noqa: F401 - re-exported
-from brachia_cli.errors import BrachiaError
+from brachia_cli.errors import BrachiaError, read_yaml
 
 #: SPEC joint order (action and observation order everywhere).
 JOINT_NAMES = tuple(
@@ -207,12 +206,7 @@ def _read_urdf(path: Path) -> tuple[yourdfpy.URDF, set[str]]:
 def load_robot(path: str | Path = DEFAULT_ROBOT) -> RobotModel:
     """Load a robot from its ``robot.yaml`` (which names its URDF)."""
     path = Path(path)
-    try:
-        meta = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise BrachiaError(f"{path}: cannot read robot file: {exc.strerror}") from exc
-    except yaml.YAMLError as exc:
-        raise BrachiaError(f"{path}: YAML syntax error: {exc}") from exc
+    meta = read_yaml(path, "robot file")
     if not isinstance(meta, dict) or meta.get("format") != "brachia-robot":
         raise BrachiaError(f"{path}: not a brachia robot file (expected 'format: brachia-robot')")
     urdf_path = path.parent / meta["urdf"]

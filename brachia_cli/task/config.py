@@ -168,17 +168,10 @@ def load_task_config(path) -> TaskConfig:
     unknown field or a value of the wrong kind is a one-line error naming the file."""
     from pathlib import Path
 
-    import yaml
-
-    from brachia_cli.errors import BrachiaError
+    from brachia_cli.errors import BrachiaError, read_yaml
 
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise BrachiaError(f"{path}: cannot read task config: {exc.strerror}") from exc
-    except yaml.YAMLError as exc:
-        raise BrachiaError(f"{path}: YAML syntax error: {exc}") from exc
+    data = read_yaml(path, "task config")
     if not isinstance(data, dict) or data.get("format") != "brachia-task":
         raise BrachiaError(f"{path}: not a brachia task config (expected 'format: brachia-task')")
     if data.get("version") != 1:

@@ -15,10 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
-import yaml
 
 from brachia_cli import plugins
-from brachia_cli.errors import BrachiaError
+from brachia_cli.errors import BrachiaError, read_yaml
 from brachia_cli.task.config import R_POS_VARIANTS
 
 DEFAULT_REWARDS = Path(__file__).resolve().parent / "configs" / "wgrl.yaml"
@@ -70,12 +69,7 @@ def load_reward_config(path: str | Path = DEFAULT_REWARDS, reward: str = "wgrl-d
         raise BrachiaError(
             f"unknown reward {reward!r}; choices: {', '.join(R_POS_VARIANTS)}"
         )
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise BrachiaError(f"{path}: cannot read reward config: {exc.strerror}") from exc
-    except yaml.YAMLError as exc:
-        raise BrachiaError(f"{path}: YAML syntax error: {exc}") from exc
+    data = read_yaml(path, "reward config")
     return parse_reward_config(data, str(path), reward, ablation)
 
 
