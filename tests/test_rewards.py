@@ -217,27 +217,6 @@ def test_reach_fires_on_the_step_the_reach_counts():
     assert_close(rewards.reach(env), [0.0, 1.0, 0.0, 1.0])
 
 
-def test_forward_swing_pays_forward_torso_speed_only_with_the_reaching_hook_free():
-    fwd = torch.zeros(N, 3, 3)
-    fwd[:, :, 0] = 1.0  # every bar's forward axis is +x
-    fwd[3, :] = torch.tensor([0.0, 1.0, 0.0])  # env 3's course turns: forward is +y
-    vel = torch.tensor([[0.5, 0.3, 0.0], [-0.8, 0.0, 0.0], [2.5, 0.0, 0.0],
-                        [0.7, 0.4, 0.0]])
-    touch = torch.zeros(N, 2, dtype=torch.bool)
-    env = make_env(base_lin_vel=vel, bar_forward=fwd, hook_touch=touch,
-                   support_bar=torch.tensor([0, 1, 2, 1]))
-    # forward part only; backward clipped to 0; capped at 1 m/s; along the bar's axis
-    assert_close(rewards.forward_swing(env), [0.5, 0.0, 1.0, 0.4])
-    assert_close(rewards.forward_swing(env, cap=2.0), [0.5, 0.0, 2.0, 0.4])
-    touch[0, 1] = True  # env 0's reaching hook (the right) on a bar: nothing
-    touch[2, 0] = True  # env 2's support hook touching changes nothing
-    assert_close(rewards.forward_swing(env), [0.0, 0.0, 1.0, 0.4])
-    from brachia_cli.errors import BrachiaError
-
-    with pytest.raises(BrachiaError, match="forward_swing: params.cap 0"):
-        rewards.forward_swing(env, cap=0)
-
-
 def test_torso_ahead_pays_the_torso_ahead_of_the_support_bar_up_to_span():
     centre = torch.zeros(N, 3, 3)
     centre[:, 1, 0] = 0.4  # bar 1 at x = 0.4

@@ -162,6 +162,13 @@ def test_a_stalled_phase_is_a_penalised_failure_in_training_only(robot, rewards)
         _, _, done, _ = env.step(torch.zeros(2, 10))
         assert not done.any()
     env.close()
+    # a stall on the episode's last step is a failure, not also a time-out (PPO would
+    # bootstrap a time-out's value)
+    env = make_env(robot, rewards, cfg=replace(cfg, episode_s=0.2))
+    for _ in range(10):
+        _, _, done, extras = env.step(torch.zeros(2, 10))
+    assert done.all() and not extras["time_outs"].any()
+    env.close()
 
 
 def test_a_reach_restarts_the_phase_deadline(robot, rewards):

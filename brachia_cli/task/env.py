@@ -430,7 +430,7 @@ class BrachiationEnv(VecEnv):
         else:
             self.stalled = torch.zeros_like(fallen)
         self.terminated = fallen | self.stalled
-        self.time_out = ~fallen & ((self.episode_length_buf >= self.max_episode_length)
+        self.time_out = ~self.terminated & ((self.episode_length_buf >= self.max_episode_length)
                                    | course_done)
 
     # ---------------------------------------------------------------- critic

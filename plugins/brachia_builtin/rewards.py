@@ -135,22 +135,6 @@ def reach(env) -> torch.Tensor:
     return _as_float(env.reached)
 
 
-def forward_swing(env, cap: float = 1.0) -> torch.Tensor:
-    """``clip(v_torso · x̂_support, 0, cap)`` while the reaching hook is on no bar: the
-    torso's forward speed (m/s) along the support bar's forward axis. Not a Table III
-    row: a still robot cannot reach the next bar (the follower stops 28 cm short of w4,
-    docs/results/follower.md), and the waypoint terms pay the hand, not the swing that
-    carries it. Clipped at 0, so the backward half of a swing costs nothing and each
-    forward half pays: pumping a bigger swing pays more."""
-    if not cap > 0:
-        raise BrachiaError(f"reward term forward_swing: params.cap {cap!r} must be > 0 (m/s)")
-    n = torch.arange(env.num_envs, device=env.base_lin_vel.device)
-    fwd = env.bar_forward[n, env.support_bar]
-    speed = (env.base_lin_vel * fwd).sum(-1).clamp(0.0, cap)
-    free = ~env.hook_touch[n, env.reaching_hand.long()]
-    return _as_float(speed * free)
-
-
 def torso_ahead(env, span: float = 0.4) -> torch.Tensor:
     """``clip(d, 0, span) / span``: d, how far (m) the torso is ahead of the support bar
     along its forward axis. Not a Table III row. Hanging from one bar, the body's centre
