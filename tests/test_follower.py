@@ -91,7 +91,7 @@ def test_the_pump_swings_the_body_before_the_release():
     swings the body forward well past where it hangs before the hook turns; without it
     the turn starts from the still hang (about -3 degrees, 0 m/s).
     Measured with these 4 envs: a median forward swing of 12.5 degrees and a torso speed
-    of 0.89 m/s after 4 s of pumping (docs/results/follower_pump.md: 24-32 degrees after
+    of 0.89 m/s after 3 s of pumping (docs/results/follower_pump.md: 24-32 degrees after
     6-7.5 s, 16 envs)."""
     still = run_follower("mujoco", "one-bar", num_envs=4, seconds=0.2, threshold=0.3)
     pumped = run_follower("mujoco", "one-bar", num_envs=4, seconds=5.0, threshold=0.3,
