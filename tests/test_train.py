@@ -204,6 +204,38 @@ def test_the_wgrl_term_ablation_is_one_command(tmp_path):
     assert plot.exit_code == 0 and out.stat().st_size > 0
 
 
+def test_the_prog_succ_ablation_fine_tunes_every_run_from_one_start(tmp_path):
+    result = run("train", "--engine", "mujoco", "--num-envs", "2", "--iterations", "1",
+                 "--threshold-start", "0.2", "--runs-dir", str(tmp_path), "--run-name", "base")
+    assert result.exit_code == 0, result.output
+    task = tmp_path / "task.yaml"
+    task.write_text("format: brachia-task\nversion: 1\ntask: {episode_s: 8.0}\n")
+    result = run("ablate", "prog-succ", "--seeds", "2", "--iterations", "1", "--num-envs", "2",
+                 "--engine", "mujoco", "--runs-dir", str(tmp_path), "--init-from", "base",
+                 "--init-std", "0.1", "--entropy-coef", "0", "--task-config", str(task))
+    assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("ablate-"))
+    assert names == sorted(f"ablate-prog-succ-{a}-s{s}" for a in ("pos+prog+succ", "pos+succ",
+                                                                 "pos+prog") for s in (0, 1))
+    weights = {}
+    for name in names:
+        config = yaml.safe_load((tmp_path / name / "config.yaml").read_text())
+        assert config["init_from"] == str(tmp_path / "base" / "checkpoints" / "latest.pt")
+        assert config["ppo"]["init_std"] == 0.1 and config["ppo"]["entropy_coef"] == 0.0
+        assert config["task"]["episode_s"] == 8.0
+        assert config["task"]["waypoints"]["threshold_start"] == 0.03  # not the base's
+        terms = config["rewards"]["terms"]
+        weights[config["ablation"]] = (terms["wgrl_progress"]["weight"],
+                                       terms["wgrl_success"]["weight"])
+    assert weights == {"pos+prog+succ": ([4.0, 5.0], [10.0, 0.0]),
+                       "pos+succ": ([0.0, 0.0], [10.0, 0.0]),
+                       "pos+prog": ([4.0, 5.0], [0.0, 0.0])}
+    tuned = torch.load(tmp_path / names[0] / "checkpoints" / "latest.pt", weights_only=True)
+    assert tuned["infos"]["env"]["waypoints"]["threshold"].min() >= 0.2 - 1e-6  # the base's
+    result = run("ablate", "prog-succ", "--init-from", "nothing", "--runs-dir", str(tmp_path))
+    assert result.exit_code == 2 and "--init-from nothing" in result.output
+
+
 @pytest.mark.parametrize("random_start", [True, False])
 def test_episodes_start_at_random_points_unless_configured_off(tmp_path, monkeypatch,
                                                                random_start):

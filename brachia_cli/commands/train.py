@@ -48,6 +48,27 @@ def _report(summary: dict) -> None:
         raise SystemExit(130)
 
 
+def _resolve_init_from(init_from: str | None, runs_dir: str) -> str | None:
+    """--init-from RUN as the checkpoint's path, or a one-line error naming RUN."""
+    from brachia_cli import runs
+
+    if not init_from:
+        return None
+    try:
+        return str(runs.resolve_checkpoint(init_from, runs_dir).absolute())
+    except BrachiaError as exc:
+        raise BrachiaError(f"--init-from {init_from}: {exc}") from exc
+
+
+def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None):
+    """``ppo`` with --init-std and --entropy-coef applied where given."""
+    if init_std is not None:
+        ppo = replace(ppo, init_std=init_std)
+    if entropy_coef is not None:
+        ppo = replace(ppo, entropy_coef=entropy_coef)
+    return ppo
+
+
 _LOG_EVERY = click.option(
     "--log-every", type=click.IntRange(1), default=10, show_default=True,
     help="when the output is not a terminal: a progress line every N iterations")
@@ -142,16 +163,8 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
     task = load_task_config(task_config) if task_config else TaskConfig()
     if threshold_start is not None:
         task = replace(task, waypoints=replace(task.waypoints, threshold_start=threshold_start))
-    if init_from:
-        try:
-            init_from = str(runs.resolve_checkpoint(init_from, runs_dir).absolute())
-        except BrachiaError as exc:
-            raise BrachiaError(f"--init-from {init_from}: {exc}") from exc
-    ppo = PPOConfig()
-    if init_std is not None:
-        ppo = replace(ppo, init_std=init_std)
-    if entropy_coef is not None:
-        ppo = replace(ppo, entropy_coef=entropy_coef)
+    init_from = _resolve_init_from(init_from, runs_dir)
+    ppo = _ppo_config(PPOConfig(), init_std, entropy_coef)
     cfg = TrainConfig(
         task=task, ppo=ppo, init_from=init_from,
         reward=reward, reward_config=reward_config, ablation=ablation, engine=engine,
@@ -169,6 +182,8 @@ ABLATIONS = {
         {"ablation": "+".join(c) if c else "none"}
         for k in (3, 2, 1, 0) for c in itertools.combinations(("pos", "prog", "succ"), k)
     ],
+    # issue 14's curves: the full WGRL-d, without r_prog, without r_succ
+    "prog-succ": [{"ablation": a} for a in ("pos+prog+succ", "pos+succ", "pos+prog")],
 }
 
 
@@ -180,24 +195,42 @@ ABLATIONS = {
 @engine_option("pybullet")
 @click.option("--runs-dir", default=None,
               help="where runs are written (default: $BRACHIA_RUNS, else ./runs)")
+@click.option("--reward-config", type=click.Path(dir_okay=False),
+              help="reward YAML of every run (default: the bundled Table III weights)")
+@click.option("--task-config", type=click.Path(dir_okay=False),
+              help="task YAML of every run (format: brachia-task)")
+@click.option("--init-from", "init_from", default=None, metavar="RUN",
+              help="fine-tune every run from RUN's networks and curriculum (as train)")
+@click.option("--init-std", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="initial action noise std; with --init-from, its cap")
+@click.option("--entropy-coef", type=click.FloatRange(min=0), default=None,
+              help="PPO entropy bonus (default 0.01)")
 @_LOG_EVERY
-def ablate(study, seeds, iterations, num_envs, engine, runs_dir, log_every) -> None:
-    """The paper's ablations, one command each: `rpos` (the four r_pos variants) or
-    `wgrl-terms` (the eight on/off combinations of r_pos, r_prog, r_succ), over seeds.
-    Then draw them with `brachia plot curves`."""
+def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, task_config,
+           init_from, init_std, entropy_coef, log_every) -> None:
+    """The paper's ablations, one command each, over seeds: `rpos` (the four r_pos
+    variants), `wgrl-terms` (the eight on/off combinations of r_pos, r_prog, r_succ) or
+    `prog-succ` (WGRL-d whole, without r_prog, without r_succ). Every run gets the same
+    reward and task files and, with --init-from, the same starting networks. Then draw
+    them with `brachia plot curves`."""
     from brachia_cli import runs
-    from brachia_cli.train.run import TrainConfig
+    from brachia_cli.train.run import PPOConfig, TrainConfig
     from brachia_cli.train.run import train as run_training
 
     runs_dir = str(runs.default_runs_dir(runs_dir))
     _check_choices("wgrl-d", engine)
+    task = load_task_config(task_config) if task_config else TaskConfig()
+    init_from = _resolve_init_from(init_from, runs_dir)
+    ppo = _ppo_config(PPOConfig(), init_std, entropy_coef)
     names = []
     for variant in ABLATIONS[study]:
         for seed in range(seeds):
             label = variant.get("reward") or variant["ablation"]
             name = f"ablate-{study}-{label}-s{seed}"
             cfg = TrainConfig(engine=engine, num_envs=num_envs, iterations=iterations,
-                              seed=seed, run_name=name, runs_dir=runs_dir, **variant)
+                              seed=seed, run_name=name, runs_dir=runs_dir, task=task,
+                              ppo=ppo, init_from=init_from, reward_config=reward_config,
+                              **variant)
             console.print(f"[bold]{name}[/]")
             _report(run_training(cfg, console=console, log_every=log_every))
             names.append(name)
