@@ -1,7 +1,8 @@
 """The paper's results table beside ours, every row with the command that measured it.
 
-Regenerate docs/results/paper.md (the paper's trial counts, both engines, then the HIL;
-about 8 min on two busy AMD EPYC cores):
+Regenerate docs/results/paper.md (the paper's trial counts, both engines, the HIL, then
+the figures; roughly 9 min on two busy AMD EPYC cores: about 8 min for the table and 1 min
+for the figures, approximate, as each varies with the policy and the machine's load):
     python scripts/paper_table.py --policy default --engine mujoco --engine pybullet \\
         --out docs/results/paper.md --json-dir docs/results/paper/
 (`--reuse` resumes after a failure; `--quick` is for testing the script only.)
@@ -16,9 +17,19 @@ next bar's axis, estimated from the log by forward kinematics from the IMU and e
 the support hook as the anchor (as ``brachia plot deploy`` does), counted from the start
 until the first phase that is not completed.
 
+After the table rows come the figures of one flat400 run in MuJoCo, like the paper's (its
+Fig. of the MuJoCo courses), each command its own process: ``brachia eval --course flat400
+--engine mujoco --episodes 1 --seconds 30 --traces DIR --json FILE`` records one episode's
+trace, ``brachia plot trace`` draws the torso's x, y, z against time from it, and
+``MUJOCO_GL=egl brachia render`` (the variable set in that process's environment only;
+docs/rendering.md) makes the snapshot strip and the video. The page's "Figures" section
+links each, relative to --out's folder, with the command that made it, and says what the
+episode shows (bars reached, fell or not) as read from the eval report.
+
 Every report lands in --json-dir (experiment_NAME_ENGINE.json, hil_hw4.json with the
-gzipped deploy log beside it, and each command's console output as .txt); the table goes to
---out. A failing command stops the script with one line naming it (exit 2).
+gzipped deploy log beside it, eval_flat400_traces.json with traces_flat400/ and the three
+figures, and each command's console output as .txt); the table goes to --out. A failing
+command stops the script with one line naming it (exit 2).
 """
 
 from __future__ import annotations
@@ -32,6 +43,7 @@ import shutil
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -51,6 +63,10 @@ FLAT_BARS = 30  # flat400: the paper's trials each traverse more than 30 bars
 INCLINE_REACHES, INCLINE_PAPER = 30, (28, 30)
 CIRCULAR_REACHES, CIRCULAR_PAPER = 100, (91, 100)
 BANNER = "QUICK (not the paper's trial counts)"
+FIGURE_COURSE, FIGURE_ENGINE = "flat400", "mujoco"  # the paper's MuJoCo figures
+FIGURE_SECONDS, QUICK_FIGURE_SECONDS = 30.0, 0.5  # the one episode the figures show
+FIGURE_FRAMES = 8  # snapshots in the strip
+RENDER_ENV = {"MUJOCO_GL": "egl"}  # EGL on Mesa's software rasteriser (docs/rendering.md)
 
 
 class CommandFailed(Exception):
@@ -63,8 +79,9 @@ def _brachia() -> list[str]:
     return [str(exe)] if exe.is_file() else [sys.executable, "-m", "brachia_cli.cli"]
 
 
-def _shown(argv: list[str]) -> str:
-    return "brachia " + " ".join(argv)
+def _shown(argv: list[str], env: dict[str, str] | None = None) -> str:
+    prefix = "".join(f"{k}={v} " for k, v in (env or {}).items())
+    return prefix + "brachia " + " ".join(argv)
 
 
 def experiment_argv(name: str, engine: str, policy: str, json_path: Path, quick: bool,
@@ -86,14 +103,17 @@ def hil_argv(policy: str, log_path: Path, quick: bool) -> list[str]:
             "--duration", f"{duration:g}", "--yes", "--log", str(log_path)]
 
 
-def run_command(argv: list[str], console_path: Path, ok_codes=(0,)) -> tuple[int, str, float]:
-    """Run ``brachia ARGV``, its console output saved to ``console_path``; returns the exit
-    code, the last console line and the wall time. Raises :class:`CommandFailed`."""
-    shown = _shown(argv)
+def run_command(argv: list[str], console_path: Path, ok_codes=(0,),
+                env: dict[str, str] | None = None) -> tuple[int, str, float]:
+    """Run ``brachia ARGV`` (``env``: variables set in its environment only), its console
+    output saved to ``console_path``; returns the exit code, the last console line and the
+    wall time. Raises :class:`CommandFailed`."""
+    shown = _shown(argv, env)
     print(f"running: {shown}", flush=True)
     start = time.monotonic()
     try:
-        proc = subprocess.run(_brachia() + argv, capture_output=True, text=True)
+        proc = subprocess.run(_brachia() + argv, capture_output=True, text=True,
+                              env={**os.environ, **env} if env else None)
     except OSError as exc:
         raise CommandFailed(f"`{shown}` could not start: {exc.strerror or exc}") from exc
     wall = time.monotonic() - start
@@ -210,6 +230,147 @@ def run_experiments(policy: str, engines, json_dir: Path, quick: bool, threads, 
             reports[name, engine] = {**_read_json(path, _shown(argv)),
                                      "shown": _shown(argv)}
     return reports
+
+
+# ---------------------------------------------------------------------- figures
+@dataclass(frozen=True)
+class FigureStep:
+    """One command of the figures: ``brachia ARGV`` with ``env`` set, writing ``outputs``."""
+
+    argv: tuple[str, ...]
+    outputs: tuple[Path, ...]
+    env: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def shown(self) -> str:
+        return _shown(list(self.argv), dict(self.env))
+
+
+@dataclass(frozen=True)
+class FigurePaths:
+    """Where the figures' commands write, all under --json-dir."""
+
+    eval_json: Path
+    traces: Path
+    trace: Path  # the one episode's trace, traces/episode_000.npz
+    torso: Path
+    snapshots: Path
+    video: Path
+
+    @classmethod
+    def under(cls, json_dir: Path, course: str = FIGURE_COURSE) -> FigurePaths:
+        traces = json_dir / f"traces_{course}"
+        return cls(eval_json=json_dir / f"eval_{course}_traces.json", traces=traces,
+                   trace=traces / "episode_000.npz",
+                   torso=json_dir / f"torso_positions_{course}.png",
+                   snapshots=json_dir / f"snapshots_{course}.png",
+                   video=json_dir / f"run_{course}.mp4")
+
+
+def figure_steps(policy: str, paths: FigurePaths, quick: bool,
+                 threads: int | None) -> dict[str, FigureStep]:
+    """The three commands, in order: eval (the trace), plot trace, render."""
+    seconds = QUICK_FIGURE_SECONDS if quick else FIGURE_SECONDS
+    eval_argv = ["eval", "--policy", policy, "--course", FIGURE_COURSE, "--engine",
+                 FIGURE_ENGINE, "--episodes", "1", "--seconds", f"{seconds:g}", "--traces",
+                 str(paths.traces), "--json", str(paths.eval_json)]
+    if threads is not None:
+        eval_argv += ["--threads", str(threads)]
+    return {
+        "eval": FigureStep(tuple(eval_argv), (paths.eval_json, paths.trace)),
+        "plot": FigureStep(("plot", "trace", str(paths.trace), "-o", str(paths.torso)),
+                           (paths.torso,)),
+        "render": FigureStep(("render", str(paths.trace), "-o", str(paths.snapshots),
+                              "--video", str(paths.video), "--frames", str(FIGURE_FRAMES)),
+                             (paths.snapshots, paths.video), tuple(RENDER_ENV.items())),
+    }
+
+
+def _candidates(path: Path) -> tuple[Path, ...]:
+    """``path``; for an MP4 also the GIF that `brachia render` writes instead where it has
+    no MP4 encoder."""
+    return (path, path.with_suffix(".gif")) if path.suffix == ".mp4" else (path,)
+
+
+def _written(path: Path) -> Path | None:
+    return next((c for c in _candidates(path) if c.is_file()), None)
+
+
+def run_figures(policy: str, json_dir: Path, quick: bool, threads: int | None,
+                reuse: bool) -> dict:
+    """Run the figures' commands; returns their paths, commands and the eval's episode.
+
+    With ``reuse`` a step whose outputs all exist is kept, until one step has to run: the
+    steps after it then run too, since they read what it writes."""
+    paths = FigurePaths.under(json_dir)
+    steps = figure_steps(policy, paths, quick, threads)
+    stale = not reuse
+    for step in steps.values():
+        if not stale and all(_written(p) for p in step.outputs):
+            print(f"reusing {', '.join(str(p) for p in step.outputs)}", flush=True)
+            continue
+        stale = True
+        for path in step.outputs:  # an earlier run's file must not pass for this run's
+            for candidate in _candidates(path):
+                candidate.unlink(missing_ok=True)
+        _, _, wall = run_command(list(step.argv), step.outputs[0].with_suffix(".txt"),
+                                 env=dict(step.env) or None)
+        missing = [str(p) for p in step.outputs if _written(p) is None]
+        if missing:
+            raise CommandFailed(f"`{step.shown}` wrote no {', '.join(missing)}")
+        if step is steps["eval"]:
+            report = _read_json(paths.eval_json, step.shown)
+            report["wall_s"] = wall
+            paths.eval_json.write_text(json.dumps(report, indent=2) + "\n")
+    report = _read_json(paths.eval_json, steps["eval"].shown)
+    try:
+        episode = report["per_episode"][0]
+        seconds = float(report["seconds"])
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        raise CommandFailed(f"`{steps['eval'].shown}` left no episode in "
+                            f"{paths.eval_json} ({exc!r})") from exc
+    return {"course": FIGURE_COURSE, "engine": FIGURE_ENGINE, "seconds": seconds,
+            "episode": episode, "eval_json": paths.eval_json, "torso": paths.torso,
+            "snapshots": paths.snapshots, "video": _written(paths.video),
+            "commands": {name: step.shown for name, step in steps.items()}}
+
+
+def _link(path: Path, base: Path) -> str:
+    return Path(os.path.relpath(Path(path).resolve(), Path(base).resolve())).as_posix()
+
+
+def trace_summary(fig: dict) -> str:
+    """What the eval trace shows, read from its report: bars reached, fell or not."""
+    e = fig["episode"]
+    bars = e["bars_reached"]
+    ending = (f"fell after {e['duration_s']:.1f} s" if e["fell"] else
+              f"did not fall in its {fig['seconds']:g} s")
+    return (f"In the episode these figures show ({fig['course']} in "
+            f"{ENGINE_TITLES[fig['engine']]}) the policy reached {bars} "
+            f"bar{'' if bars == 1 else 's'} and {ending}.")
+
+
+def figures_section(fig: dict, base: Path) -> list[str]:
+    """The "Figures" section's lines, links relative to ``base`` (the page's folder)."""
+    cmd = fig["commands"]
+    video = fig["video"]
+    return [
+        "## Figures",
+        "",
+        f"{trace_summary(fig)} Recorded by `{cmd['eval']}` (report: "
+        f"[{fig['eval_json'].name}]({_link(fig['eval_json'], base)})).",
+        "",
+        f"Torso x, y, z against time (the paper's MuJoCo-courses figure): "
+        f"`{cmd['plot']}`",
+        "",
+        f"![torso positions, {fig['course']}]({_link(fig['torso'], base)})",
+        "",
+        f"Snapshot strip, {FIGURE_FRAMES} frames evenly spaced over the episode, and the "
+        f"video ([{video.name}]({_link(video, base)})): `{cmd['render']}`",
+        "",
+        f"![snapshots, {fig['course']}]({_link(fig['snapshots'], base)})",
+        "",
+    ]
 
 
 # ------------------------------------------------------------------------ cells
@@ -336,8 +497,10 @@ def _policies(reports: dict) -> str:
     return "; ".join(f"`{p}` (iteration {'unknown' if i is None else i})" for p, i in seen)
 
 
-def build_table(reports: dict, hil: dict | None, quick: bool, meta: dict) -> str:
-    """The Markdown page: header, one row per paper figure, then hands, falls, time/bar."""
+def build_table(reports: dict, hil: dict | None, quick: bool, meta: dict,
+                figures: dict | None = None) -> str:
+    """The Markdown page: header, one row per paper figure, then hands, falls, time/bar;
+    then the figures (``figures``: :func:`run_figures`), linked from ``meta["out_dir"]``."""
     def by_engine(cell, name):
         out = []
         for engine in ENGINES:
@@ -393,8 +556,8 @@ def build_table(reports: dict, hil: dict | None, quick: bool, meta: dict) -> str
     lines = []
     if quick:
         lines += [f"> **{BANNER}**: every experiment ran {QUICK_EPISODES} × "
-                  f"{QUICK_SECONDS:g} s and the HIL {QUICK_HIL_DURATION_S:g} s; for testing "
-                  "the script only.", ""]
+                  f"{QUICK_SECONDS:g} s, the HIL {QUICK_HIL_DURATION_S:g} s and the figures' "
+                  f"episode {QUICK_FIGURE_SECONDS:g} s; for testing the script only.", ""]
     lines += [
         "# The paper's results beside ours",
         "",
@@ -418,6 +581,8 @@ def build_table(reports: dict, hil: dict | None, quick: bool, meta: dict) -> str
         "(scripts/paper_table.py).",
         "",
     ]
+    if figures is not None:
+        lines += figures_section(figures, Path(meta["out_dir"]))
     return "\n".join(lines)
 
 
@@ -433,8 +598,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json-dir", default="docs/results/paper/",
                         help="every command's report and console output")
     parser.add_argument("--threads", type=int, default=None,
-                        help="passed to `brachia experiment --threads`")
+                        help="passed to `brachia experiment --threads` and to the "
+                        "figures' `brachia eval --threads`")
     parser.add_argument("--no-hil", action="store_true", help="leave out the HIL hw4 row")
+    parser.add_argument("--no-figures", action="store_true",
+                        help="leave out the flat400 figures (trace, snapshots, video)")
     parser.add_argument("--reuse", action="store_true",
                         help="keep reports already in --json-dir (resume after a failure)")
     parser.add_argument("--quick", action="store_true",
@@ -443,16 +611,21 @@ def main(argv: list[str] | None = None) -> int:
     engines = tuple(dict.fromkeys(args.engine or ENGINES))
     json_dir = Path(args.json_dir)
     json_dir.mkdir(parents=True, exist_ok=True)
+    out = Path(args.out)
     start = time.monotonic()
     meta = {"command": "python scripts/paper_table.py " + " ".join(sys.argv[1:] if argv is None
                                                                    else argv),
             "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-            "commit": _commit(), "machine": _machine(), "json_dir": str(json_dir)}
+            "commit": _commit(), "machine": _machine(), "json_dir": str(json_dir),
+            "out_dir": str(out.parent)}
     try:
         reports = run_experiments(args.policy, engines, json_dir, args.quick, args.threads,
                                   args.reuse)
         hil = None if args.no_hil else run_hil(args.policy, json_dir, args.quick,
                                                 args.reuse)
+        figures = None if args.no_figures else run_figures(args.policy, json_dir,
+                                                            args.quick, args.threads,
+                                                            args.reuse)
     except CommandFailed as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -461,9 +634,8 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 130
     meta["wall_min"] = (time.monotonic() - start) / 60
-    out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(build_table(reports, hil, args.quick, meta))
+    out.write_text(build_table(reports, hil, args.quick, meta, figures))
     print(f"wrote {out}")
     return 0
 
