@@ -33,6 +33,7 @@ class Policy:
     iteration: int
     train_config: dict
     action_scale: float
+    action_clip: float = 5.0  # the task's clip of each action, as in training
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor) -> torch.Tensor:
@@ -105,8 +106,9 @@ def load_policy(policy: str | Path | None, robot, runs_dir: str | Path | None = 
         first = str(exc).strip().splitlines()[0]
         raise BrachiaError(f"{path}: actor weights do not fit the network: {first}") from exc
     actor.eval()
-    scale = float(cfg.get("task", {}).get("action_scale", 0.5))
-    return Policy(actor, path, int(ckpt.get("iter", -1)), cfg, scale)
+    task = cfg.get("task", {})
+    return Policy(actor, path, int(ckpt.get("iter", -1)), cfg,
+                  float(task.get("action_scale", 0.5)), float(task.get("action_clip", 5.0)))
 
 
 class ExportedPolicy:
@@ -117,6 +119,7 @@ class ExportedPolicy:
         self.path = path
         self.sidecar = sidecar
         self.action_scale = float(sidecar["action_scale"])
+        self.action_clip = float(sidecar.get("action_clip", 5.0))
         self.iteration = int(sidecar.get("source", {}).get("iteration", -1))
         self.train_config = {"task": {"action_scale": self.action_scale}}
         self._run = run

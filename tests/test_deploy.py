@@ -215,6 +215,64 @@ def test_missing_reply_rule_waits_for_three_silent_cycles(robot, hil, tmp_path):
     assert c20["missing"][6] == 1 and c20["cycle_ms"] == pytest.approx(8.0, abs=0.01)
 
 
+def test_actions_past_the_tasks_clip_are_clipped_as_in_training(robot, hil, tmp_path):
+    """The env clips each action at 5 (TaskConfig.action_clip); a policy's mean may ask a
+    little past it (the shipped policy asked 5.18 in HIL). Deploy clips it the same way
+    and runs on; only |action| > 10 is a fault (test_bad_policy_output_is_a_fault)."""
+    action = np.zeros((1, 10))
+    action[0, 1] = 5.4  # l_shoulder_pitch: default + 0.5 * 5 stays inside its limits
+    code, loop, records = deploy(robot, hil, tmp_path, hooks={"policy": lambda obs: action})
+    assert code == 0, loop.fault
+    targets = np.array([r["q_target"] for r in cycles(records, "policy")])
+    assert len(targets)
+    expected = robot.default_pose[1] + loop.action_scale * 5.0
+    assert expected < robot.upper[1]
+    assert targets[:, 1] == pytest.approx(expected)
+
+
+def test_a_motor_clipped_at_its_limit_is_not_a_torque_fault(robot):
+    """The AK10-9's 12-bit torque field spans +-65 N m: a motor clipped at its 48 N m
+    limit of -48 reads -48.02, the limit's nearest code. One code past the limit is the fault."""
+    from brachia_cli.deploy.bus import Reply
+    from brachia_cli.deploy.hardware import motor_firmware, motor_specs
+    from brachia_cli.deploy.mit import decode_reply, encode_reply
+    from brachia_cli.deploy.safety import ReplyCheck, SafetyFault
+
+    elbow = 3  # l_elbow_pitch, AK10-9
+    firmware = motor_firmware(robot)
+    motors = motor_specs(robot, firmware)
+    ranges = motors[elbow].ranges
+    assert robot.torque_limit[elbow] == 48.0 and ranges.t_max == 65.0
+    reading = decode_reply(encode_reply(4, 0.0, 0.0, -48.0, 30.0, 0, ranges), ranges).torque
+    assert -48.05 < reading < -48.0  # the quantised limit reads past it
+    check = ReplyCheck(robot, motors, firmware, DeployConfig())
+    q = np.array(robot.default_pose, dtype=float)
+
+    def replies(tau, stamp):
+        return [Reply(i, q[i], 0.0, tau if i == elbow else 0.0, 30.0, 0, stamp, "reply")
+                for i in range(10)]
+
+    check.check(replies(reading, 0.0), 0.005)
+    with pytest.raises(SafetyFault, match="l_elbow_pitch .* at 48.10 N m \\(limit 48.00\\)"):
+        check.check(replies(48.1, 0.005), 0.005)
+
+
+def test_a_hil_reply_reports_the_torque_at_the_state_it_reports(robot, hil):
+    """A real motor's current loop runs at kHz: the torque in its reply is its PD at the
+    position and speed in the same reply, not the torque of the 5 ms physics step before."""
+    hil.held = False
+    hil.enabled[:] = True
+    hil.cmd[:, 0] = robot.default_pose + 0.3  # p: a step away from where it hangs
+    hil.cmd[:, 2], hil.cmd[:, 3] = robot.kp, robot.kd
+    hil._physics_step(hil.clock.now())  # the torques of this step, at the state before it
+    q, qd = hil._joints  # the state after the step, as a reply reports it
+    now = np.clip(robot.kp * (robot.default_pose + 0.3 - q) - robot.kd * qd,
+                  -robot.torque_limit, robot.torque_limit)
+    assert not np.allclose(hil.tau, now, atol=0.5)  # the step moved the joints
+    with hil._lock:
+        assert hil._motor_torques(q, qd) == pytest.approx(now)
+
+
 def test_targets_are_clamped_to_the_joint_limits(robot, hil, tmp_path):
     calls = {"n": 0}
 

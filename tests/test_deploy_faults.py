@@ -147,6 +147,40 @@ def test_a_saturated_torque_reading_on_an_ak70_10_joint_stops(robot, hil, inject
     assert_stopped_on_the_wire(injector)
 
 
+def test_a_saturated_reading_the_last_command_asked_for_is_the_motors_clip(robot):
+    """A policy step turns the target round: the motor answers the new command with the
+    torque it still makes for the last one (measured in HIL with the shipped policy). That
+    is the clip of a command that asked for it; a saturated reading neither command asked
+    for is still a fault."""
+    import numpy as np
+
+    from brachia_cli.deploy.bus import Reply
+    from brachia_cli.deploy.hardware import motor_firmware, motor_specs
+    from brachia_cli.deploy.loop import DeployConfig
+    from brachia_cli.deploy.safety import ReplyCheck, SafetyFault
+
+    firmware = motor_firmware(robot)
+    check = ReplyCheck(robot, motor_specs(robot, firmware), firmware, DeployConfig())
+    q = np.array(robot.default_pose, dtype=float)
+    kp, kd = np.array(robot.kp, dtype=float), np.array(robot.kd, dtype=float)
+    period = 0.005
+
+    def saturated(stamp):
+        return [Reply(i, q[i], 0.0, 25.0 if i == WRIST else 0.0, 30.0, 0, stamp, "reply")
+                for i in range(10)]
+
+    push = q.copy()
+    push[WRIST] += 40.0 / kp[WRIST]  # asks 40 N m of the 25 N m wrist: clipped
+    turned = q.copy()
+    turned[WRIST] -= 2.0 / kp[WRIST]  # the next policy step asks -2 N m
+    check.check(saturated(0.0), period, (push, kp, kd))
+    check.check(saturated(period), period, (turned, kp, kd))  # the last command's clip
+    with pytest.raises(SafetyFault) as fault:  # neither this command nor the last asked
+        check.check(saturated(2 * period), period, (turned, kp, kd))
+    assert fault.value.rule == "torque limit"
+    assert "the command asked for -2.0, the one before -2.0" in fault.value.detail
+
+
 def test_the_temperature_offset_comes_from_the_firmware_version(robot, hil, tmp_path):
     plain = MitRanges(t_max=25.0, temperature_offset_c=0)
     assert decode_reply(encode_reply(1, 0, 0, 0, 95, 0, plain), plain).temperature_c == 95

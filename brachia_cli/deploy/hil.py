@@ -138,7 +138,11 @@ class HilRobot:
         # a misconfigured motor: it answers with an id no motor on the bus has
         reply_id = motor.can_id + 0x40 if motor.can_id in f.wrong_id_motors else motor.can_id
         qd = f.fake_velocity.get(motor.can_id, qd_all[i])
-        tau = f.fake_torque.get(motor.can_id, self.tau[i])
+        # the torque it makes now: its PD at the state it reports (a real motor's current
+        # loop runs at kHz), not the torque of the physics step that led there
+        with self._lock:
+            now_tau = self._motor_torques(q, qd_all)[i]
+        tau = f.fake_torque.get(motor.can_id, now_tau)
         data = encode_reply(reply_id & 0xFF, d * q[i] + motor.zero_offset, d * qd,
                             d * tau, temp, 0, motor.ranges)
         try:
@@ -147,15 +151,21 @@ class HilRobot:
         except can.CanError:
             pass
 
+    def _motor_torques(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Each motor's PD from its last command at joint state (q, qd), clipped to its
+        limit; nothing from a disabled motor; the operator's hold before the first enable.
+        Call with the lock held."""
+        if self.held:
+            return self.robot.kp * (self._hold_q - q) - self.robot.kd * qd
+        p, v, kp, kd, tff = self.cmd.T
+        tau = np.clip(kp * (p - q) + kd * (v - qd) + tff, -self.robot.torque_limit,
+                      self.robot.torque_limit)
+        return np.where(self.enabled, tau, 0.0)
+
     def _physics_step(self, now: float) -> None:
         with self._lock:
             q, qd = self.engine._read_joints()
-            p, v, kp, kd, tff = self.cmd.T
-            tau = kp * (p - q[0]) + kd * (v - qd[0]) + tff
-            tau = np.where(self.enabled, np.clip(tau, -self.robot.torque_limit,
-                                                 self.robot.torque_limit), 0.0)
-            if self.held:
-                tau = self.robot.kp * (self._hold_q - q[0]) - self.robot.kd * qd[0]
+            tau = self._motor_torques(q[0], qd[0])
             self.tau = tau
         self.engine._write_torques(tau[None])
         if self.faults.push is not None:

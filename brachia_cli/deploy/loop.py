@@ -69,7 +69,7 @@ class DeployConfig:
     max_bad_frames: int = 3  # wrong-id, duplicate, malformed or foreign frames (each kind)
     bad_frame_window: int = 20  # ... within this many cycles
     overrun_s: float = 0.025  # a motor cycle (5 ms) that takes longer than this
-    action_limit: float = 5.0  # |action| beyond this is out of range
+    action_limit: float = 10.0  # |action| beyond this is out of range (twice the task's clip)
     disable_tries: int = 3  # DISABLE rounds until every motor confirmed it
     log_fsync_cycles: int = 200  # the log is line-buffered and fsync'd this often
     phase_mode: str = "key"  # "key": the operator; "auto": alternate every auto_period_s
@@ -123,6 +123,7 @@ class DeployLoop:
         self._t0 = 0.0
         self.q_target = robot.default_pose.copy()
         self.action_scale = policy.action_scale if policy is not None else 0.5
+        self.action_clip = getattr(policy, "action_clip", 5.0)
         self.period = 1.0 / self.cfg.motor_hz
         self.gain_scale = 0.0
         self.kp_cmd = np.zeros(len(robot.joints))
@@ -245,6 +246,8 @@ class DeployLoop:
             i = int(np.abs(action).argmax())
             raise SafetyFault("policy output out of range",
                               f"action[{i}] = {action[i]:.2f} (limit {self.cfg.action_limit})")
+        # the task's clip, as in training: a policy's mean may ask past it (measured: 5.2)
+        action = np.clip(action, -self.action_clip, self.action_clip)
         target = self.robot.default_pose + self.action_scale * action
         # per-cycle clamp to the joint limits
         return np.clip(target, self.robot.lower, self.robot.upper)

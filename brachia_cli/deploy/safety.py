@@ -62,18 +62,27 @@ class ReplyCheck:
         self.robot, self.motors, self.firmware, self.cfg = robot, motors, firmware, cfg
         n = len(motors)
         full = np.array([m.ranges.t_max for m in motors])
-        top = full - np.array([step(-m.ranges.t_max, m.ranges.t_max, T_BITS) for m in motors])
+        code = np.array([step(-m.ranges.t_max, m.ranges.t_max, T_BITS) for m in motors])
+        top = full - code
         limit = cfg.torque_ratio * robot.torque_limit
         # Beyond the limit is only reportable where the reply's 12-bit field reaches past
         # it (AK10-9: +-65 N m field, 48 N m limit). The AK70-10's field saturates at
         # exactly its 25 N m limit: there a saturated reading (within one code of full
-        # scale) is the fault, unless the command itself asked for that much torque
-        # (then it is the motor's own clip, as in training).
+        # scale) is the fault, unless the command asked for that much torque (then it is
+        # the motor's own clip, as in training). "The command" is this round's or the
+        # round's before: a motor answers a command at once, with the torque its current
+        # loop is still making for the command before (measured in HIL: a policy step
+        # that turns the target round gets a saturated reading of the last target's
+        # torque; docs/deploy.md).
+        # A motor clipped at its limit reads the limit's nearest code, up to one code above
+        # it (AK10-9: 48 N m reads 48.02): beyond that is the fault.
         self.torque_reportable = limit < top
-        self.torque_threshold = np.minimum(limit, top)
+        self.torque_limit = np.minimum(limit, top)
+        self.torque_threshold = np.where(self.torque_reportable, limit + code, top)
         self.velocity_threshold = cfg.velocity_ratio * robot.velocity_limit
         self.last_q = np.full(n, np.nan)
         self.last_t = np.full(n, np.nan)
+        self.last_command = None  # the previous round's (q target, kp, kd)
 
     def _name(self, i: int) -> str:
         return f"{self.robot.joint_names[i]} (CAN id {self.motors[i].can_id})"
@@ -81,8 +90,10 @@ class ReplyCheck:
     def _torque_fault(self, i: int, rep, asked) -> bool:
         if self.torque_reportable[i]:
             return abs(rep.tau) > self.torque_threshold[i]
+        explained = self.torque_threshold[i] - self.cfg.torque_clip_margin
         return (abs(rep.tau) >= self.torque_threshold[i]
-                and abs(asked(i, rep)) < self.torque_threshold[i] - self.cfg.torque_clip_margin)
+                and abs(asked(i, rep)) < explained
+                and abs(asked(i, rep, self.last_command)) < explained)
 
     def check(self, replies, period: float, command=None) -> None:
         """Raise SafetyFault for the first reply that breaks a rule; then remember the
@@ -92,10 +103,10 @@ class ReplyCheck:
         was asked for at the reply's state (None: zero gains)."""
         c, r = self.cfg, self.robot
 
-        def asked(i, rep):
-            if command is None:
+        def asked(i, rep, cmd=command):
+            if cmd is None:
                 return 0.0
-            target, kp, kd = command
+            target, kp, kd = cmd
             return kp[i] * (target[i] - rep.q) - kd[i] * rep.qd
 
         for rep in replies:
@@ -126,13 +137,15 @@ class ReplyCheck:
                                   f"(limit {self.velocity_threshold[i]:.0f})")
             if self._torque_fault(i, rep, asked):
                 raise SafetyFault("torque limit", f"{self._name(i)} at {rep.tau:.2f} N m "
-                                  f"(limit {self.torque_threshold[i]:.2f}"
+                                  f"(limit {self.torque_limit[i]:.2f}"
                                   + ("" if self.torque_reportable[i] else
                                      ", the reply's full scale; the command asked for "
-                                     f"{asked(i, rep):.1f}") + ")")
+                                     f"{asked(i, rep):.1f}, the one before "
+                                     f"{asked(i, rep, self.last_command):.1f}") + ")")
         for rep in replies:
             if rep.kind == "reply":
                 self.last_q[rep.index], self.last_t[rep.index] = rep.q, rep.stamp
+        self.last_command = command
 
 
 class FrameWatch:
