@@ -171,6 +171,35 @@ def test_a_stalled_phase_is_a_penalised_failure_in_training_only(robot, rewards)
     env.close()
 
 
+def test_a_joint_past_its_speed_limit_is_a_penalised_failure_in_training_only(robot, rewards):
+    """overspeed_ratio: a joint faster than ratio x its motor's speed limit ends the
+    episode as deploy's velocity rule would stop the robot: a failure with the
+    termination penalty, logged as an overspeed, not a fall; not in evaluation."""
+    whip = torch.full((2, 10), 5.0)  # every target 2.5 rad from the default pose
+    cfg = replace(QUIET, overspeed_ratio=1.0)
+    env = make_env(robot, rewards, cfg=cfg)
+    for _ in range(3):  # settling from the hanging pose: 10 % of the limits at most
+        _, rew, done, extras = env.step(torch.zeros(2, 10))
+        assert not done.any()
+    for _ in range(5):
+        _, rew, done, extras = env.step(whip)
+        if done.all():
+            break
+    assert done.all() and not extras["time_outs"].any()
+    assert (rew < -70 * 0.9).all()  # the termination penalty
+    assert extras["log"]["Episode/overspeeds"] == 1.0 and extras["log"]["Episode/falls"] == 0.0
+    env.close()
+    env = make_env(robot, rewards, cfg=cfg)
+    env.training = False
+    fastest = 0.0
+    for _ in range(3):
+        _, _, done, _ = env.step(whip)
+        assert not done.any()
+        fastest = max(fastest, float((env.qd.abs() / env.qd_limit).max()))
+    assert fastest > 1.0  # as fast, and it runs on
+    env.close()
+
+
 def test_a_reach_restarts_the_phase_deadline(robot, rewards):
     env = make_env(robot, rewards, n=1, cfg=replace(QUIET, phase_timeout_s=10.0))
     env.step(torch.zeros(1, 10))

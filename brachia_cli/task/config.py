@@ -113,6 +113,12 @@ class TaskConfig:
     #: policy may hang, or park its hand short of the bar, collecting r_pos for the
     #: whole episode (docs/wgrl.md, "A deadline for the reach").
     phase_timeout_s: float = 0.0
+    #: A joint faster than this times its motor's speed limit ends the episode as a
+    #: failure with the termination penalty (training only; logged as
+    #: ``Episode/overspeeds``), as deploy's velocity rule stops the robot. 0 = off. The
+    #: sim does not limit joint speed, and a policy trained without it whips its wrists
+    #: past the AK70-10's 24 rad/s (measured in HIL: docs/deploy.md).
+    overspeed_ratio: float = 0.0
     fall_drop: float = 1.3  # m below the support bar: fallen
     no_contact_steps: int = 25  # 0.5 s with neither hook on a bar: fallen
     #: (left bar, right bar, phase) for every reset, e.g. (0, 0, 1) for evaluation:
@@ -199,7 +205,8 @@ def load_task_config(path) -> TaskConfig:
         cfg = TaskConfig.from_dict(merged)
     except (TypeError, ValueError) as exc:
         raise BrachiaError(f"{path}: {exc}") from exc
-    for name in ("episode_s", "phase_timeout_s", "mid_reach_prob", "same_bar_start_prob"):
+    for name in ("episode_s", "phase_timeout_s", "overspeed_ratio", "mid_reach_prob",
+                 "same_bar_start_prob"):
         value = getattr(cfg, name)
         if not isinstance(value, int | float) or isinstance(value, bool) or value < 0:
             raise BrachiaError(f"{path}: field '{name}': {value!r} must be a number >= 0")

@@ -127,6 +127,7 @@ class BrachiationEnv(VecEnv):
         self.no_contact_steps = torch.zeros(n, dtype=torch.long)
         self.phase_steps = torch.zeros(n, dtype=torch.long)  # steps since the phase began
         self.stalled = torch.zeros(n, dtype=torch.bool)
+        self.overspeed = torch.zeros(n, dtype=torch.bool)
         self.bars_reached = torch.zeros(n)
         self.terminated = torch.zeros(n, dtype=torch.bool)
         self.time_out = torch.zeros(n, dtype=torch.bool)
@@ -429,7 +430,13 @@ class BrachiationEnv(VecEnv):
             self.stalled = ~fallen & (self.phase_steps >= int(round(timeout / self.dt)))
         else:
             self.stalled = torch.zeros_like(fallen)
-        self.terminated = fallen | self.stalled
+        ratio = self.task_cfg.overspeed_ratio
+        if ratio > 0 and self.training:  # deploy's velocity rule (training only)
+            fast = (self.qd.abs() > ratio * self.qd_limit).any(dim=1)
+            self.overspeed = ~fallen & ~self.stalled & fast
+        else:
+            self.overspeed = torch.zeros_like(fallen)
+        self.terminated = fallen | self.stalled | self.overspeed
         self.time_out = ~self.terminated & ((self.episode_length_buf >= self.max_episode_length)
                                    | course_done)
 
@@ -486,9 +493,12 @@ class BrachiationEnv(VecEnv):
     def _episode_log(self, ids) -> dict:
         log = self.reward_manager.reset(ids)
         log["Episode/bars_reached"] = float(self.bars_reached[ids].mean())
-        log["Episode/falls"] = float((self.terminated & ~self.stalled)[ids].float().mean())
+        fell = self.terminated & ~self.stalled & ~self.overspeed
+        log["Episode/falls"] = float(fell[ids].float().mean())
         if self.task_cfg.phase_timeout_s > 0:
             log["Episode/stalls"] = float(self.stalled[ids].float().mean())
+        if self.task_cfg.overspeed_ratio > 0:
+            log["Episode/overspeeds"] = float(self.overspeed[ids].float().mean())
         log["Episode/length_s"] = float(self.episode_length_buf[ids].float().mean() * self.dt)
         return log
 
