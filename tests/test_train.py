@@ -204,7 +204,8 @@ def test_the_wgrl_term_ablation_is_one_command(tmp_path):
     assert plot.exit_code == 0 and out.stat().st_size > 0
 
 
-def test_the_prog_succ_ablation_fine_tunes_every_run_from_one_start(tmp_path):
+def test_the_prog_succ_ablation_fine_tunes_every_run_from_one_start(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # --init-from under the working directory: saved relative
     result = run("train", "--engine", "mujoco", "--num-envs", "2", "--iterations", "1",
                  "--threshold-start", "0.2", "--runs-dir", str(tmp_path), "--run-name", "base")
     assert result.exit_code == 0, result.output
@@ -220,7 +221,7 @@ def test_the_prog_succ_ablation_fine_tunes_every_run_from_one_start(tmp_path):
     weights = {}
     for name in names:
         config = yaml.safe_load((tmp_path / name / "config.yaml").read_text())
-        assert config["init_from"] == str(tmp_path / "base" / "checkpoints" / "latest.pt")
+        assert config["init_from"] == "base/checkpoints/latest.pt"
         assert config["ppo"]["init_std"] == 0.1 and config["ppo"]["entropy_coef"] == 0.0
         assert config["task"]["episode_s"] == 8.0
         assert config["task"]["waypoints"]["threshold_start"] == 0.03  # not the base's

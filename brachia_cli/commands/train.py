@@ -55,9 +55,15 @@ def _resolve_init_from(init_from: str | None, runs_dir: str) -> str | None:
     if not init_from:
         return None
     try:
-        return str(runs.resolve_checkpoint(init_from, runs_dir).absolute())
+        path = runs.resolve_checkpoint(init_from, runs_dir).absolute()
     except BrachiaError as exc:
         raise BrachiaError(f"--init-from {init_from}: {exc}") from exc
+    # saved relative to the working directory where it lies under it (the repository,
+    # for the committed runs), so a clone elsewhere reads a path that exists there too
+    try:
+        return str(path.relative_to(Path.cwd().absolute()))
+    except ValueError:
+        return str(path)
 
 
 def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None):
