@@ -16,6 +16,10 @@ Definitions (per episode):
 - *time per bar*: episode time / bars reached.
 - *left / right*: the attempts and successes above split by the reaching hand (the
   paper's left/right asymmetry); each hand's counts sum to the totals.
+- *overspeed*: the first time (s) a joint was faster than its motor's speed limit, and
+  which joint, at the policy's 50 Hz (deploy's velocity rule, which checks every 5 ms
+  reply, would have stopped the robot there); None if never. The sim does not limit
+  joint speed.
 """
 
 from __future__ import annotations
@@ -54,6 +58,8 @@ class EpisodeMetrics:
     right_reach_attempts: int = 0
     right_reach_successes: int = 0
     right_reach_success_rate: float | None = None
+    overspeed_s: float | None = None
+    overspeed_joint: str | None = None
 
 
 def _rate(successes: int, attempts: int) -> float | None:
@@ -127,6 +133,8 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
     in_attempt = torch.zeros(n, dtype=torch.bool)
     final_bar = env.support_bar.clone()
     rows = torch.arange(n)
+    overspeed_step = torch.full((n,), -1, dtype=torch.long)
+    overspeed_joint = torch.full((n,), -1, dtype=torch.long)
     record: list[dict] = []
     obs = env.get_observations()
     for step in range(max_steps):
@@ -157,6 +165,10 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         misses += miss.long()
         misses_in_phase += miss.long()
         in_attempt &= ~(success | miss)
+        speed = env.qd.abs() / env.qd_limit
+        first = live & (overspeed_step < 0) & (speed > 1.0).any(dim=1)
+        overspeed_step = torch.where(first, steps, overspeed_step)
+        overspeed_joint = torch.where(first, speed.argmax(dim=1), overspeed_joint)
         steps += live.long()
         final_bar = torch.where(live, env.support_bar, final_bar)
         if traces:
@@ -194,11 +206,19 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
             duration_s=duration,
             time_per_bar_s=(duration / bars) if bars else None,
             **per_hand,
+            **_overspeed(int(overspeed_step[e]), int(overspeed_joint[e]), dt,
+                         env.robot.joint_names),
         ))
     out = {"episodes": episodes}
     if traces:
         out["traces"] = record
     return out
+
+
+def _overspeed(step: int, joint: int, dt: float, names) -> dict:
+    if step < 0:
+        return {}
+    return {"overspeed_s": round((step + 1) * dt, 6), "overspeed_joint": names[joint]}
 
 
 def summarize(episodes: list[EpisodeMetrics]) -> dict:
@@ -227,6 +247,7 @@ def summarize(episodes: list[EpisodeMetrics]) -> dict:
         "distance_m_mean": float(np.mean([e.distance_m for e in episodes])),
         "time_per_bar_s_mean": float(np.mean(tpb)) if tpb else None,
         **per_hand,
+        "overspeeds": sum(e.overspeed_s is not None for e in episodes),
     }
 
 

@@ -51,6 +51,23 @@ def test_eval_cli_reports_per_episode_and_total_and_writes_json_and_traces(check
     assert trace["base_pos"].shape == (50, 3) and trace["q"].shape == (50, 10)
 
 
+def test_the_first_joint_past_its_motors_speed_limit_is_reported(robot):
+    """Deploy's velocity rule would stop the robot there: eval reports when and which."""
+    course = resolve_course("hw4")
+    results = {}
+    for name, action in (("still", 0.0), ("whip", 5.0)):
+        env = make_eval_env(None, robot, course, "mujoco", 2, 1.0, 0, False)
+        results[name] = run_episodes(env, None, course, max_steps=10,
+                                     actions_fn=lambda env, a=action: torch.full((2, 10), a))
+        env.close()
+    still, whip = results["still"]["episodes"], results["whip"]["episodes"]
+    assert all(e.overspeed_s is None and e.overspeed_joint is None for e in still)
+    assert summarize(still)["overspeeds"] == 0
+    for e in whip:  # every target 2.5 rad away: a joint whips past its limit at once
+        assert 0 < e.overspeed_s <= 0.2 and e.overspeed_joint in robot.joint_names
+    assert summarize(whip)["overspeeds"] == 2
+
+
 def test_a_scripted_reach_is_one_attempt_one_success_and_one_bar(robot):
     env = make_eval_env(None, robot, resolve_course("hw4"), "mujoco", 1, 5.0, 0, False)
     eng = env.engine
