@@ -174,15 +174,22 @@ def test_a_stalled_phase_is_a_penalised_failure_in_training_only(robot, rewards)
 def test_a_joint_past_its_speed_limit_is_a_penalised_failure_in_training_only(robot, rewards):
     """overspeed_ratio: a joint faster than ratio x its motor's speed limit ends the
     episode as deploy's velocity rule would stop the robot: a failure with the
-    termination penalty, logged as an overspeed, not a fall; not in evaluation."""
+    termination penalty, logged as an overspeed, not a fall; not while a reset settles,
+    nor in evaluation."""
+    from brachia_cli.task.env import OVERSPEED_SETTLE_S
+
     whip = torch.full((2, 10), 5.0)  # every target 2.5 rad from the default pose
     cfg = replace(QUIET, overspeed_ratio=1.0)
     env = make_env(robot, rewards, cfg=cfg)
-    for _ in range(3):  # settling from the hanging pose: 10 % of the limits at most
-        _, rew, done, extras = env.step(torch.zeros(2, 10))
-        assert not done.any()
-    for _ in range(5):
+    settle = int(round(OVERSPEED_SETTLE_S / env.dt))
+    fastest = 0.0
+    for _ in range(settle - 1):  # a reset settling: not counted, however fast
         _, rew, done, extras = env.step(whip)
+        assert not done.any()
+        fastest = max(fastest, float((env.qd.abs() / env.qd_limit).max()))
+    assert fastest > 1.0
+    for k in range(10):  # whipped back and forth: past the limit again, now counted
+        _, rew, done, extras = env.step(whip * (-1) ** (k + 1))
         if done.all():
             break
     assert done.all() and not extras["time_outs"].any()

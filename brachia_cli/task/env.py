@@ -35,6 +35,9 @@ from brachia_cli.task.waypoints import (
 )
 from brachia_cli.timing import OFF
 
+#: TaskConfig.overspeed_ratio counts from this long after a reset (s)
+OVERSPEED_SETTLE_S = 0.2
+
 try:  # rsl-rl's abstract base; the task works without it for evaluation
     from rsl_rl.env import VecEnv
 except ImportError:  # pragma: no cover
@@ -432,8 +435,13 @@ class BrachiationEnv(VecEnv):
             self.stalled = torch.zeros_like(fallen)
         ratio = self.task_cfg.overspeed_ratio
         if ratio > 0 and self.training:  # deploy's velocity rule (training only)
+            # not while a reset settles: a reset pose kicks a joint past its limit in the
+            # first steps (measured with the fine-tuned policy: 90 of 145 overspeeds in
+            # training at an episode's step 0-4), which deploy, starting still after a
+            # soft start, never has
+            settled = self.episode_length_buf >= int(round(OVERSPEED_SETTLE_S / self.dt))
             fast = (self.qd.abs() > ratio * self.qd_limit).any(dim=1)
-            self.overspeed = ~fallen & ~self.stalled & fast
+            self.overspeed = ~fallen & ~self.stalled & settled & fast
         else:
             self.overspeed = torch.zeros_like(fallen)
         self.terminated = fallen | self.stalled | self.overspeed
