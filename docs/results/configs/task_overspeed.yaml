@@ -3,7 +3,9 @@
 # (25.7 and 32.9 rad/s), and deploy stops them there; the sim does not limit joint
 # speed, and the joint_vel_limit penalty (0.01 per joint per second) does not stop it.
 # Here a joint past its motor's speed limit ends the episode with the termination
-# penalty (-20 in wgrl_seat.yaml), in training only. 20 s episodes, the default starts.
+# penalty (-20 in wgrl_seat.yaml), in training only, counted from 0.2 s after a reset
+# (a reset pose kicks a joint past its limit in its first steps). 20 s episodes, the
+# default starts.
 # Used with: brachia train --task-config docs/results/configs/task_overspeed.yaml
 format: brachia-task
 version: 1
