@@ -5,8 +5,8 @@ engine: mujoco
 num_envs: 256
 iterations: 6000
 stage1_iterations: null
-seed: 0
-run_name: wgrl9-finetune-s0
+seed: 1
+run_name: wgrl9-finetune2-s0
 runs_dir: runs
 symmetry: false
 save_interval: 50
@@ -17,7 +17,7 @@ workers: 0
 learn_threads: 0
 envs_per_client: 0
 random_episode_start: true
-init_from: /work/main/docs/results/runs/wgrl9-shortmid-s0/latest.pt
+init_from: /work/main/docs/results/runs/wgrl9-finetune-s0/latest.pt
 ppo:
   num_steps_per_env: 24
   learning_rate: 0.001
@@ -41,14 +41,14 @@ ppo:
   - 64
   init_std: 0.1
 task:
-  episode_s: 8.0
+  episode_s: 20.0
   action_scale: 0.5
   action_clip: 5.0
   num_bars: 12
   bar_spacing: 0.4
   max_start_bar: 2
   same_bar_start_prob: 0.5
-  mid_reach_prob: 0.5
+  mid_reach_prob: 0.25
   mid_reach_speed:
   - -0.3
   - 0.6

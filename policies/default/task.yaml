@@ -2,14 +2,14 @@
 format: brachia-task
 version: 1
 task:
-  episode_s: 8.0
+  episode_s: 20.0
   action_scale: 0.5
   action_clip: 5.0
   num_bars: 12
   bar_spacing: 0.4
   max_start_bar: 2
   same_bar_start_prob: 0.5
-  mid_reach_prob: 0.5
+  mid_reach_prob: 0.25
   mid_reach_speed:
   - -0.3
   - 0.6
