@@ -1,0 +1,58 @@
+"""Where a flat400 trial stops making progress, read from `brachia eval --traces DIR`.
+
+For each episode trace: bars reached, the time of the last reach, the share of the time
+after it with both hooks on bars, and the hands' lateral positions (y, along the bars)
+at the start and the end. The hands start 37 cm apart (left +y, right -y); a negative
+separation at the end means they have crossed.
+
+    brachia eval --policy default --course flat400 --seconds 60 --traces /tmp/tr60 \\
+        --json /tmp/eval60.json
+    python scripts/trace_stalls.py /tmp/tr60
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+
+def stall_rows(trace_dir: Path) -> list[dict]:
+    rows = []
+    for path in sorted(trace_dir.glob("episode_*.npz")):
+        t = np.load(path, allow_pickle=True)
+        bars, engaged, hooks = t["bars_reached"], t["hook_engaged"], t["hook_pos"]
+        times = t["t"]
+        changes = np.flatnonzero(np.diff(bars)) + 1
+        last = int(changes[-1]) if len(changes) else 0
+        after = engaged[last:]
+        rows.append({
+            "episode": path.stem,
+            "bars": int(bars[-1]),
+            "last_reach_s": round(float(times[last]), 2) if len(changes) else None,
+            "length_s": round(float(times[-1]), 2),
+            "both_hooked_after": round(float(after.all(axis=1).mean()), 2) if len(after) else 0.0,
+            "separation_start_m": round(float(hooks[0, 0, 1] - hooks[0, 1, 1]), 2),
+            "separation_end_m": round(float(hooks[-1, 0, 1] - hooks[-1, 1, 1]), 2),
+        })
+    return rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("trace_dir", type=Path)
+    args = parser.parse_args(argv)
+    rows = stall_rows(args.trace_dir)
+    if not rows:
+        raise SystemExit(f"{args.trace_dir}: no episode_*.npz traces")
+    keys = list(rows[0])
+    print("| " + " | ".join(keys) + " |")
+    print("|" + "---|" * len(keys))
+    for r in rows:
+        print("| " + " | ".join(str(r[k]) for k in keys) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,40 @@
+"""scripts/trace_stalls.py: where a trial stops making progress, from eval traces."""
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "trace_stalls.py"
+
+
+def load_script():
+    spec = importlib.util.spec_from_file_location("trace_stalls", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_last_reach_the_hooks_after_it_and_the_hands_crossing(tmp_path, capsys):
+    n = 100  # 2 s at 50 Hz
+    t = np.arange(1, n + 1) * 0.02
+    bars = np.zeros(n)
+    bars[30:] = 1  # one reach, counted at t = 0.62 s
+    engaged = np.zeros((n, 2), dtype=bool)
+    engaged[30:55] = True  # both hooks on bars for 25 of the 70 steps after it
+    hooks = np.zeros((n, 2, 3))
+    hooks[:, 0, 1], hooks[:, 1, 1] = 0.19, -0.18
+    hooks[-1, 0, 1], hooks[-1, 1, 1] = -0.1, 0.2  # the hands crossed
+    np.savez(tmp_path / "episode_000.npz", t=t, bars_reached=bars, hook_engaged=engaged,
+             hook_pos=hooks)
+    still = np.zeros(n)
+    np.savez(tmp_path / "episode_001.npz", t=t, bars_reached=still, hook_engaged=engaged,
+             hook_pos=hooks)
+    script = load_script()
+    first, second = script.stall_rows(tmp_path)
+    assert first == {"episode": "episode_000", "bars": 1, "last_reach_s": 0.62,
+                     "length_s": 2.0, "both_hooked_after": round(25 / 70, 2),
+                     "separation_start_m": 0.37, "separation_end_m": -0.3}
+    assert second["bars"] == 0 and second["last_reach_s"] is None
+    assert script.main([str(tmp_path)]) == 0
+    assert "| episode_000 | 1 | 0.62 |" in capsys.readouterr().out
