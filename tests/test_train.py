@@ -114,6 +114,21 @@ def test_a_task_config_file_sets_task_fields_and_bad_ones_are_named(tmp_path):
         assert "Traceback" not in result.output
 
 
+def test_metrics_carry_the_statistics_of_the_episodes_that_ended(tmp_path):
+    """metrics.jsonl has tensorboard's Episode/* scalars per iteration, so falls, stalls
+    and overspeeds are read from the committed files, not from the event logs."""
+    task = tmp_path / "task.yaml"  # 0.2 s episodes: every env ends several per iteration
+    task.write_text("format: brachia-task\nversion: 1\ntask: {episode_s: 0.2}\n")
+    result = run("train", "--engine", "mujoco", "--num-envs", "4", "--iterations", "1",
+                 "--task-config", str(task), "--runs-dir", str(tmp_path), "--run-name", "ep")
+    assert result.exit_code == 0, result.output
+    (row,) = metrics(tmp_path / "ep")
+    episode = row["episode"]
+    assert set(episode) >= {"bars_reached", "falls", "length_s"}
+    assert 0.0 <= episode["falls"] <= 1.0
+    assert 0.0 < episode["length_s"] <= 0.2 + 1e-6
+
+
 def test_init_from_fine_tunes_a_run_with_its_networks_curriculum_and_capped_noise(tmp_path):
     result = run("train", "--engine", "mujoco", "--num-envs", "4", "--iterations", "1",
                  "--threshold-start", "0.2", "--runs-dir", str(tmp_path), "--run-name", "base")

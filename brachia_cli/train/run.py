@@ -323,6 +323,18 @@ def _load_latest(latest: Path) -> dict:
     return loaded
 
 
+def _episode_means(ep_extras: list[dict]) -> dict:
+    """The ``Episode/*`` statistics of the episodes that ended this iteration (falls,
+    bars reached, length, stalls, overspeeds), each the mean over the steps that logged
+    it, as rsl-rl's tensorboard logger takes them; {} if none ended."""
+    values: dict[str, list[float]] = {}
+    for extras in ep_extras:
+        for key, value in extras.items():
+            if key.startswith("Episode/"):
+                values.setdefault(key.removeprefix("Episode/"), []).append(float(value))
+    return {key: float(np.mean(v)) for key, v in values.items()}
+
+
 def _init_from(runner, env, cfg: TrainConfig) -> None:
     """Start ``runner`` and ``env`` from ``cfg.init_from``'s networks and curriculum, the
     action noise std capped at ``cfg.ppo.init_std``."""
@@ -456,6 +468,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
                                every=log_every, quiet=quiet)
 
     def log(it, start_it, total_it, collect_time, learn_time, **kwargs):
+        episode = _episode_means(runner.logger.ep_extras)  # rsl-rl's log clears them
         with contextlib.redirect_stdout(io.StringIO()):
             original_log(it=it, start_it=start_it, total_it=total_it, collect_time=collect_time,
                          learn_time=learn_time, **kwargs)
@@ -477,6 +490,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             "mean_episode_length": (float(np.mean(runner.logger.lenbuffer))
                                     if runner.logger.lenbuffer else None),
             "samples_per_s": sps, "wall_s": time.time() - state["start"],
+            # the episodes that ended this iteration, as tensorboard's Episode/* scalars
+            "episode": episode,
         }
         if metrics_file is not None:
             metrics_file.write(json.dumps(record) + "\n")
