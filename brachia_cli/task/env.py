@@ -436,8 +436,8 @@ class BrachiationEnv(VecEnv):
         ratio = self.task_cfg.overspeed_ratio
         if ratio > 0 and self.training:  # deploy's velocity rule (training only)
             # not while a reset settles: a reset pose kicks a joint past its limit in the
-            # first steps (measured with the fine-tuned policy: 90 of 145 overspeeds in
-            # training at an episode's step 0-4), which deploy, starting still after a
+            # first steps (90 of 145 overspeeds at an episode's step 0-4 with the shipped
+            # policy: scripts/overspeed_resets.py), which deploy, starting still after a
             # soft start, never has
             settled = self.episode_length_buf >= int(round(OVERSPEED_SETTLE_S / self.dt))
             fast = (self.qd.abs() > ratio * self.qd_limit).any(dim=1)
