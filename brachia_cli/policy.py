@@ -19,6 +19,7 @@ from tensordict import TensorDict
 
 from brachia_cli.errors import BrachiaError
 from brachia_cli.runs import resolve_checkpoint
+from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import ACTOR_DIM
 
 CHECKPOINT_FORMAT = "brachia-checkpoint-1"
@@ -33,7 +34,7 @@ class Policy:
     iteration: int
     train_config: dict
     action_scale: float
-    action_clip: float = 5.0  # the task's clip of each action, as in training
+    action_clip: float = TaskConfig.action_clip  # the task's clip of each action
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor) -> torch.Tensor:
@@ -108,7 +109,8 @@ def load_policy(policy: str | Path | None, robot, runs_dir: str | Path | None = 
     actor.eval()
     task = cfg.get("task", {})
     return Policy(actor, path, int(ckpt.get("iter", -1)), cfg,
-                  float(task.get("action_scale", 0.5)), float(task.get("action_clip", 5.0)))
+                  float(task.get("action_scale", 0.5)),
+                  float(task.get("action_clip", TaskConfig.action_clip)))
 
 
 class ExportedPolicy:
@@ -119,7 +121,7 @@ class ExportedPolicy:
         self.path = path
         self.sidecar = sidecar
         self.action_scale = float(sidecar["action_scale"])
-        self.action_clip = float(sidecar.get("action_clip", 5.0))
+        self.action_clip = float(sidecar.get("action_clip", TaskConfig.action_clip))
         self.iteration = int(sidecar.get("source", {}).get("iteration", -1))
         self.train_config = {"task": {"action_scale": self.action_scale}}
         self._run = run

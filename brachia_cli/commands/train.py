@@ -78,16 +78,35 @@ def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None):
 _LOG_EVERY = click.option(
     "--log-every", type=click.IntRange(1), default=10, show_default=True,
     help="when the output is not a terminal: a progress line every N iterations")
+# options `train` and `ablate` share (an ablation's every run gets them)
+_REWARD_CONFIG = click.option(
+    "--reward-config", type=click.Path(dir_okay=False),
+    help="reward YAML (default: the bundled Table III weights)")
+_TASK_CONFIG = click.option(
+    "--task-config", type=click.Path(dir_okay=False),
+    help="task YAML (format: brachia-task): TaskConfig fields over the defaults, "
+         "e.g. docs/results/configs/task_deadline.yaml")
+_INIT_FROM = click.option(
+    "--init-from", "init_from", default=None, metavar="RUN",
+    help="fine-tune: start from RUN's (run, name or checkpoint) networks and curriculum, "
+         "with a fresh optimiser and the noise capped at --init-std")
+_INIT_STD = click.option(
+    "--init-std", type=click.FloatRange(min=0, min_open=True), default=None,
+    help="initial action noise std (default 1.0); with --init-from, its cap")
+_ENTROPY_COEF = click.option(
+    "--entropy-coef", type=click.FloatRange(min=0), default=None,
+    help="PPO entropy bonus (default 0.01)")
+
+
+def _task(task_config: str | None) -> TaskConfig:
+    return load_task_config(task_config) if task_config else TaskConfig()
 
 
 @click.command("train")
 @click.option("--reward", default="wgrl-d", show_default=True,
               help=f"r_pos variant: {', '.join(R_POS_VARIANTS)}")
-@click.option("--reward-config", type=click.Path(dir_okay=False),
-              help="reward YAML (default: the bundled Table III weights)")
-@click.option("--task-config", type=click.Path(dir_okay=False),
-              help="task YAML (format: brachia-task): TaskConfig fields over the defaults, "
-                   "e.g. docs/results/configs/task_deadline.yaml")
+@_REWARD_CONFIG
+@_TASK_CONFIG
 @click.option("--ablation", default=None,
               help="keep only these WGRL terms: '+'-joined subset of pos, prog, succ; or none")
 @engine_option("pybullet")
@@ -119,13 +138,9 @@ _LOG_EVERY = click.option(
               help="continue RUN (a run directory, or a name under --runs-dir) where it "
                    "stopped")
 @click.option("--symmetry", is_flag=True, help="left/right mirror data augmentation")
-@click.option("--init-from", "init_from", default=None, metavar="RUN",
-              help="fine-tune: start from RUN's (run, name or checkpoint) networks and "
-                   "curriculum, with a fresh optimiser and the noise capped at --init-std")
-@click.option("--init-std", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="initial action noise std (default 1.0); with --init-from, its cap")
-@click.option("--entropy-coef", type=click.FloatRange(min=0), default=None,
-              help="PPO entropy bonus (default 0.01)")
+@_INIT_FROM
+@_INIT_STD
+@_ENTROPY_COEF
 @click.option("--save-interval", type=click.IntRange(1), default=50, show_default=True)
 @click.option("--threshold-start", type=click.FloatRange(0, 1, min_open=True), default=None,
               help="initial waypoint threshold (default 0.03, the paper's)")
@@ -166,7 +181,7 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
         _report(run_training(cfg, resume=True, console=console, log_every=log_every))
         return
     _check_choices(reward, engine)
-    task = load_task_config(task_config) if task_config else TaskConfig()
+    task = _task(task_config)
     if threshold_start is not None:
         task = replace(task, waypoints=replace(task.waypoints, threshold_start=threshold_start))
     init_from = _resolve_init_from(init_from, runs_dir)
@@ -201,16 +216,11 @@ ABLATIONS = {
 @engine_option("pybullet")
 @click.option("--runs-dir", default=None,
               help="where runs are written (default: $BRACHIA_RUNS, else ./runs)")
-@click.option("--reward-config", type=click.Path(dir_okay=False),
-              help="reward YAML of every run (default: the bundled Table III weights)")
-@click.option("--task-config", type=click.Path(dir_okay=False),
-              help="task YAML of every run (format: brachia-task)")
-@click.option("--init-from", "init_from", default=None, metavar="RUN",
-              help="fine-tune every run from RUN's networks and curriculum (as train)")
-@click.option("--init-std", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="initial action noise std; with --init-from, its cap")
-@click.option("--entropy-coef", type=click.FloatRange(min=0), default=None,
-              help="PPO entropy bonus (default 0.01)")
+@_REWARD_CONFIG
+@_TASK_CONFIG
+@_INIT_FROM
+@_INIT_STD
+@_ENTROPY_COEF
 @_LOG_EVERY
 def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, task_config,
            init_from, init_std, entropy_coef, log_every) -> None:
@@ -225,7 +235,7 @@ def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, 
 
     runs_dir = str(runs.default_runs_dir(runs_dir))
     _check_choices("wgrl-d", engine)
-    task = load_task_config(task_config) if task_config else TaskConfig()
+    task = _task(task_config)
     init_from = _resolve_init_from(init_from, runs_dir)
     ppo = _ppo_config(PPOConfig(), init_std, entropy_coef)
     names = []

@@ -37,6 +37,7 @@ from brachia_cli.deploy.safety import (
     SafetyFault,
     check_imu,
 )
+from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import actor_observation
 
 __all__ = ["DeployConfig", "DeployLoop", "KeySource", "SafetyFault", "OperatorStop"]
@@ -123,7 +124,7 @@ class DeployLoop:
         self._t0 = 0.0
         self.q_target = robot.default_pose.copy()
         self.action_scale = policy.action_scale if policy is not None else 0.5
-        self.action_clip = getattr(policy, "action_clip", 5.0)
+        self.action_clip = policy.action_clip if policy is not None else TaskConfig.action_clip
         self.period = 1.0 / self.cfg.motor_hz
         self.gain_scale = 0.0
         self.kp_cmd = np.zeros(len(robot.joints))
