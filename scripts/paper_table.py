@@ -1,8 +1,8 @@
 """The paper's results table beside ours, every row with the command that measured it.
 
 Regenerate docs/results/paper.md (the paper's trial counts, both engines, the HIL, then
-the figures; roughly 9 min on two busy AMD EPYC cores: about 8 min for the table and 1 min
-for the figures, approximate, as each varies with the policy and the machine's load):
+the figures; the page's header records the run's wall time: 13.6 min on 2026-12-18, two
+AMD EPYC cores shared with a training run):
     python scripts/paper_table.py --policy default --engine mujoco --engine pybullet \\
         --out docs/results/paper.md --json-dir docs/results/paper/
 (`--reuse` resumes after a failure; `--quick` is for testing the script only.)
