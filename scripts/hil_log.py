@@ -46,7 +46,8 @@ def main(argv=None) -> int:
         raise SystemExit(f"{args.log}: no policy cycles")
     print(json.dumps(hil_phases(args.log, args.course, args.phases)))
     peak = np.abs(np.array([c["qd"] for c in cycles])).max(axis=0)
-    print("fastest reply (rad/s): " + ", ".join(f"{n} {v:.1f}" for n, v in zip(names, peak)))
+    print("fastest reply (rad/s): "
+          + ", ".join(f"{n} {v:.1f}" for n, v in zip(names, peak, strict=True)))
     if args.joint:
         j = names.index(args.joint)
         for c in cycles[-args.last:]:
