@@ -33,3 +33,15 @@ def start_scripted_reach(env, robot):
     env._start_phase(torch.tensor([0]))
     eng.set_fixture([0], True)
     return q, [start, seats[1] + [0.0, 0.0, 0.20], seats[1] + [0.0, 0.0, -0.01]]
+
+
+def load_script(name: str):
+    """scripts/NAME.py imported as a module (the scripts are not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -1,19 +1,9 @@
 """scripts/episode_stats.py: a run's bars and episode statistics in window means."""
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "episode_stats.py"
-
-
-def load_script():
-    spec = importlib.util.spec_from_file_location("episode_stats", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from conftest import load_script
 
 
 def test_window_means_of_the_metrics_and_their_episode_field(tmp_path, capsys):
@@ -21,7 +11,7 @@ def test_window_means_of_the_metrics_and_their_episode_field(tmp_path, capsys):
              **({"episode": {"falls": 0.5 if i < 2 else 0.0}} if i != 1 else {})}
             for i in range(5)]  # iteration 1 ended no episode
     (tmp_path / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
-    script = load_script()
+    script = load_script("episode_stats")
     assert script.window_means([0, 1, 2, 3, 4], 2) == [0.5, 2.5, 4.0]
     assert script.from_metrics(tmp_path) == {"falls": [0.5, 0.0, 0.0, 0.0]}
     assert script.main([str(tmp_path), "--window", "2"]) == 0

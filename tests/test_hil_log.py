@@ -1,27 +1,17 @@
 """scripts/hil_log.py: phases, fastest replies and one joint's cycles from a deploy log."""
 
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
+from conftest import load_script
 from test_deploy import FAST, cycles, deploy, hil  # noqa: F401 - the fixture
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "hil_log.py"
-
-
-def load_script():
-    spec = importlib.util.spec_from_file_location("hil_log", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_it_reads_what_the_deploy_logged(robot, hil, tmp_path, capsys):  # noqa: F811
     code, loop, records = deploy(robot, hil, tmp_path, FAST)
     assert code == 0, loop.fault
     log = tmp_path / "log.jsonl"
-    script = load_script()
+    script = load_script("hil_log")
     assert script.main([str(log), "--joint", "r_wrist_pitch", "--last", "3"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert json.loads(out[0])["outcome"] == "finished"

@@ -1,18 +1,8 @@
 """scripts/trace_stalls.py: where a trial stops making progress, from eval traces."""
 
-import importlib.util
-from pathlib import Path
 
 import numpy as np
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "trace_stalls.py"
-
-
-def load_script():
-    spec = importlib.util.spec_from_file_location("trace_stalls", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from conftest import load_script
 
 
 def test_the_last_reach_the_hooks_after_it_and_the_hands_crossing(tmp_path, capsys):
@@ -30,7 +20,7 @@ def test_the_last_reach_the_hooks_after_it_and_the_hands_crossing(tmp_path, caps
     still = np.zeros(n)
     np.savez(tmp_path / "episode_001.npz", t=t, bars_reached=still, hook_engaged=engaged,
              hook_pos=hooks)
-    script = load_script()
+    script = load_script("trace_stalls")
     first, second = script.stall_rows(tmp_path)
     assert first == {"episode": "episode_000", "bars": 1, "last_reach_s": 0.62,
                      "length_s": 2.0, "both_hooked_after": round(25 / 70, 2),
