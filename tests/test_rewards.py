@@ -54,6 +54,8 @@ def make_env(**overrides) -> SimpleNamespace:
         target_bar=torch.full((N,), 2, dtype=torch.long),
         support_bar=torch.zeros(N, dtype=torch.long),
         bar_forward=torch.tensor([1.0, 0.0, 0.0]).repeat(N, 3, 1),
+        bar_axis=torch.tensor([0.0, 1.0, 0.0]).repeat(N, 3, 1),
+        hook_pos=torch.zeros(N, 2, 3),
         bar_centre=torch.zeros(N, 3, 3),
         base_pos=torch.zeros(N, 3),
         terminated=torch.zeros(N, dtype=torch.bool),
@@ -230,6 +232,25 @@ def test_torso_ahead_pays_the_torso_ahead_of_the_support_bar_up_to_span():
 
     with pytest.raises(BrachiaError, match="torso_ahead: params.span -1"):
         rewards.torso_ahead(env, span=-1)
+
+
+def test_hand_spacing_grows_as_the_hooks_draw_together_along_the_support_bar():
+    axis = torch.zeros(N, 3, 3)
+    axis[:, 0] = torch.tensor([0.0, 1.0, 0.0])  # bar 0 along +y (left)
+    axis[:, 1] = torch.tensor([0.0, -1.0, 0.0])  # bar 1 the other way round
+    hooks = torch.zeros(N, 2, 3)
+    hooks[:, 0, 1] = torch.tensor([0.2, 0.05, 0.0, -0.05])  # left hook's y
+    hooks[:, 1, 1] = torch.tensor([-0.2, -0.05, 0.0, 0.05])  # right hook's y
+    env = make_env(hook_pos=hooks, bar_axis=axis, support_bar=torch.tensor([0, 0, 0, 1]))
+    # spacing 0.4 (none), 0.1, 0 (side by side), and -0.1 on bar 0 read +0.1 on bar 1
+    assert_close(rewards.hand_spacing(env), [0.0, 0.6, 1.0, 0.6])
+    assert_close(rewards.hand_spacing(env, min_m=0.05), [0.0, 0.0, 1.0, 0.0])
+    hooks[3, 0, 1], hooks[3, 1, 1] = 0.3, -0.3  # crossed by 0.6 on bar 1: capped at 2
+    assert_close(rewards.hand_spacing(env), [0.0, 0.6, 1.0, 2.0])
+    from brachia_cli.errors import BrachiaError
+
+    with pytest.raises(BrachiaError, match="hand_spacing: params.min_m 0"):
+        rewards.hand_spacing(env, min_m=0)
 
 
 def test_hook_lin_vel_on_the_support_hook_only_ignores_the_reaching_hand():

@@ -219,6 +219,66 @@ def test_a_reach_restarts_the_phase_deadline(robot, rewards):
     env.close()
 
 
+def fake_reach(env):
+    """Count a reach for every env now (as test_a_reach_restarts_the_phase_deadline)."""
+    env.hold_steps[:] = env.task_cfg.reach_hold_steps
+    env.hook_engaged[:] = True
+    rows = torch.arange(env.num_envs)
+    env.hook_bar[rows, env.phase] = env.target_bar
+    env._update_phase()
+    env._check_termination()
+    env._take_snapshots()
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
+def test_a_restart_resumes_the_state_and_phase_of_the_last_reach(robot, rewards, engine):
+    env = make_env(robot, rewards, n=1, engine=engine, course="flat400",
+                   cfg=replace(QUIET, restart_prob=1.0, fixed_start=(0, 0, 1)))
+    for _ in range(5):  # a little swing: velocities to keep
+        env.step(torch.full((1, 10), 0.3))
+    fake_reach(env)
+    assert env.snapshot_valid.tolist() == [True]
+    kept = {name: getattr(env, name).clone() for name in
+            ("base_pos", "base_quat", "base_lin_vel", "base_ang_vel", "q", "qd", "phase",
+             "support_bar", "target_bar")}
+    assert kept["support_bar"].tolist() == [1] and kept["target_bar"].tolist() == [2]
+    for _ in range(10):
+        env.step(torch.zeros(1, 10))
+    env.reset_idx(torch.tensor([0]))
+    assert env.restarted.tolist() == [True] and env.snapshot_valid.tolist() == [False]
+    for name, value in kept.items():
+        assert torch.allclose(getattr(env, name).float(), value.float(), atol=1e-4), name
+    assert env.bars_reached.tolist() == [0.0] and env.episode_length_buf.tolist() == [0]
+    assert env.waypoints.index.tolist() == [0]  # the reach's new phase, from w1
+    assert env._episode_log(torch.tensor([0]))["Episode/restarts"] == 1.0
+    env.reset_idx(torch.tensor([0]))  # used once: a hanging start again
+    assert env.restarted.tolist() == [False] and env.support_bar.tolist() == [0]
+    assert env._episode_log(torch.tensor([0]))["Episode/restarts"] == 0.0
+    env.close()
+
+
+def test_restarts_are_training_only_and_off_by_default(robot, rewards):
+    env = make_env(robot, rewards, n=1, course="flat400")
+    fake_reach(env)
+    assert env.snapshot_valid.tolist() == [False]  # restart_prob 0 keeps none
+    env.close()
+    env = make_env(robot, rewards, n=1, course="flat400",
+                   cfg=replace(QUIET, restart_prob=1.0, fixed_start=(0, 0, 1)))
+    fake_reach(env)
+    env.training = False  # evaluation starts where it is told
+    env.reset_idx(torch.tensor([0]))
+    assert env.restarted.tolist() == [False] and env.support_bar.tolist() == [0]
+    env.close()
+
+
+def test_a_reach_that_ends_the_course_keeps_no_restart(robot, rewards):
+    env = make_env(robot, rewards, n=1, course="hw4", cfg=replace(QUIET, restart_prob=1.0))
+    env.support_bar[:], env.target_bar[:] = 2, 3  # the last bar of hw4's four
+    fake_reach(env)
+    assert env.time_out.tolist() == [True] and env.snapshot_valid.tolist() == [False]
+    env.close()
+
+
 def test_a_scripted_reach_counts_a_bar_and_flips_the_phase(robot, rewards):
     """Hanging from bar 0 (left) with the torso on the stand, the right hook is brought
     over bar 1 and lowered onto it, then the stand lets go: once the new grip holds, the

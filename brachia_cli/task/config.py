@@ -119,6 +119,13 @@ class TaskConfig:
     #: sim does not limit joint speed, and a policy trained without it whips its wrists
     #: past the AK70-10's 24 rad/s (measured in HIL: docs/deploy.md).
     overspeed_ratio: float = 0.0
+    #: training only: the share of resets that restart an env from the state it had at
+    #: its last reach in an earlier episode (the whole physical state and the phase,
+    #: the reach's snapshot used once), instead of a hanging start. A run's own reaches
+    #: carry the drift of long traversals (hands closer or crossed on the bars, the body
+    #: yawed: docs/results/stalls_flat400.md) that hanging starts never show, and a
+    #: chain of restarts is a traversal longer than ``episode_s``. 0 = off.
+    restart_prob: float = 0.0
     fall_drop: float = 1.3  # m below the support bar: fallen
     no_contact_steps: int = 25  # 0.5 s with neither hook on a bar: fallen
     #: (left bar, right bar, phase) for every reset, e.g. (0, 0, 1) for evaluation:

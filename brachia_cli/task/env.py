@@ -45,6 +45,11 @@ except ImportError:  # pragma: no cover
 
 LEFT, RIGHT = 0, 1
 
+#: what a reach's snapshot keeps (TaskConfig.restart_prob): the physical state the
+#: engine resets to, and the phase that the reach began
+SNAPSHOT_STATE = ("base_pos", "base_quat", "base_lin_vel", "base_ang_vel", "q", "qd")
+SNAPSHOT_PHASE = ("phase", "support_bar", "target_bar", "reach_bar")
+
 
 def training_courses(cfg: TaskConfig, num_envs: int) -> list[Course]:
     """One randomised course per env (SPEC: interval, height and yaw perturbations)."""
@@ -143,6 +148,14 @@ class BrachiationEnv(VecEnv):
         self.qdd = torch.zeros(n, 10)
         self.common_step_counter = 0
         self.reached = torch.zeros(n, dtype=torch.bool)
+        # restarts from reaches (TaskConfig.restart_prob): each env's last reach, and
+        # whether its episode began from one
+        self.restarted = torch.zeros(n, dtype=torch.bool)
+        self.snapshot_valid = torch.zeros(n, dtype=torch.bool)
+        width = {"base_pos": 3, "base_quat": 4, "base_lin_vel": 3, "base_ang_vel": 3,
+                 "q": 10, "qd": 10}
+        self.snapshot = {k: torch.zeros(n, width[k]) for k in SNAPSHOT_STATE}
+        self.snapshot.update({k: torch.zeros(n, dtype=torch.long) for k in SNAPSHOT_PHASE})
         if cfg.domain_randomization:
             self._randomize_bodies()
         self.reset_idx(torch.arange(n))
@@ -197,6 +210,7 @@ class BrachiationEnv(VecEnv):
             self._update_phase()
         with timer.section("terminations"):
             self._check_termination()
+        self._take_snapshots()
         with timer.section("rewards"):
             rewards = self.reward_manager.compute(self)
         dones = self.terminated | self.time_out
@@ -218,11 +232,76 @@ class BrachiationEnv(VecEnv):
     # ------------------------------------------------------------------ resets
     def reset_idx(self, env_ids: torch.Tensor) -> None:
         """Random hanging posture (both hooks on one bar, or on adjacent bars) and a
-        random phase; friction resampled."""
+        random phase, friction resampled; or, for ``TaskConfig.restart_prob`` of them in
+        training, the state of the env's last reach (:meth:`_restart`)."""
+        cfg = self.task_cfg
+        env_ids = torch.as_tensor(env_ids, dtype=torch.long).reshape(-1)
+        k = len(env_ids)
+        if not k:
+            return
+        restart = torch.zeros(k, dtype=torch.bool)
+        if cfg.restart_prob > 0 and self.training:
+            draw = torch.as_tensor(self.rng.random(k) < cfg.restart_prob)
+            restart = draw & self.snapshot_valid[env_ids]
+        q = torch.zeros(k, 10)
+        start_index = torch.zeros(k, dtype=torch.long)
+        if (~restart).any():
+            q[~restart], start_index[~restart] = self._reset_hanging(env_ids[~restart])
+        if restart.any():
+            q[restart] = self._restart(env_ids[restart])
+        self.restarted[env_ids] = restart
+        self.episode_length_buf[env_ids] = 0
+        self.bars_reached[env_ids] = 0.0
+        self.hold_steps[env_ids] = 0
+        self.no_contact_steps[env_ids] = 0
+        self.phase_steps[env_ids] = 0
+        self.actions[env_ids] = 0.0
+        self.last_actions[env_ids] = 0.0
+        self.q_target[env_ids] = q
+        self._ingest(self.engine.state)
+        self.last_qd[env_ids] = self.qd[env_ids]
+        self.qdd[env_ids] = 0.0
+        for hist, now in ((self.q_history, self.q), (self.qd_history, self.qd),
+                          (self.err_history, self.q_target - self.q),
+                          (self.imu_history, torch.cat([self.ang_vel_b, self.gravity_b], -1))):
+            hist[env_ids] = now[env_ids, None, :].expand(-1, hist.shape[1], -1)
+        self._start_phase(env_ids, start_index if start_index.any() else None)
+
+    def _take_snapshots(self) -> None:
+        """Keep the state of each env that reached a bar this step and goes on (a target
+        bar left on its course) as the env's restart (``TaskConfig.restart_prob``, in
+        training)."""
+        if not (self.task_cfg.restart_prob > 0 and self.training):
+            return
+        going_on = ~self.terminated & ~self.time_out & (self.target_bar < self.num_bars)
+        ids = (self.reached & going_on).nonzero(as_tuple=True)[0]
+        if not len(ids):
+            return
+        for name in SNAPSHOT_STATE + SNAPSHOT_PHASE:
+            self.snapshot[name][ids] = getattr(self, name)[ids]
+        self.snapshot_valid[ids] = True
+
+    def _restart(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """Reset ``env_ids`` to their last reach's snapshot: the torso's pose and
+        velocities, the joints' positions and velocities, and the phase that reach began
+        (the new reaching hand, its support and target bars). Each snapshot is used once.
+        The env keeps its friction and bodies. Returns the joint positions (k, 10)."""
+        snap = {name: value[env_ids] for name, value in self.snapshot.items()}
+        np64 = lambda x: x.double().numpy()  # noqa: E731
+        self.engine.reset(env_ids.tolist(), np64(snap["base_pos"]), np64(snap["base_quat"]),
+                          np64(snap["q"]), qd=np64(snap["qd"]),
+                          base_lin_vel=np64(snap["base_lin_vel"]),
+                          base_ang_vel=np64(snap["base_ang_vel"]))
+        for name in SNAPSHOT_PHASE:
+            getattr(self, name)[env_ids] = snap[name]
+        self.snapshot_valid[env_ids] = False
+        return snap["q"]
+
+    def _reset_hanging(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The hanging (or mid-reach) starts of :meth:`reset_idx`; returns the joint
+        positions (k, 10) and each env's first waypoint (k,)."""
         cfg = self.task_cfg
         ids = env_ids.tolist()
-        if not ids:
-            return
         k = len(ids)
         max_start = np.minimum(cfg.max_start_bar, self.num_bars[ids].numpy() - 3).clip(0)
         start = np.floor(self.rng.random(k) * (max_start + 1)).astype(int)
@@ -277,22 +356,7 @@ class BrachiationEnv(VecEnv):
             # the phase came from the bar behind: the hand left it (w1 passed)
             mids = env_ids[torch.as_tensor(mid)]
             self.reach_bar[mids] = (self.support_bar[mids] - 1).clamp(min=0)
-        self.episode_length_buf[env_ids] = 0
-        self.bars_reached[env_ids] = 0.0
-        self.hold_steps[env_ids] = 0
-        self.no_contact_steps[env_ids] = 0
-        self.phase_steps[env_ids] = 0
-        self.actions[env_ids] = 0.0
-        self.last_actions[env_ids] = 0.0
-        self.q_target[env_ids] = torch.as_tensor(q, dtype=torch.float32)
-        self._ingest(self.engine.state)
-        self.last_qd[env_ids] = self.qd[env_ids]
-        self.qdd[env_ids] = 0.0
-        for hist, now in ((self.q_history, self.q), (self.qd_history, self.qd),
-                          (self.err_history, self.q_target - self.q),
-                          (self.imu_history, torch.cat([self.ang_vel_b, self.gravity_b], -1))):
-            hist[env_ids] = now[env_ids, None, :].expand(-1, hist.shape[1], -1)
-        self._start_phase(env_ids, start_index if mid.any() else None)
+        return torch.as_tensor(q, dtype=torch.float32), start_index
 
     def _mid_reach(self, ids, left_bar, right_bar, phase, poses, q, mid):
         """Mid-reach starts for a fraction of resets (``TaskConfig.mid_reach_prob``): the
@@ -507,6 +571,8 @@ class BrachiationEnv(VecEnv):
             log["Episode/stalls"] = float(self.stalled[ids].float().mean())
         if self.task_cfg.overspeed_ratio > 0:
             log["Episode/overspeeds"] = float(self.overspeed[ids].float().mean())
+        if self.task_cfg.restart_prob > 0:  # the ended episodes that began at a reach
+            log["Episode/restarts"] = float(self.restarted[ids].float().mean())
         log["Episode/length_s"] = float(self.episode_length_buf[ids].float().mean() * self.dt)
         return log
 

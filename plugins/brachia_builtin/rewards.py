@@ -152,6 +152,21 @@ def torso_ahead(env, span: float = 0.4) -> torch.Tensor:
     return _as_float(ahead.clamp(0.0, span) / span)
 
 
+def hand_spacing(env, min_m: float = 0.25) -> torch.Tensor:
+    """``clip((min_m − s) / min_m, 0, 2)``: s, how far (m) the left hook is left of the
+    right one along the support bar's axis. Not a Table III row. The robot hangs with
+    its hooks 36-38 cm apart; on flat400 the shipped policy's hands drew together, to
+    15 cm or less in 8 of 10 trials and crossed in 5, and those trials stopped
+    reaching (docs/results/stalls_flat400.md). 0 while the hands are ``min_m`` apart or
+    more; 1 with the hooks side by side, 2 (the cap) with them crossed by ``min_m``."""
+    if not min_m > 0:
+        raise BrachiaError(f"reward term hand_spacing: params.min_m {min_m!r} must be > 0 (m)")
+    n = torch.arange(env.num_envs, device=env.hook_pos.device)
+    axis = env.bar_axis[n, env.support_bar]
+    spacing = ((env.hook_pos[:, 0] - env.hook_pos[:, 1]) * axis).sum(-1)
+    return _as_float(((min_m - spacing) / min_m).clamp(0.0, 2.0))
+
+
 def support_grasp(env) -> torch.Tensor:
     """Support-Hand Grasp: ``𝕀{support-hand grasp}``. Table III row 4.
 
