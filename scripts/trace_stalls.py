@@ -3,7 +3,8 @@
 For each episode trace: bars reached, the time of the last reach, the share of the time
 after it with both hooks on bars, and the hands' lateral positions (y, along the bars)
 at the start and the end. The hands start 37 cm apart (left +y, right -y); a negative
-separation at the end means they have crossed.
+separation at the end means they have crossed. Last, the torso's largest turn about the
+vertical (yaw from the course's +x, degrees) in the trial, which the actor does not see.
 
     brachia eval --policy default --course flat400 --seconds 60 --traces /tmp/tr60 \\
         --json /tmp/eval60.json
@@ -16,6 +17,13 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+
+
+def torso_yaw(quat: np.ndarray) -> np.ndarray:
+    """(T,) degrees: the heading of the torso's x axis from the world's +x, of (T, 4)
+    w x y z quaternions."""
+    w, x, y, z = quat.T
+    return np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
 
 
 def stall_rows(trace_dir: Path) -> list[dict]:
@@ -35,6 +43,7 @@ def stall_rows(trace_dir: Path) -> list[dict]:
             "both_hooked_after": round(float(after.all(axis=1).mean()), 2) if len(after) else 0.0,
             "separation_start_m": round(float(hooks[0, 0, 1] - hooks[0, 1, 1]), 2),
             "separation_end_m": round(float(hooks[-1, 0, 1] - hooks[-1, 1, 1]), 2),
+            "yaw_max_deg": round(float(np.abs(torso_yaw(t["base_quat"])).max())),
         })
     return rows
 

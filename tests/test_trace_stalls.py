@@ -15,16 +15,20 @@ def test_the_last_reach_the_hooks_after_it_and_the_hands_crossing(tmp_path, caps
     hooks = np.zeros((n, 2, 3))
     hooks[:, 0, 1], hooks[:, 1, 1] = 0.19, -0.18
     hooks[-1, 0, 1], hooks[-1, 1, 1] = -0.1, 0.2  # the hands crossed
+    quat = np.zeros((n, 4))
+    quat[:, 0] = 1.0
+    quat[50] = [np.cos(np.radians(20)), 0.0, 0.0, -np.sin(np.radians(20))]  # turned -40 deg
     np.savez(tmp_path / "episode_000.npz", t=t, bars_reached=bars, hook_engaged=engaged,
-             hook_pos=hooks)
+             hook_pos=hooks, base_quat=quat)
     still = np.zeros(n)
     np.savez(tmp_path / "episode_001.npz", t=t, bars_reached=still, hook_engaged=engaged,
-             hook_pos=hooks)
+             hook_pos=hooks, base_quat=quat)
     script = load_script("trace_stalls")
     first, second = script.stall_rows(tmp_path)
     assert first == {"episode": "episode_000", "bars": 1, "last_reach_s": 0.62,
                      "length_s": 2.0, "both_hooked_after": round(25 / 70, 2),
-                     "separation_start_m": 0.37, "separation_end_m": -0.3}
+                     "separation_start_m": 0.37, "separation_end_m": -0.3,
+                     "yaw_max_deg": 40}
     assert second["bars"] == 0 and second["last_reach_s"] is None
     assert script.main([str(tmp_path)]) == 0
     assert "| episode_000 | 1 | 0.62 |" in capsys.readouterr().out
