@@ -279,6 +279,54 @@ def test_a_reach_that_ends_the_course_keeps_no_restart(robot, rewards):
     env.close()
 
 
+def lose_the_support(env, steps, reaching_on=0):
+    """For ``steps`` phase updates: the left hand reaches (phase 0) for bar 2 from bar 1,
+    its support (the right hook) off every bar, the left hook on bar ``reaching_on``."""
+    env.phase[:], env.reach_bar[:], env.support_bar[:], env.target_bar[:] = 0, 0, 1, 2
+    env.bars_reached[:] = 1.0
+    for _ in range(steps):
+        env.hook_engaged[:] = torch.tensor([True, False])
+        env.hook_bar[:] = torch.tensor([reaching_on, -1])
+        env._update_phase()
+
+
+def test_a_lost_support_swaps_the_hands_and_takes_the_reach_back(robot, rewards):
+    env = make_env(robot, rewards, n=1, course="flat400", cfg=replace(QUIET, fixed_start=(0, 0, 1)))
+    limit = int(round(env.task_cfg.lost_support_s / env.dt))
+    assert limit == 25  # 0.5 s, the default
+    lose_the_support(env, limit - 1)
+    assert env.phase.tolist() == [0] and env.support_off_steps.tolist() == [limit - 1]
+    env.hook_engaged[:] = torch.tensor([True, False])
+    env.hook_bar[:] = torch.tensor([0, -1])
+    env._update_phase()
+    # the left hand on bar 0 is the support now, the right one reaches for bar 1 from w2
+    assert env.phase.tolist() == [1]
+    assert env.support_bar.tolist() == [0] and env.target_bar.tolist() == [1]
+    assert env.bars_reached.tolist() == [0.0] and env.waypoints.index.tolist() == [1]
+    assert env.support_off_steps.tolist() == [0]
+    env.close()
+
+
+def test_no_swap_while_the_reaching_hook_holds_its_target_or_when_off(robot, rewards):
+    env = make_env(robot, rewards, n=1, course="flat400", cfg=replace(QUIET, fixed_start=(0, 0, 1)))
+    env.hold_steps[:] = -1000  # a reach on the target would count; here it must not swap
+    lose_the_support(env, 40, reaching_on=2)
+    assert env.phase.tolist() == [0] and env.support_bar.tolist() == [1]
+    env.close()
+    env = make_env(robot, rewards, n=1, course="flat400",
+                   cfg=replace(QUIET, fixed_start=(0, 0, 1), lost_support_s=0.0))
+    lose_the_support(env, 40)
+    assert env.phase.tolist() == [0] and env.bars_reached.tolist() == [1.0]
+    env.close()
+
+
+def test_configs_saved_before_the_swap_keep_it_off():
+    saved = TaskConfig().to_dict()
+    del saved["lost_support_s"]
+    assert TaskConfig.from_dict(saved).lost_support_s == 0.0
+    assert TaskConfig().lost_support_s == 0.5
+
+
 def test_a_scripted_reach_counts_a_bar_and_flips_the_phase(robot, rewards):
     """Hanging from bar 0 (left) with the torso on the stand, the right hook is brought
     over bar 1 and lowered onto it, then the stand lets go: once the new grip holds, the

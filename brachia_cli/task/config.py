@@ -119,6 +119,14 @@ class TaskConfig:
     #: sim does not limit joint speed, and a policy trained without it whips its wrists
     #: past the AK70-10's 24 rad/s (measured in HIL: docs/deploy.md).
     overspeed_ratio: float = 0.0
+    #: When the support hook has been off its bar this long (s) while the reaching hook
+    #: holds a bar behind the target, the hands swap roles: the holding hand is the
+    #: support on its bar, the free one reaches for the bar ahead of it (from w2), and a
+    #: reach lost so is taken off ``bars_reached``. In training and evaluation. Without
+    #: it a reach whose new grip slips off leaves the phase asking the only hand on a bar
+    #: to let go: 6 of 10 of the shipped policy's 60 s flat400 trials hung so for the rest
+    #: of the trial (docs/results/stalls_flat400.md). 0 = off (configs saved before it).
+    lost_support_s: float = 0.5
     #: training only: the share of resets that restart an env from the state it had at
     #: its last reach in an earlier episode (the whole physical state and the phase,
     #: the reach's snapshot used once), instead of a hanging start. A run's own reaches
@@ -169,6 +177,8 @@ class TaskConfig:
             data["fixed_start"] = tuple(data["fixed_start"])
         if data and "mid_reach_prob" not in data:
             data["mid_reach_prob"] = 0.0  # saved before mid-reach starts existed
+        if data and "lost_support_s" not in data:
+            data["lost_support_s"] = 0.0  # saved before the swap existed
         if "mid_reach_speed" in data:
             data["mid_reach_speed"] = tuple(data["mid_reach_speed"])
         return cls(waypoints=wp, randomization=rnd, noise=noise, **data)

@@ -133,6 +133,7 @@ class BrachiationEnv(VecEnv):
         self.reach_bar = torch.zeros(n, dtype=torch.long)
         self.hold_steps = torch.zeros(n, dtype=torch.long)
         self.no_contact_steps = torch.zeros(n, dtype=torch.long)
+        self.support_off_steps = torch.zeros(n, dtype=torch.long)  # the support hook off
         self.phase_steps = torch.zeros(n, dtype=torch.long)  # steps since the phase began
         self.stalled = torch.zeros(n, dtype=torch.bool)
         self.overspeed = torch.zeros(n, dtype=torch.bool)
@@ -254,6 +255,7 @@ class BrachiationEnv(VecEnv):
         self.bars_reached[env_ids] = 0.0
         self.hold_steps[env_ids] = 0
         self.no_contact_steps[env_ids] = 0
+        self.support_off_steps[env_ids] = 0
         self.phase_steps[env_ids] = 0
         self.actions[env_ids] = 0.0
         self.last_actions[env_ids] = 0.0
@@ -481,6 +483,38 @@ class BrachiationEnv(VecEnv):
             # the curriculum's record: a reach passed all five waypoints
             self.waypoints.end_phase(ids, torch.ones(len(ids), dtype=torch.bool))
             self._start_phase(ids)
+        self._swap_on_lost_support()
+
+    def _swap_on_lost_support(self) -> None:
+        """``TaskConfig.lost_support_s``: the support hook off its bar that long while
+        the reaching hook holds a bar behind the target swaps the hands' roles."""
+        limit = int(round(self.task_cfg.lost_support_s / self.dt))
+        if limit <= 0:
+            return
+        n = torch.arange(self.num_envs)
+        off = ~self.hook_engaged[n, 1 - self.phase]
+        self.support_off_steps = torch.where(off, self.support_off_steps + 1,
+                                             torch.zeros_like(self.support_off_steps))
+        holding = self.hook_bar[n, self.phase]
+        behind = self.hook_engaged[n, self.phase] & (holding >= 0) & (holding < self.target_bar)
+        swap = (self.support_off_steps >= limit) & behind & ~self.reached
+        if not swap.any():
+            return
+        ids = swap.nonzero(as_tuple=True)[0]
+        new_support = holding[ids]
+        # a reach whose grip was lost is taken back: the count is net progress
+        lost = (self.support_bar[ids] - new_support).clamp(min=0).float()
+        self.bars_reached[ids] = (self.bars_reached[ids] - lost).clamp(min=0)
+        self.waypoints.end_phase(ids, torch.zeros(len(ids), dtype=torch.bool))
+        self.phase[ids] = 1 - self.phase[ids]
+        self.support_bar[ids] = new_support
+        self.target_bar[ids] = new_support + 1
+        # the free hand left the bar behind (w1 passed), as in a mid-reach start
+        self.reach_bar[ids] = (new_support - 1).clamp(min=0)
+        self.hold_steps[ids] = 0
+        self.phase_steps[ids] = 0
+        self.support_off_steps[ids] = 0
+        self._start_phase(ids, torch.ones(len(ids), dtype=torch.long))
 
     def _check_termination(self) -> None:
         n = torch.arange(self.num_envs)
