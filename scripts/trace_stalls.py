@@ -1,10 +1,11 @@
 """Where a flat400 trial stops making progress, read from `brachia eval --traces DIR`.
 
 For each episode trace: bars reached, the time of the last reach, the share of the time
-after it with both hooks on bars, and the hands' lateral positions (y, along the bars)
-at the start and the end. The hands start 37 cm apart (left +y, right -y); a negative
-separation at the end means they have crossed. Last, the torso's largest turn about the
-vertical (yaw from the course's +x, degrees) in the trial, which the actor does not see.
+after it with both hooks on bars and with only the reaching hand's hook on one, and the
+hands' lateral positions (y, along the bars) at the start and the end. The hands start
+37 cm apart (left +y, right -y); a negative separation at the end means they have
+crossed. Last, the torso's largest turn about the vertical (yaw from the course's +x,
+degrees) in the trial, which the actor does not see.
 
     brachia eval --policy default --course flat400 --seconds 60 --traces /tmp/tr60 \\
         --json /tmp/eval60.json
@@ -26,6 +27,17 @@ def torso_yaw(quat: np.ndarray) -> np.ndarray:
     return np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
 
 
+def reacher_only(phase: np.ndarray, engaged: np.ndarray) -> float:
+    """The share of steps on which the hand the phase has reaching is the only hook on a
+    bar: the support's grip lost, the phase asking the holding hand to let go."""
+    if not len(phase):
+        return 0.0
+    rows = np.arange(len(phase))
+    hand = phase.astype(int)
+    only = engaged[rows, hand] & ~engaged[rows, 1 - hand]
+    return round(float(only.mean()), 2)
+
+
 def stall_rows(trace_dir: Path) -> list[dict]:
     rows = []
     for path in sorted(trace_dir.glob("episode_*.npz")):
@@ -41,6 +53,7 @@ def stall_rows(trace_dir: Path) -> list[dict]:
             "last_reach_s": round(float(times[last]), 2) if len(changes) else None,
             "length_s": round(float(times[-1]), 2),
             "both_hooked_after": round(float(after.all(axis=1).mean()), 2) if len(after) else 0.0,
+            "reacher_only_after": reacher_only(t["phase"][last:], after),
             "separation_start_m": round(float(hooks[0, 0, 1] - hooks[0, 1, 1]), 2),
             "separation_end_m": round(float(hooks[-1, 0, 1] - hooks[-1, 1, 1]), 2),
             "yaw_max_deg": round(float(np.abs(torso_yaw(t["base_quat"])).max())),

@@ -18,15 +18,19 @@ def test_the_last_reach_the_hooks_after_it_and_the_hands_crossing(tmp_path, caps
     quat = np.zeros((n, 4))
     quat[:, 0] = 1.0
     quat[50] = [np.cos(np.radians(20)), 0.0, 0.0, -np.sin(np.radians(20))]  # turned -40 deg
+    phase = np.ones(n)
+    phase[30:] = 0  # after the reach the left hand reaches
+    engaged[55:, 0] = True  # and its hook is the only one on a bar for the last 45 steps
     np.savez(tmp_path / "episode_000.npz", t=t, bars_reached=bars, hook_engaged=engaged,
-             hook_pos=hooks, base_quat=quat)
+             hook_pos=hooks, base_quat=quat, phase=phase)
     still = np.zeros(n)
     np.savez(tmp_path / "episode_001.npz", t=t, bars_reached=still, hook_engaged=engaged,
-             hook_pos=hooks, base_quat=quat)
+             hook_pos=hooks, base_quat=quat, phase=phase)
     script = load_script("trace_stalls")
     first, second = script.stall_rows(tmp_path)
     assert first == {"episode": "episode_000", "bars": 1, "last_reach_s": 0.62,
                      "length_s": 2.0, "both_hooked_after": round(25 / 70, 2),
+                     "reacher_only_after": round(45 / 70, 2),
                      "separation_start_m": 0.37, "separation_end_m": -0.3,
                      "yaw_max_deg": 40}
     assert second["bars"] == 0 and second["last_reach_s"] is None
