@@ -360,8 +360,10 @@ def _phase_env(task, engine: str, start: str, num_envs: int, threshold: float | 
 
     if start not in START_TYPES:
         raise BrachiaError(f"unknown start type {start!r}; choices: {', '.join(START_TYPES)}")
+    # one reaching phase from a fixed start is measured: a swap of the hands on a lost
+    # support (TaskConfig.lost_support_s) would end it by another route, so it is off
     cfg = replace(task, observation_noise=False, domain_randomization=randomize,
-                  fixed_start=START_TYPES[start], seed=seed)
+                  fixed_start=START_TYPES[start], seed=seed, lost_support_s=0.0)
     waypoints = cfg.waypoints
     if not curriculum:
         waypoints = replace(waypoints, curriculum_interval=10 ** 9)  # thresholds held
