@@ -92,7 +92,10 @@ def _course_distances(course: Course) -> np.ndarray:
 
 
 def make_eval_env(policy, robot, course: Course, engine: str, episodes: int, seconds: float,
-                  seed: int, randomize: bool, engine_config=None):
+                  seed: int, randomize: bool, engine_config=None,
+                  lost_support_s: float | None = None):
+    """The evaluation env: the policy's training task, noise off, the hardware start;
+    ``lost_support_s`` (s), if given, replaces the task's swap on a lost support."""
     from brachia_cli.task.env import BrachiationEnv
     from brachia_cli.task.rewards import load_reward_config
 
@@ -101,6 +104,8 @@ def make_eval_env(policy, robot, course: Course, engine: str, episodes: int, sec
     task = replace(task, episode_s=seconds, seed=seed, observation_noise=False,
                    domain_randomization=randomize, fixed_start=START,
                    num_bars=len(course.bars))
+    if lost_support_s is not None:
+        task = replace(task, lost_support_s=lost_support_s)
     rewards = load_reward_config(reward=(policy.train_config.get("reward", "wgrl-d")
                                          if policy else "wgrl-d"))
     env = BrachiationEnv(robot, rewards, task, num_envs=episodes, engine=engine,
@@ -253,18 +258,20 @@ def summarize(episodes: list[EpisodeMetrics]) -> dict:
 
 def evaluate(policy, robot, course: Course, engine: str = "mujoco", episodes: int = 10,
              seconds: float = 60.0, seed: int = 0, randomize: bool = True,
-             trace_dir: Path | None = None, engine_config=None, on_step=None) -> dict:
+             trace_dir: Path | None = None, engine_config=None, on_step=None,
+             lost_support_s: float | None = None) -> dict:
     """Run ``episodes`` trials of ``policy`` on ``course``; metrics and optional traces
     (``on_step``: see :func:`run_episodes`)."""
     env = make_eval_env(policy, robot, course, engine, episodes, seconds, seed, randomize,
-                        engine_config)
+                        engine_config, lost_support_s)
+    lost_support_s = env.task_cfg.lost_support_s
     try:
         result = run_episodes(env, policy, course, traces=trace_dir is not None,
                               on_step=on_step)
     finally:
         env.close()
     report = {"course": course.name, "engine": engine, "seconds": seconds, "seed": seed,
-              "randomize": randomize,
+              "randomize": randomize, "lost_support_s": lost_support_s,
               "per_episode": [asdict(e) for e in result["episodes"]],
               "total": summarize(result["episodes"])}
     if trace_dir is not None:

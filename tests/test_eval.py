@@ -283,3 +283,15 @@ def test_a_truncated_checkpoint_is_one_line_without_torch_internals(checkpoint, 
         assert "not a readable brachia checkpoint" in lines[0]
         for leak in ("pop from", "miniz", "EOFError", "Error)"):
             assert leak not in lines[0], lines[0]
+
+
+def test_eval_can_set_the_swap_on_a_lost_support(robot):
+    """The policy's training task decides it (configs saved before the field: off);
+    ``lost_support_s`` replaces it for an evaluation."""
+    course = resolve_course("hw4")
+    env = make_eval_env(None, robot, course, "mujoco", 1, 1.0, 0, False)
+    assert env.task_cfg.lost_support_s == 0.5  # no policy: the task's default
+    env.close()
+    env = make_eval_env(None, robot, course, "mujoco", 1, 1.0, 0, False, lost_support_s=0.0)
+    assert env.task_cfg.lost_support_s == 0.0
+    env.close()

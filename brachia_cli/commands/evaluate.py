@@ -139,10 +139,13 @@ def _steps(seconds: float) -> int:
 @click.option("--out", "out_dir", help="folder for the report (default: <run>/results/)")
 @click.option("--json", "json_path", help="write the report to exactly this file")
 @click.option("--traces", "trace_dir", help="write one trace .npz per episode into this folder")
+@click.option("--lost-support-s", type=click.FloatRange(0), default=None,
+              help="swap the hands' roles after the support hook is off its bar this "
+                   "long (s; 0 = never); default: as the policy was trained")
 @threads_option()
 @runs_dir_option()
 def eval_(policy, course, episodes, seconds, seed, engine, no_randomize, out_dir, json_path,
-          trace_dir, threads, runs_dir) -> None:
+          trace_dir, lost_support_s, threads, runs_dir) -> None:
     """Evaluate a policy on a course: bars reached, reach attempts and success rate,
     re-grasps after a miss, falls, distance travelled, time per bar.
 
@@ -159,7 +162,8 @@ def eval_(policy, course, episodes, seconds, seed, engine, no_randomize, out_dir
         report = evaluate(pol, robot, crs, engine, episodes, seconds, seed,
                           randomize=not no_randomize, trace_dir=trace_dir,
                           engine_config=config,
-                          on_step=_episode_progress(reporter, episodes=episodes))
+                          on_step=_episode_progress(reporter, episodes=episodes),
+                          lost_support_s=lost_support_s)
     report["policy"] = str(pol.path)
     console.print(_episode_table(report, f"{crs.name} in {engine}: per episode"))
     console.print(_total_table({engine: report["total"]}, "total"))
