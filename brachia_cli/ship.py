@@ -144,13 +144,24 @@ def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
               for fmt, suffix in FORMATS.items()]
     figures, skipped = _draw_figures(folder)
     config = yaml.safe_load((folder / runs.CONFIG_FILE).read_text()) or {}
-    (folder / TASK_FILE).write_text(
-        "# the task this policy was trained on: brachia train --task-config this file\n"
-        + yaml.safe_dump({"format": "brachia-task", "version": 1,
-                          "task": config.get("task", {})}, sort_keys=False))
+    write_task_file(folder / TASK_FILE, config.get("task", {}))
     (folder / README).write_text(_readme(dest, run, checkpoint, policy, config, commit,
                                          models, figures, skipped, notes))
     return skipped
+
+
+def write_task_file(path: Path, task: dict) -> None:
+    """The run's task as ``brachia train --task-config`` reads it, every field written
+    as the run had it: ``load_task_config`` fills a field the file does not name with
+    today's default, so a field added after the run (e.g. ``lost_support_s``, on by
+    default) is written with the value that loading the run's config gives it."""
+    from brachia_cli.task.config import TaskConfig
+
+    resolved = json.loads(json.dumps(TaskConfig.from_dict(task).to_dict()))  # tuples: lists
+    path.write_text(
+        "# the task this policy was trained on: brachia train --task-config this file\n"
+        + yaml.safe_dump({"format": "brachia-task", "version": 1, "task": resolved},
+                         sort_keys=False))
 
 
 def _copy_atomic(src: Path, dst: Path) -> None:

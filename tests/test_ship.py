@@ -210,3 +210,22 @@ def test_ship_help_says_the_default_and_loads_no_heavy_library():
     for command in (["eval"], ["export"]):
         text = " ".join(brachia(*command, "--help").output.split())  # unwrapped
         assert "shipped default policy" in text and "policies/default/" in text
+
+
+def test_a_task_field_added_after_the_run_is_written_as_the_run_had_it(tmp_path):
+    """``load_task_config`` fills a field the file does not name with today's default;
+    the shipped task.yaml names every field, as loading the run's config gives it."""
+    import yaml
+
+    from brachia_cli.ship import write_task_file
+    from brachia_cli.task.config import TaskConfig, load_task_config
+
+    saved = json.loads(json.dumps(TaskConfig().to_dict()))
+    del saved["lost_support_s"]  # a run from before the swap existed
+    write_task_file(tmp_path / "task.yaml", saved)
+    assert load_task_config(tmp_path / "task.yaml").lost_support_s == 0.0
+    assert load_task_config(tmp_path / "task.yaml") == TaskConfig.from_dict(saved)
+    # the shipped default's task file is its run's task
+    default = runs.PROJECT_ROOT / "policies" / "default"
+    config = yaml.safe_load((default / "config.yaml").read_text())
+    assert load_task_config(default / "task.yaml") == TaskConfig.from_dict(config["task"])

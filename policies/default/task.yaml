@@ -15,6 +15,9 @@ task:
   - 0.6
   reach_hold_steps: 10
   phase_timeout_s: 0.0
+  overspeed_ratio: 0.0
+  lost_support_s: 0.0
+  restart_prob: 0.0
   fall_drop: 1.3
   no_contact_steps: 25
   fixed_start: null

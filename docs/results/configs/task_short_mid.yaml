@@ -11,3 +11,4 @@ version: 1
 task:
   episode_s: 8.0
   mid_reach_prob: 0.5
+  lost_support_s: 0.0  # the runs with this file predate the swap (its default is 0.5 now)
