@@ -264,14 +264,14 @@ def evaluate(policy, robot, course: Course, engine: str = "mujoco", episodes: in
     (``on_step``: see :func:`run_episodes`)."""
     env = make_eval_env(policy, robot, course, engine, episodes, seconds, seed, randomize,
                         engine_config, lost_support_s)
-    lost_support_s = env.task_cfg.lost_support_s
+    swap_s = env.task_cfg.lost_support_s  # as given, or as the policy was trained
     try:
         result = run_episodes(env, policy, course, traces=trace_dir is not None,
                               on_step=on_step)
     finally:
         env.close()
     report = {"course": course.name, "engine": engine, "seconds": seconds, "seed": seed,
-              "randomize": randomize, "lost_support_s": lost_support_s,
+              "randomize": randomize, "lost_support_s": swap_s,
               "per_episode": [asdict(e) for e in result["episodes"]],
               "total": summarize(result["episodes"])}
     if trace_dir is not None:

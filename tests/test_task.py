@@ -211,16 +211,14 @@ def test_a_reach_restarts_the_phase_deadline(robot, rewards):
     env = make_env(robot, rewards, n=1, cfg=replace(QUIET, phase_timeout_s=10.0))
     env.step(torch.zeros(1, 10))
     assert env.phase_steps.tolist() == [1]
-    env.hold_steps[:] = env.task_cfg.reach_hold_steps  # the next step counts a reach
-    env.hook_engaged[:] = True
-    env.hook_bar[0, env.phase[0]] = env.target_bar[0]
-    env._update_phase()
+    fake_reach(env)
     assert env.bars_reached.tolist() == [1.0] and env.phase_steps.tolist() == [0]
     env.close()
 
 
 def fake_reach(env):
-    """Count a reach for every env now (as test_a_reach_restarts_the_phase_deadline)."""
+    """Count a reach for every env now: the reaching hooks hold their target bars for
+    the whole hold time."""
     env.hold_steps[:] = env.task_cfg.reach_hold_steps
     env.hook_engaged[:] = True
     rows = torch.arange(env.num_envs)

@@ -156,9 +156,10 @@ def hand_spacing(env, min_m: float = 0.25) -> torch.Tensor:
     """``clip((min_m − s) / min_m, 0, 2)``: s, how far (m) the left hook is left of the
     right one along the support bar's axis. Not a Table III row. The robot hangs with
     its hooks 36-38 cm apart; on flat400 the shipped policy's hands drew together, to
-    15 cm or less in 8 of 10 trials and crossed in 5, and those trials stopped
-    reaching (docs/results/stalls_flat400.md). 0 while the hands are ``min_m`` apart or
-    more; 1 with the hooks side by side, 2 (the cap) with them crossed by ``min_m``."""
+    15 cm or less in 8 of 10 trials and crossed in 5 (docs/results/stalls_flat400.md).
+    0 while the hands are ``min_m`` apart or more; 1 with the hooks side by side, 2 (the
+    cap) with them crossed by ``min_m``. Measured at 1 per second in a fine-tune
+    (wgrl10-spacing-s0, docs/results/training.md): the hooks still crossed, no gain."""
     if not min_m > 0:
         raise BrachiaError(f"reward term hand_spacing: params.min_m {min_m!r} must be > 0 (m)")
     n = torch.arange(env.num_envs, device=env.hook_pos.device)

@@ -1,8 +1,8 @@
 # Issue 14 experiment: wgrl_seat_spacing.yaml with base_orientation at 1 per second
-# (Table III's 0.05 in stage 1, 0.1 in stage 2). In 60 s flat400 trials of the run with
-# wgrl_seat_spacing.yaml (iteration ~900) the torso turned 30-70 degrees about the
-# vertical, up to 107, while it hung from one hook, and the hooks crossed on the bars in
-# 5 of 10 trials; at 40 degrees Table III's weight costs 0.025 per second. The actor does
+# (Table III's 0.05 in stage 1, 0.1 in stage 2). In the shipped policy's 60 s flat400
+# trials the torso turns 72-119 degrees about the vertical at some point in every trial
+# (docs/results/stalls_flat400.md, yaw_max_deg), and the run with wgrl_seat_spacing.yaml
+# turned as much; at 40 degrees Table III's weight costs 0.025 per second. The actor does
 # not see yaw, but with a hook seated the support arm's joints give the torso's turn from
 # the bar, and the gyro gives its rate.
 # Issue 14 experiment: wgrl_seat.yaml plus a penalty on the hooks drawing together
