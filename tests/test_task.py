@@ -318,6 +318,20 @@ def test_no_swap_while_the_reaching_hook_holds_its_target_or_when_off(robot, rew
     env.close()
 
 
+def test_no_swap_from_a_hang_on_one_bar(robot, rewards):
+    """Both hooks on bar 0, the right hand to reach: the left (support) hook letting go
+    does not make the left hand the reaching one."""
+    env = make_env(robot, rewards, n=1, course="flat400", cfg=replace(QUIET, fixed_start=(0, 0, 1)))
+    env.phase[:], env.reach_bar[:], env.support_bar[:], env.target_bar[:] = 1, 0, 0, 1
+    for _ in range(40):
+        env.hook_engaged[:] = torch.tensor([False, True])
+        env.hook_bar[:] = torch.tensor([-1, 0])
+        env._update_phase()
+    assert env.phase.tolist() == [1] and env.support_bar.tolist() == [0]
+    assert env.target_bar.tolist() == [1]
+    env.close()
+
+
 def test_configs_saved_before_the_swap_keep_it_off():
     saved = TaskConfig().to_dict()
     del saved["lost_support_s"]

@@ -120,7 +120,8 @@ class TaskConfig:
     #: past the AK70-10's 24 rad/s (measured in HIL: docs/deploy.md).
     overspeed_ratio: float = 0.0
     #: When the support hook has been off its bar this long (s) while the reaching hook
-    #: holds a bar behind the target, the hands swap roles: the holding hand is the
+    #: holds a bar behind the support's (so not from a hang with both hooks on one bar,
+    #: where the phase names the hand that reaches), the hands swap roles: the holding hand is the
     #: support on its bar, the free one reaches for the bar ahead of it (from w2), and a
     #: reach lost so is taken off ``bars_reached``. In training and evaluation. Without
     #: it a reach whose new grip slips off leaves the phase asking the only hand on a bar

@@ -487,7 +487,10 @@ class BrachiationEnv(VecEnv):
 
     def _swap_on_lost_support(self) -> None:
         """``TaskConfig.lost_support_s``: the support hook off its bar that long while
-        the reaching hook holds a bar behind the target swaps the hands' roles."""
+        the reaching hook holds a bar behind the support's swaps the hands' roles. Behind
+        the support's, not the target: from a hang with both hooks on one bar the phase
+        names the hand that reaches, and letting go of the other must not become a reach
+        of its own (a fine-tune with the looser rule lost that start: training.md)."""
         limit = int(round(self.task_cfg.lost_support_s / self.dt))
         if limit <= 0:
             return
@@ -496,7 +499,7 @@ class BrachiationEnv(VecEnv):
         self.support_off_steps = torch.where(off, self.support_off_steps + 1,
                                              torch.zeros_like(self.support_off_steps))
         holding = self.hook_bar[n, self.phase]
-        behind = self.hook_engaged[n, self.phase] & (holding >= 0) & (holding < self.target_bar)
+        behind = self.hook_engaged[n, self.phase] & (holding >= 0) & (holding < self.support_bar)
         swap = (self.support_off_steps >= limit) & behind & ~self.reached
         if not swap.any():
             return
