@@ -94,13 +94,14 @@ def _course_distances(course: Course) -> np.ndarray:
 def make_eval_env(policy, robot, course: Course, engine: str, episodes: int, seconds: float,
                   seed: int, randomize: bool, engine_config=None,
                   lost_support_s: float | None = None):
-    """The evaluation env: the policy's training task, noise off, the hardware start;
-    ``lost_support_s`` (s), if given, replaces the task's swap on a lost support."""
+    """The evaluation env: the policy's task (its training's, with a shipped policy's
+    rules), noise off, the hardware start; ``lost_support_s`` (s), if given, replaces
+    the task's swap on a lost support."""
     from brachia_cli.task.env import BrachiationEnv
     from brachia_cli.task.rewards import load_reward_config
 
     check_start(robot, course)
-    task = TaskConfig.from_dict(policy.train_config.get("task", {})) if policy else TaskConfig()
+    task = policy.task_config() if policy else TaskConfig()
     task = replace(task, episode_s=seconds, seed=seed, observation_noise=False,
                    domain_randomization=randomize, fixed_start=START,
                    num_bars=len(course.bars))

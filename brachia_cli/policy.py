@@ -11,14 +11,14 @@ observation layout, must match, or loading stops with one line saying what diffe
 from __future__ import annotations
 
 import pickle
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import torch
 from tensordict import TensorDict
 
 from brachia_cli.errors import BrachiaError
-from brachia_cli.runs import resolve_checkpoint
+from brachia_cli.runs import RULES_FILE, resolve_checkpoint, run_of_checkpoint
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import ACTOR_DIM
 
@@ -35,10 +35,62 @@ class Policy:
     train_config: dict
     action_scale: float
     action_clip: float = TaskConfig.action_clip  # the task's clip of each action
+    #: task fields the policy runs under instead of its training's (a shipped policy's
+    #: rules.yaml: :data:`RULE_FIELDS`), e.g. {"lost_support_s": 0.5}
+    task_rules: dict = field(default_factory=dict)
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor) -> torch.Tensor:
         return self.actor(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
+
+    def task_config(self) -> TaskConfig:
+        """The task the policy runs in: its training's, with its rules applied."""
+        return replace(TaskConfig.from_dict(self.train_config.get("task", {})),
+                       **self.task_rules)
+
+
+#: the task fields a shipped policy may run under other than as trained: rules of the
+#: phase logic, not of what the actor sees or how it is rewarded
+RULE_FIELDS = {"lost_support_s": float}
+RULES_FORMAT = "brachia-rules"
+
+
+def read_task_rules(path: Path) -> dict:
+    """The task rules in ``path`` (a shipped policy's rules.yaml); {} if there is none."""
+    import yaml
+
+    if not path.is_file():
+        return {}
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise BrachiaError(f"{path}: not a readable rules file ({type(exc).__name__})") from exc
+    if not isinstance(data, dict) or data.get("format") != RULES_FORMAT:
+        raise BrachiaError(f"{path}: not a brachia rules file (format: {RULES_FORMAT})")
+    task = data.get("task") or {}
+    if not isinstance(task, dict):
+        raise BrachiaError(f"{path}: 'task' must be a mapping of task fields")
+    rules = {}
+    for key, value in task.items():
+        kind = RULE_FIELDS.get(key)
+        if kind is None:
+            raise BrachiaError(f"{path}: task.{key} is not a rule a policy may run under "
+                               f"(only {', '.join(sorted(RULE_FIELDS))})")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
+            raise BrachiaError(f"{path}: task.{key} must be a number >= 0, got {value!r}")
+        rules[key] = kind(value)
+    return rules
+
+
+def write_task_rules(path: Path, rules: dict) -> None:
+    """Write ``rules`` (task field -> value, :data:`RULE_FIELDS`) as a rules file."""
+    import yaml
+
+    path.write_text(
+        "# task rules this policy runs under instead of its training's "
+        "(brachia ship --lost-support-s)\n"
+        + yaml.safe_dump({"format": RULES_FORMAT, "version": 1, "task": dict(rules)},
+                         sort_keys=False))
 
 
 def load_checkpoint(path: Path) -> dict:
@@ -110,7 +162,8 @@ def load_policy(policy: str | Path | None, robot, runs_dir: str | Path | None = 
     task = cfg.get("task", {})
     return Policy(actor, path, int(ckpt.get("iter", -1)), cfg,
                   float(task.get("action_scale", 0.5)),
-                  float(task.get("action_clip", TaskConfig.action_clip)))
+                  float(task.get("action_clip", TaskConfig.action_clip)),
+                  read_task_rules(run_of_checkpoint(path) / RULES_FILE))
 
 
 class ExportedPolicy:

@@ -44,6 +44,9 @@ RUNS_ENV = "BRACHIA_RUNS"
 POLICIES_ENV = "BRACHIA_POLICIES"
 CONFIG_FILE = "config.yaml"
 METRICS_FILE = "metrics.jsonl"
+#: the task rules a shipped policy runs under where they differ from its training's
+#: (``brachia ship --lost-support-s``; brachia_cli/policy.py reads it)
+RULES_FILE = "rules.yaml"
 CHECKPOINT_DIR = "checkpoints"
 LATEST = "latest.pt"
 RESULTS_DIR = "results"

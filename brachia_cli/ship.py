@@ -12,6 +12,9 @@ checkpoint; brachia_cli/runs.py) into a run directory under :func:`runs.policies
                              <model>.json sidecar
     curves_<metric>.png      learning curves, as ``brachia plot curves RUN`` draws them
     curriculum.png           the waypoint curriculum, as ``brachia plot curriculum RUN``
+    task.yaml                the run's task, every field as trained
+    rules.yaml               task rules it runs under instead of its training's, if shipped
+                             with any (``lost_support_s``; brachia_cli/policy.py reads it)
     README.md                source, iteration, date, commit, the commands that reproduce the
                              policy and those that evaluate it
 
@@ -73,10 +76,13 @@ def check_name(name: str) -> str:
 
 def ship_policy(policy: str | Path, name: str = runs.DEFAULT_POLICY, force: bool = False,
                 runs_dir: str | Path | None = None, commit: str = "unknown",
-                robot=None, notes: str | Path | None = None) -> Shipped:
+                robot=None, notes: str | Path | None = None,
+                lost_support_s: float | None = None) -> Shipped:
     """Ship the policy ``policy`` names as ``policies/<name>/`` (see the module doc);
     ``notes``: a Markdown file whose text goes into the README (what was measured of the
-    policy), so that shipping again with --force keeps it."""
+    policy), so that shipping again with --force keeps it; ``lost_support_s``: the swap
+    on a lost support (TaskConfig.lost_support_s) the policy runs under, whatever it was
+    trained with (a shipped policy shipped again keeps its rules unless given)."""
     from brachia_cli.policy import load_policy
 
     check_name(name)
@@ -105,12 +111,18 @@ def ship_policy(policy: str | Path, name: str = runs.DEFAULT_POLICY, force: bool
 
         robot = load_robot()
     loaded = load_policy(checkpoint, robot)  # refuse a checkpoint that does not load first
+    rules = dict(loaded.task_rules)
+    if lost_support_s is not None:
+        if lost_support_s < 0:
+            raise BrachiaError(f"--lost-support-s {lost_support_s}: must be >= 0 (0 = off)")
+        rules["lost_support_s"] = float(lost_support_s)
 
     staging = root / f".{name}.shipping-{os.getpid()}"
     shutil.rmtree(staging, ignore_errors=True)
     try:
         staging.mkdir(parents=True)
-        skipped = _fill(staging, dest, run, checkpoint, loaded, robot, commit, notes_text)
+        skipped = _fill(staging, dest, run, checkpoint, loaded, robot, commit, notes_text,
+                        rules)
         files = tuple(sorted(str(p.relative_to(staging)) for p in staging.rglob("*")
                              if p.is_file()))
         _move_into_place(staging, dest)
@@ -122,7 +134,7 @@ def ship_policy(policy: str | Path, name: str = runs.DEFAULT_POLICY, force: bool
 
 
 def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
-          commit: str, notes: str | None = None) -> list[str]:
+          commit: str, notes: str | None = None, rules: dict | None = None) -> list[str]:
     """Write everything into ``folder`` (renamed to ``dest`` afterwards); returns the
     figures left out, each with why."""
     from brachia_cli.export import FORMATS, export_policy
@@ -145,8 +157,12 @@ def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
     figures, skipped = _draw_figures(folder)
     config = yaml.safe_load((folder / runs.CONFIG_FILE).read_text()) or {}
     write_task_file(folder / TASK_FILE, config.get("task", {}))
+    if rules:
+        from brachia_cli.policy import write_task_rules
+
+        write_task_rules(folder / runs.RULES_FILE, rules)
     (folder / README).write_text(_readme(dest, run, checkpoint, policy, config, commit,
-                                         models, figures, skipped, notes))
+                                         models, figures, skipped, notes, rules))
     return skipped
 
 
@@ -309,8 +325,9 @@ def _code_states(run: Path) -> list[str]:
 
 def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commit: str,
             models: list[Path], figures: list[str], skipped: list[str],
-            notes: str | None = None) -> str:
+            notes: str | None = None, rules: dict | None = None) -> str:
     from brachia_cli.export import sidecar_path
+    from brachia_cli.task.config import TaskConfig
 
     name, where = dest.name, _shown(dest)
     done = policy.iteration + 1
@@ -335,6 +352,12 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
         f"reward config {config.get('reward_config') or 'bundled'}, threshold start "
         f"{threshold} |",
         f"| training code | {code} (`git/`) |",
+    ]
+    trained_task = TaskConfig.from_dict(config.get("task", {}))
+    for key, value in (rules or {}).items():
+        lines.append(f"| runs under | `{key}` {value} (`{runs.RULES_FILE}`; trained with "
+                     f"{getattr(trained_task, key)}) |")
+    lines += [
         "",
     ]
     if notes:
@@ -347,6 +370,8 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
         + (f"; `{runs.METRICS_FILE}`: one line per iteration"
            if (run / runs.METRICS_FILE).is_file() else "")
         + f"; `{TASK_FILE}`: its task, for `brachia train --task-config`"
+        + (f"; `{runs.RULES_FILE}`: the task rules it runs under instead (eval, sim2sim, "
+           "experiment)" if rules else "")
         + (f"; `{GIT_DIR}/`: the code state at training" if (run / GIT_DIR).is_dir() else "")
         + ".",
     ]
@@ -360,7 +385,9 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
               "config.yaml does not record the command line; this one is built from its "
               f"fields and trains to the shipped iteration ({trained}):", "",
               "```", train_command(config, done, f"{where}/{TASK_FILE}"),
-              f"brachia ship {config.get('run_name', 'RUN')} --name {name}", "```", ""]
+              f"brachia ship {config.get('run_name', 'RUN')} --name {name}"
+              + "".join(f" --{k.replace('_', '-')} {v}" for k, v in (rules or {}).items()),
+              "```", ""]
     notes = unreproduced(config)
     if notes:
         lines += ["`brachia train` has no option for these, and the run differs in them from "

@@ -229,3 +229,58 @@ def test_a_task_field_added_after_the_run_is_written_as_the_run_had_it(tmp_path)
     default = runs.PROJECT_ROOT / "policies" / "default"
     config = yaml.safe_load((default / "config.yaml").read_text())
     assert load_task_config(default / "task.yaml") == TaskConfig.from_dict(config["task"])
+
+
+def test_a_policy_shipped_with_a_swap_rule_is_evaluated_under_it(shipped, tmp_path, robot):
+    """``--lost-support-s`` writes rules.yaml: eval runs the policy under it (the report
+    says so), the README names it and its ship command, and task.yaml stays as trained;
+    shipping the shipped policy again keeps the rule."""
+    import yaml
+
+    run, policies = shipped
+    trained = yaml.safe_load((run / "config.yaml").read_text())["task"]["lost_support_s"]
+    result = brachia("ship", str(run), "--name", "swap", "--lost-support-s", "0.3")
+    assert result.exit_code == 0, result.output
+    folder = policies / "swap"
+    assert load_policy(folder, robot).task_rules == {"lost_support_s": 0.3}
+    assert load_policy(folder, robot).task_config().lost_support_s == 0.3
+    assert load_policy(run, robot).task_rules == {}  # the run itself: as trained
+    readme = (folder / "README.md").read_text()
+    assert f"| runs under | `lost_support_s` 0.3 (`rules.yaml`; trained with {trained}) |" \
+        in readme
+    assert "brachia ship tiny --name swap --lost-support-s 0.3" in readme
+    report = tmp_path / "eval.json"
+    result = brachia("eval", "--policy", str(folder), "--course", "hw4", "--episodes", "1",
+                     "--seconds", "0.1", "--json", str(report))
+    assert result.exit_code == 0, result.output
+    assert json.loads(report.read_text())["lost_support_s"] == 0.3
+    result = brachia("ship", str(folder), "--name", "reshipped")
+    assert result.exit_code == 0, result.output
+    assert load_policy(policies / "reshipped", robot).task_rules == {"lost_support_s": 0.3}
+    for name in ("swap", "reshipped"):
+        shutil.rmtree(policies / name)  # the module's other tests count the shipped folders
+
+
+@pytest.mark.parametrize("text, says", [
+    ("format: brachia-rules\ntask: {episode_s: 8}\n", "task.episode_s is not a rule"),
+    ("format: brachia-rules\ntask: {lost_support_s: -1}\n", "must be a number >= 0"),
+    ("format: brachia-rules\ntask: {lost_support_s: yes}\n", "must be a number >= 0"),
+    ("task: {lost_support_s: 0.5}\n", "not a brachia rules file"),
+    ("format: brachia-rules\ntask: [1]\n", "'task' must be a mapping"),
+    ("{{", "not a readable rules file"),
+])
+def test_a_bad_rules_file_is_one_line_naming_it(shipped, tmp_path, text, says):
+    run, _ = shipped
+    copy = tmp_path / "run"
+    shutil.copytree(run, copy)
+    (copy / "rules.yaml").write_text(text)
+    line = one_error_line(brachia("eval", "--policy", str(copy), "--course", "hw4",
+                                  "--episodes", "1", "--seconds", "0.1"))
+    assert str(copy / "rules.yaml") in line and says in line, line
+
+
+def test_ship_refuses_a_negative_swap_time(shipped):
+    run, policies = shipped
+    result = brachia("ship", str(run), "--name", "neg", "--lost-support-s", "-1")
+    assert result.exit_code == 2 and "--lost-support-s" in result.output
+    assert not (policies / "neg").exists()

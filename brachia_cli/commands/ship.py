@@ -19,8 +19,12 @@ console = Console()
 @click.option("--force", is_flag=True, help="replace an existing policies/NAME/")
 @click.option("--notes", type=click.Path(dir_okay=False), default=None,
               help="a Markdown file put into the README (what was measured of the policy)")
+@click.option("--lost-support-s", type=click.FloatRange(min=0), default=None,
+              help="the policy runs with this swap on a lost support (s; 0 = off), "
+                   "whatever it trained with; written to rules.yaml [default: as trained]")
 @runs_dir_option()
-def ship(run: str, name: str, force: bool, notes: str | None, runs_dir: str | None) -> None:
+def ship(run: str, name: str, force: bool, notes: str | None, lost_support_s: float | None,
+         runs_dir: str | None) -> None:
     """Ship RUN (run directory, run name or checkpoint) as policies/NAME/: its checkpoint,
     config, metrics and code state, the actor exported to TorchScript and ONNX with their
     sidecars, the training figures, and a README with the commands that reproduce and
@@ -31,7 +35,7 @@ def ship(run: str, name: str, force: bool, notes: str | None, runs_dir: str | No
 
     check_name(name)  # before loading torch and the checkpoint
     shipped = ship_policy(run, name, force=force, runs_dir=runs_dir, commit=_commit(),
-                          notes=notes)
+                          notes=notes, lost_support_s=lost_support_s)
     for note in shipped.skipped:
         console.print(f"[yellow]not drawn:[/] {note}", highlight=False, soft_wrap=True)
     console.print(
