@@ -494,7 +494,12 @@ def _relative(path: str | None) -> str | None:
 def _policies(reports: dict) -> str:
     seen = sorted({(_relative(r.get("policy")), r.get("policy_iteration"))
                    for r in reports.values()}, key=str)
-    return "; ".join(f"`{p}` (iteration {'unknown' if i is None else i})" for p, i in seen)
+    text = "; ".join(f"`{p}` (iteration {'unknown' if i is None else i})" for p, i in seen)
+    swaps = sorted({r["lost_support_s"] for r in reports.values() if "lost_support_s" in r})
+    if swaps:  # TaskConfig.lost_support_s, as the policy runs (a shipped rules.yaml)
+        text += ", the hands swapping roles after a lost support (`lost_support_s`): " + \
+            ", ".join("off" if s == 0 else f"{s:g} s" for s in swaps)
+    return text
 
 
 def build_table(reports: dict, hil: dict | None, quick: bool, meta: dict,

@@ -260,3 +260,17 @@ def test_a_failing_figure_command_is_one_line_naming_it(paper_table, tmp_path, f
     with pytest.raises(paper_table.CommandFailed, match=r"^`brachia plot trace .* wrote no "
                        r".*torso_positions_flat400\.png$"):
         paper_table.run_figures("default", tmp_path / "json", True, None, reuse=False)
+
+
+def test_the_policy_line_says_the_swap_rule_the_reports_ran_under(paper_table):
+    reports = {(name, "mujoco"): _report(name, "mujoco", [1] * n) for name, n in
+               (("flat400", 10), ("perturbed", 10), ("incline5", 1), ("circular36", 3),
+                ("hw4", 3))}
+
+    def policy_line(swap):
+        for report in reports.values():
+            report["lost_support_s"] = swap
+        return next(x for x in _table(paper_table, reports).splitlines()
+                    if x.startswith("Policy:"))
+    assert "after a lost support (`lost_support_s`): 0.5 s. MuJoCo" in policy_line(0.5)
+    assert "after a lost support (`lost_support_s`): off. MuJoCo" in policy_line(0.0)
