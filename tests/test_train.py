@@ -165,6 +165,33 @@ def test_init_from_fine_tunes_a_run_with_its_networks_curriculum_and_capped_nois
     assert "Traceback" not in result.output
 
 
+def adam_steps(checkpoint) -> int:
+    """How many optimiser steps the checkpoint's Adam state has taken."""
+    state = torch.load(checkpoint, weights_only=True)["optimizer_state_dict"]["state"]
+    return int(next(iter(state.values()))["step"])
+
+
+def test_init_optimizer_continues_the_sources_adam_state(tmp_path):
+    """--init-optimizer: the fine-tune's Adam goes on from the source's steps (and its
+    learning rate), where a fresh one starts at 0; the flag is saved and needs
+    --init-from."""
+    args = ("train", "--engine", "mujoco", "--num-envs", "4", "--iterations", "1",
+            "--runs-dir", str(tmp_path))
+    assert run(*args, "--run-name", "base").exit_code == 0
+    per_iteration = adam_steps(tmp_path / "base" / "checkpoints" / "latest.pt")
+    assert per_iteration > 0
+    for name, flags, steps in (("fresh", (), per_iteration),
+                               ("continued", ("--init-optimizer",), 2 * per_iteration)):
+        result = run(*args, "--init-from", "base", *flags, "--run-name", name)
+        assert result.exit_code == 0, result.output
+        assert adam_steps(tmp_path / name / "checkpoints" / "latest.pt") == steps
+        config = yaml.safe_load((tmp_path / name / "config.yaml").read_text())
+        assert config["init_optimizer"] is bool(flags)
+    result = run(*args, "--init-optimizer", "--run-name", "alone")
+    assert result.exit_code == 2 and "give --init-from" in result.output
+    assert "Traceback" not in result.output
+
+
 def test_symmetry_augmentation_trains(tmp_path):
     result = run("train", "--symmetry", "--num-envs", "4", "--engine", "mujoco",
                  "--iterations", "1", "--runs-dir", str(tmp_path), "--run-name", "sym")

@@ -91,6 +91,13 @@ class TrainConfig:
     #: normalisers, and its waypoint curriculum; a fresh optimiser, iterations from 0, and
     #: the action noise std capped at ``ppo.init_std`` (docs/wgrl.md, "Fine-tuning")
     init_from: str | None = None
+    #: with ``init_from``, also continue its optimiser: Adam's moments and the learning
+    #: rate its adaptive schedule had reached. A fresh Adam's first steps move every
+    #: weight by the full learning rate whatever its gradient (m / sqrt(v) = +-1), and a
+    #: fine-tune of the shipped policy so lost its start from the still hang in its
+    #: first iteration (scripts/start_fragility.py, docs/results/training.md). False:
+    #: a fresh optimiser (configs saved before the field).
+    init_optimizer: bool = False
     ppo: PPOConfig = field(default_factory=PPOConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
 
@@ -337,7 +344,8 @@ def _episode_means(ep_extras: list[dict]) -> dict:
 
 def _init_from(runner, env, cfg: TrainConfig) -> None:
     """Start ``runner`` and ``env`` from ``cfg.init_from``'s networks and curriculum, the
-    action noise std capped at ``cfg.ppo.init_std``."""
+    action noise std capped at ``cfg.ppo.init_std``; with ``cfg.init_optimizer`` its
+    optimiser's state and learning rate too."""
     source = Path(cfg.init_from)
     loaded = _load_latest(source)
     actor = dict(loaded["actor_state_dict"])
@@ -345,9 +353,10 @@ def _init_from(runner, env, cfg: TrainConfig) -> None:
         if key in actor:
             actor[key] = actor[key].clamp(max=cfg.ppo.init_std)
     try:
-        runner.alg.load({**loaded, "actor_state_dict": actor}, {"actor": True, "critic": True},
+        runner.alg.load({**loaded, "actor_state_dict": actor},
+                        {"actor": True, "critic": True, "optimizer": cfg.init_optimizer},
                         True)
-    except RuntimeError as exc:
+    except (RuntimeError, ValueError) as exc:  # ValueError: the optimiser's parameters
         lines = str(exc).strip().splitlines()
         detail = (lines[1] if len(lines) > 1 else lines[0]).strip()
         raise BrachiaError(f"--init-from {source}: its networks do not fit this run's "
