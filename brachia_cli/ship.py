@@ -52,7 +52,7 @@ HOW_IT_RAN = ("run_name", "runs_dir", "device", "distributed", "threads", "worke
 #: (and every ``task.`` field when the shipped task.yaml gives them through --task-config)
 TRAIN_OPTIONS = ("reward", "reward_config", "ablation", "engine", "num_envs", "iterations",
                  "stage1_iterations", "seed", "symmetry", "task.waypoints.threshold_start",
-                 "init_from", "init_optimizer", "ppo.init_std", "ppo.entropy_coef")
+                 "init_from", "init_optimizer", "reset_std", "ppo.init_std", "ppo.entropy_coef")
 
 
 @dataclass(frozen=True)
@@ -260,8 +260,9 @@ def train_command(config: dict, iterations: int, task_file: str | None = None) -
         args.append("--symmetry")
     if config.get("init_from"):
         args += ["--init-from", _shown(Path(config["init_from"]))]
-        if config.get("init_optimizer"):
-            args.append("--init-optimizer")
+        for key in ("init_optimizer", "reset_std"):
+            if config.get(key):
+                args.append("--" + key.replace("_", "-"))
     ppo, default_ppo = config.get("ppo", {}), PPOConfig()
     for key, option in (("init_std", "--init-std"), ("entropy_coef", "--entropy-coef")):
         if key in ppo and ppo[key] != getattr(default_ppo, key):

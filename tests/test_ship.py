@@ -144,8 +144,9 @@ def test_a_fine_tuned_run_on_its_own_task_is_reproduced_by_the_command(tmp_path)
     assert unreproduced(config, task_file_given=False) == [
         "`task.episode_s`: 8.0 (this brachia's default: 20.0)"]
     config["init_optimizer"] = True  # the fine-tune continued its source's optimiser
-    assert f"{tmp_path / 'base.pt'} --init-optimizer --init-std 0.1" in train_command(
-        config, 500, "policies/tuned/task.yaml")
+    config["reset_std"] = True
+    assert f"{tmp_path / 'base.pt'} --init-optimizer --reset-std --init-std 0.1" in \
+        train_command(config, 500, "policies/tuned/task.yaml")
     assert unreproduced(config) == []
 
 

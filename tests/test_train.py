@@ -150,6 +150,15 @@ def test_init_from_fine_tunes_a_run_with_its_networks_curriculum_and_capped_nois
     # the noise starts at the cap (the base's is 1.0) and moves only by one update
     std = tuned["actor_state_dict"]["distribution.std_param"]
     assert (std - 0.25).abs().max() < 0.05
+    # --reset-std sets it where capping would leave it (the base's 1.0, under a 2.0 cap)
+    for name, flags, start in (("capped", (), 1.0), ("reset", ("--reset-std",), 2.0)):
+        result = run("train", "--engine", "mujoco", "--num-envs", "4", "--iterations", "1",
+                     "--init-from", "base", "--init-std", "2.0", *flags,
+                     "--runs-dir", str(tmp_path), "--run-name", name)
+        assert result.exit_code == 0, result.output
+        std = torch.load(tmp_path / name / "checkpoints" / "latest.pt",
+                         weights_only=True)["actor_state_dict"]["distribution.std_param"]
+        assert (std - start).abs().max() < 0.1, (name, std)
     # the base's curriculum (its thresholds started at 0.2, not the default 0.03)
     assert tuned["infos"]["env"]["waypoints"]["threshold"].min() >= 0.2 - 1e-6
     result = run("train", "--init-from", "nothing-here", "--runs-dir", str(tmp_path))
@@ -187,9 +196,10 @@ def test_init_optimizer_continues_the_sources_adam_state(tmp_path):
         assert adam_steps(tmp_path / name / "checkpoints" / "latest.pt") == steps
         config = yaml.safe_load((tmp_path / name / "config.yaml").read_text())
         assert config["init_optimizer"] is bool(flags)
-    result = run(*args, "--init-optimizer", "--run-name", "alone")
-    assert result.exit_code == 2 and "give --init-from" in result.output
-    assert "Traceback" not in result.output
+    for flag in ("--init-optimizer", "--reset-std"):
+        result = run(*args, flag, "--run-name", "alone")
+        assert result.exit_code == 2 and f"{flag} applies to a fine-tune" in result.output
+        assert "Traceback" not in result.output
 
 
 def test_symmetry_augmentation_trains(tmp_path):

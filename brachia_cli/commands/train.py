@@ -48,12 +48,12 @@ def _report(summary: dict) -> None:
         raise SystemExit(130)
 
 
-def _resolve_init_from(init_from: str | None, runs_dir: str,
-                       init_optimizer: bool = False) -> str | None:
+def _resolve_init_from(init_from: str | None, runs_dir: str, init_optimizer: bool = False,
+                       reset_std: bool = False) -> str | None:
     """--init-from RUN as the checkpoint's path, or a one-line error naming RUN."""
-    if init_optimizer and not init_from:
-        raise BrachiaError("--init-optimizer continues the optimiser of --init-from RUN; "
-                           "give --init-from")
+    for flag, given in (("--init-optimizer", init_optimizer), ("--reset-std", reset_std)):
+        if given and not init_from:
+            raise BrachiaError(f"{flag} applies to a fine-tune: give --init-from RUN")
     from brachia_cli import runs
 
     if not init_from:
@@ -99,6 +99,10 @@ _INIT_OPTIMIZER = click.option(
     help="with --init-from, also continue RUN's optimiser (Adam's moments, its learning "
          "rate) instead of a fresh one, whose first steps move every weight by the full "
          "learning rate")
+_RESET_STD = click.option(
+    "--reset-std", is_flag=True,
+    help="with --init-from, set the action noise std to --init-std on every joint "
+         "instead of capping it there")
 _INIT_STD = click.option(
     "--init-std", type=click.FloatRange(min=0, min_open=True), default=None,
     help="initial action noise std (default 1.0); with --init-from, its cap")
@@ -149,6 +153,7 @@ def _task(task_config: str | None) -> TaskConfig:
 @click.option("--symmetry", is_flag=True, help="left/right mirror data augmentation")
 @_INIT_FROM
 @_INIT_OPTIMIZER
+@_RESET_STD
 @_INIT_STD
 @_ENTROPY_COEF
 @click.option("--save-interval", type=click.IntRange(1), default=50, show_default=True)
@@ -158,7 +163,7 @@ def _task(task_config: str | None) -> TaskConfig:
 def train(reward, reward_config, task_config, ablation, engine, num_envs, threads, device,
           distributed, workers, iterations, stage1_iterations, seed, run_name, runs_dir,
           resume, symmetry, save_interval, threshold_start, log_every, init_from,
-          init_optimizer, init_std, entropy_coef) -> None:
+          init_optimizer, reset_std, init_std, entropy_coef) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
 
     The cores are shared between the physics and the PPO update by brachia itself
@@ -194,10 +199,11 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
     task = _task(task_config)
     if threshold_start is not None:
         task = replace(task, waypoints=replace(task.waypoints, threshold_start=threshold_start))
-    init_from = _resolve_init_from(init_from, runs_dir, init_optimizer)
+    init_from = _resolve_init_from(init_from, runs_dir, init_optimizer, reset_std)
     ppo = _ppo_config(PPOConfig(), init_std, entropy_coef)
     cfg = TrainConfig(
         task=task, ppo=ppo, init_from=init_from, init_optimizer=init_optimizer,
+        reset_std=reset_std,
         reward=reward, reward_config=reward_config, ablation=ablation, engine=engine,
         num_envs=num_envs, iterations=iterations, stage1_iterations=stage1_iterations,
         seed=seed, run_name=run_name or f"{reward}-s{seed}", runs_dir=runs_dir,
@@ -230,11 +236,12 @@ ABLATIONS = {
 @_TASK_CONFIG
 @_INIT_FROM
 @_INIT_OPTIMIZER
+@_RESET_STD
 @_INIT_STD
 @_ENTROPY_COEF
 @_LOG_EVERY
 def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, task_config,
-           init_from, init_optimizer, init_std, entropy_coef, log_every) -> None:
+           init_from, init_optimizer, reset_std, init_std, entropy_coef, log_every) -> None:
     """The paper's ablations, one command each, over seeds: `rpos` (the four r_pos
     variants), `wgrl-terms` (the eight on/off combinations of r_pos, r_prog, r_succ) or
     `prog-succ` (WGRL-d whole, without r_prog, without r_succ). Every run gets the same
@@ -247,7 +254,7 @@ def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, 
     runs_dir = str(runs.default_runs_dir(runs_dir))
     _check_choices("wgrl-d", engine)
     task = _task(task_config)
-    init_from = _resolve_init_from(init_from, runs_dir, init_optimizer)
+    init_from = _resolve_init_from(init_from, runs_dir, init_optimizer, reset_std)
     ppo = _ppo_config(PPOConfig(), init_std, entropy_coef)
     names = []
     for variant in ABLATIONS[study]:
@@ -257,6 +264,7 @@ def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, 
             cfg = TrainConfig(engine=engine, num_envs=num_envs, iterations=iterations,
                               seed=seed, run_name=name, runs_dir=runs_dir, task=task,
                               ppo=ppo, init_from=init_from, init_optimizer=init_optimizer,
+                              reset_std=reset_std,
                               reward_config=reward_config,
                               **variant)
             console.print(f"[bold]{name}[/]")

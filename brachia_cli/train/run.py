@@ -98,6 +98,10 @@ class TrainConfig:
     #: first iteration (scripts/start_fragility.py, docs/results/training.md). False:
     #: a fresh optimiser (configs saved before the field).
     init_optimizer: bool = False
+    #: with ``init_from``, set the action noise std to ``ppo.init_std`` on every joint
+    #: instead of capping it there. The shipped policy's learned std is 0.004-0.06: so
+    #: little exploration that PPO's KL-adaptive step sits at its floor. False: capped.
+    reset_std: bool = False
     ppo: PPOConfig = field(default_factory=PPOConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
 
@@ -344,14 +348,15 @@ def _episode_means(ep_extras: list[dict]) -> dict:
 
 def _init_from(runner, env, cfg: TrainConfig) -> None:
     """Start ``runner`` and ``env`` from ``cfg.init_from``'s networks and curriculum, the
-    action noise std capped at ``cfg.ppo.init_std``; with ``cfg.init_optimizer`` its
-    optimiser's state and learning rate too."""
+    action noise std capped at ``cfg.ppo.init_std`` (set to it with ``cfg.reset_std``);
+    with ``cfg.init_optimizer`` its optimiser's state and learning rate too."""
     source = Path(cfg.init_from)
     loaded = _load_latest(source)
     actor = dict(loaded["actor_state_dict"])
     for key in ("distribution.std_param", "std"):
         if key in actor:
-            actor[key] = actor[key].clamp(max=cfg.ppo.init_std)
+            actor[key] = (torch.full_like(actor[key], cfg.ppo.init_std) if cfg.reset_std
+                          else actor[key].clamp(max=cfg.ppo.init_std))
     try:
         runner.alg.load({**loaded, "actor_state_dict": actor},
                         {"actor": True, "critic": True, "optimizer": cfg.init_optimizer},
