@@ -5,8 +5,8 @@ engine: mujoco
 num_envs: 256
 iterations: 6000
 stage1_iterations: null
-seed: 1
-run_name: wgrl9-finetune2-s0
+seed: 2
+run_name: wgrl11-optim-s0
 runs_dir: runs
 symmetry: false
 save_interval: 50
@@ -17,7 +17,8 @@ workers: 0
 learn_threads: 0
 envs_per_client: 0
 random_episode_start: true
-init_from: /work/main/docs/results/runs/wgrl9-finetune-s0/latest.pt
+init_from: docs/results/runs/wgrl9-finetune2-s0/latest.pt
+init_optimizer: true
 ppo:
   num_steps_per_env: 24
   learning_rate: 0.001
@@ -54,6 +55,9 @@ task:
   - 0.6
   reach_hold_steps: 10
   phase_timeout_s: 0.0
+  overspeed_ratio: 0.0
+  lost_support_s: 0.5
+  restart_prob: 0.0
   fall_drop: 1.3
   no_contact_steps: 25
   fixed_start: null

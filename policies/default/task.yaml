@@ -16,7 +16,7 @@ task:
   reach_hold_steps: 10
   phase_timeout_s: 0.0
   overspeed_ratio: 0.0
-  lost_support_s: 0.0
+  lost_support_s: 0.5
   restart_prob: 0.0
   fall_drop: 1.3
   no_contact_steps: 25
