@@ -6,7 +6,8 @@ one-bar start (MuJoCo, 16 envs, one 4 s phase, thresholds 0.6, as ``brachia foll
     python scripts/scan_checkpoints.py RUN [EVERY] [SECONDS] [EPISODES]
 
 RUN is a run directory with ``checkpoints/model_N.pt`` files; every EVERY-th iteration
-(default 250) is measured, and the latest; SECONDS defaults to 20, EPISODES to 10. Prints one Markdown table row per checkpoint.
+(default 250) is measured, and the latest; SECONDS defaults to 20, EPISODES to 10.
+Prints one Markdown table row per checkpoint.
 """
 
 from __future__ import annotations
