@@ -93,7 +93,8 @@ _TASK_CONFIG = click.option(
 _INIT_FROM = click.option(
     "--init-from", "init_from", default=None, metavar="RUN",
     help="fine-tune: start from RUN's (run, name or checkpoint) networks and curriculum, "
-         "with a fresh optimiser and the noise capped at --init-std")
+         "with a fresh optimiser (unless --init-optimizer) and the noise capped at "
+         "--init-std (set to it with --reset-std)")
 _INIT_OPTIMIZER = click.option(
     "--init-optimizer", is_flag=True,
     help="with --init-from, also continue RUN's optimiser (Adam's moments, its learning "

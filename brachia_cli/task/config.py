@@ -125,7 +125,7 @@ class TaskConfig:
     #: support on its bar, the free one reaches for the bar ahead of it (from w2), and a
     #: reach lost so is taken off ``bars_reached``. In training and evaluation. Without
     #: it a reach whose new grip slips off leaves the phase asking the only hand on a bar
-    #: to let go: 7 of 10 of the shipped policy's 60 s flat400 trials hung so for the rest
+    #: to let go: 7 of 10 of wgrl9-finetune2-s0's 60 s flat400 trials hung so for the rest
     #: of the trial (docs/results/stalls_flat400.md). 0 = off (configs saved before it).
     lost_support_s: float = 0.5
     #: training only: the share of resets that restart an env from the state it had at

@@ -490,7 +490,7 @@ class BrachiationEnv(VecEnv):
         the reaching hook holds a bar behind the support's swaps the hands' roles. Behind
         the support's, not the target: from a hang with both hooks on one bar the phase
         names the hand that reaches, and letting go of the other must not become a reach
-        of its own (a fine-tune with the looser rule lost that start: training.md)."""
+        of its own."""
         limit = int(round(self.task_cfg.lost_support_s / self.dt))
         if limit <= 0:
             return

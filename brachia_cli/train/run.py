@@ -99,8 +99,9 @@ class TrainConfig:
     #: a fresh optimiser (configs saved before the field).
     init_optimizer: bool = False
     #: with ``init_from``, set the action noise std to ``ppo.init_std`` on every joint
-    #: instead of capping it there. The shipped policy's learned std is 0.004-0.06: so
-    #: little exploration that PPO's KL-adaptive step sits at its floor. False: capped.
+    #: instead of capping it there (the shipped policies' learned std is 0.004-0.06).
+    #: Measured once, at 0.05 on the default: it lost its start from the still hang
+    #: (wgrl11-optstd-s0, docs/results/training.md). False: capped.
     reset_std: bool = False
     ppo: PPOConfig = field(default_factory=PPOConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
