@@ -5,7 +5,9 @@ after it with both hooks on bars and with only the reaching hand's hook on one, 
 hands' lateral positions (y, along the bars) at the start and the end. The hands start
 37 cm apart (left +y, right -y); a negative separation at the end means they have
 crossed. Last, the torso's largest turn about the vertical (yaw from the course's +x,
-degrees) in the trial, which the actor does not see.
+degrees) in the trial, which the actor does not see, and its turn at the end. And how
+the trial ends: the hand the phase has reaching, and how long the torso has stayed
+within 2 cm of where it ends (a still hang: the policy has stopped moving).
 
     brachia eval --policy default --course flat400 --seconds 60 --traces /tmp/tr60 \\
         --json /tmp/eval60.json
@@ -25,6 +27,14 @@ def torso_yaw(quat: np.ndarray) -> np.ndarray:
     w x y z quaternions."""
     w, x, y, z = quat.T
     return np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def still_seconds(base_pos: np.ndarray, times: np.ndarray, radius: float = 0.02) -> float:
+    """Seconds at the end of a trace over which the torso stays within ``radius`` (m) of
+    where it ends."""
+    away = np.flatnonzero(np.linalg.norm(base_pos - base_pos[-1], axis=1) > radius)
+    start = int(away[-1]) + 1 if len(away) else 0
+    return round(float(times[-1] - (times[start - 1] if start else 0.0)), 2)
 
 
 def reacher_only(phase: np.ndarray, engaged: np.ndarray) -> float:
@@ -47,6 +57,7 @@ def stall_rows(trace_dir: Path) -> list[dict]:
         changes = np.flatnonzero(np.diff(bars)) + 1
         last = int(changes[-1]) if len(changes) else 0
         after = engaged[last:]
+        yaw = torso_yaw(t["base_quat"])
         rows.append({
             "episode": path.stem,
             "bars": int(bars[-1]),
@@ -56,7 +67,11 @@ def stall_rows(trace_dir: Path) -> list[dict]:
             "reacher_only_after": reacher_only(t["phase"][last:], after),
             "separation_start_m": round(float(hooks[0, 0, 1] - hooks[0, 1, 1]), 2),
             "separation_end_m": round(float(hooks[-1, 0, 1] - hooks[-1, 1, 1]), 2),
-            "yaw_max_deg": round(float(np.abs(torso_yaw(t["base_quat"])).max())),
+            "yaw_max_deg": round(float(np.abs(yaw).max())),
+            "yaw_end_deg": round(float(yaw[-1])),
+            "reaching_end": ("left", "right")[int(t["phase"][-1])],
+            "still_end_s": (still_seconds(t["base_pos"], times)
+                            if "base_pos" in t.files else None),
         })
     return rows
 
