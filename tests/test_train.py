@@ -31,6 +31,13 @@ def test_two_iteration_training_run_from_the_cli(tmp_path):
     rows = metrics(out)
     assert [r["iteration"] for r in rows] == [0, 1]
     assert all(len(r["waypoint_threshold"]) == 5 for r in rows)
+    # the step size and the per-joint noise, as the checkpoint holds them (the std as of
+    # the update's last minibatch, one optimiser step before the saved one)
+    ckpt = torch.load(out / "checkpoints" / "latest.pt", weights_only=True)
+    std = ckpt["actor_state_dict"]["distribution.std_param"].reshape(-1).tolist()
+    assert rows[-1]["action_std"] == pytest.approx(std, rel=1e-3)
+    assert rows[-1]["learning_rate"] == pytest.approx(
+        ckpt["optimizer_state_dict"]["param_groups"][0]["lr"])
     config = yaml.safe_load((out / "config.yaml").read_text())
     assert config["reward"] == "wgrl-d" and config["num_envs"] == 8
     assert config["rewards"]["terms"]["termination"]["weight"] == [-70.0, -70.0]

@@ -335,6 +335,19 @@ def _load_latest(latest: Path) -> dict:
     return loaded
 
 
+def _as_float(value) -> float | None:
+    return None if value is None else float(value)
+
+
+def _as_list(value) -> list[float] | None:
+    """The per-joint action std, as a list of floats: rsl-rl gives it for the last batch
+    (B, J), every row the same (a state-independent std)."""
+    if value is None:
+        return None
+    value = torch.as_tensor(value).detach().cpu()
+    return [float(v) for v in value.reshape(-1, value.shape[-1])[0]]
+
+
 def _episode_means(ep_extras: list[dict]) -> dict:
     """The ``Episode/*`` statistics of the episodes that ended this iteration (falls,
     bars reached, length, stalls, overspeeds), each the mean over the steps that logged
@@ -505,6 +518,10 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             "mean_episode_length": (float(np.mean(runner.logger.lenbuffer))
                                     if runner.logger.lenbuffer else None),
             "samples_per_s": sps, "wall_s": time.time() - state["start"],
+            # PPO's step size after this update (the adaptive schedule moves it) and the
+            # action noise std of each joint: a fine-tune's learning is read from them
+            "learning_rate": _as_float(kwargs.get("learning_rate")),
+            "action_std": _as_list(kwargs.get("action_std")),
             # the episodes that ended this iteration, as tensorboard's Episode/* scalars
             "episode": episode,
         }
