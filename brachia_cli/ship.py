@@ -52,7 +52,8 @@ HOW_IT_RAN = ("run_name", "runs_dir", "device", "distributed", "threads", "worke
 #: (and every ``task.`` field when the shipped task.yaml gives them through --task-config)
 TRAIN_OPTIONS = ("reward", "reward_config", "ablation", "engine", "num_envs", "iterations",
                  "stage1_iterations", "seed", "symmetry", "task.waypoints.threshold_start",
-                 "init_from", "init_optimizer", "reset_std", "ppo.init_std", "ppo.entropy_coef")
+                 "init_from", "init_optimizer", "reset_std", "ppo.init_std", "ppo.entropy_coef",
+                 "ppo.learning_rate", "ppo.schedule")
 
 
 @dataclass(frozen=True)
@@ -264,7 +265,8 @@ def train_command(config: dict, iterations: int, task_file: str | None = None) -
             if config.get(key):
                 args.append("--" + key.replace("_", "-"))
     ppo, default_ppo = config.get("ppo", {}), PPOConfig()
-    for key, option in (("init_std", "--init-std"), ("entropy_coef", "--entropy-coef")):
+    for key, option in (("init_std", "--init-std"), ("entropy_coef", "--entropy-coef"),
+                        ("learning_rate", "--learning-rate"), ("schedule", "--lr-schedule")):
         if key in ppo and ppo[key] != getattr(default_ppo, key):
             args += [option, ppo[key]]
     if config.get("device", "cpu") != "cpu":

@@ -148,6 +148,10 @@ def test_a_fine_tuned_run_on_its_own_task_is_reproduced_by_the_command(tmp_path)
     assert f"{tmp_path / 'base.pt'} --init-optimizer --reset-std --init-std 0.1" in \
         train_command(config, 500, "policies/tuned/task.yaml")
     assert unreproduced(config) == []
+    config["ppo"].update(learning_rate=1e-4, schedule="fixed")  # a fixed step size
+    assert "--entropy-coef 0.0 --learning-rate 0.0001 --lr-schedule fixed --iterations" in \
+        train_command(config, 500, "policies/tuned/task.yaml")
+    assert unreproduced(config) == []
 
 
 def test_ship_refuses_to_replace_a_policy_without_force(shipped):

@@ -209,6 +209,27 @@ def test_init_optimizer_continues_the_sources_adam_state(tmp_path):
         assert "Traceback" not in result.output
 
 
+def test_a_fixed_schedule_keeps_its_learning_rate_over_a_continued_optimiser(tmp_path):
+    """--lr-schedule fixed --learning-rate: the run steps at that rate throughout, also
+    where --init-optimizer brings the source's Adam moments (and its adaptive rate, which
+    is replaced); both are saved, and a schedule that is neither is refused."""
+    args = ("train", "--engine", "mujoco", "--num-envs", "4", "--iterations", "1",
+            "--runs-dir", str(tmp_path))
+    assert run(*args, "--run-name", "base", "--learning-rate", "3e-3").exit_code == 0
+    fine = ("--init-from", "base", "--init-optimizer")
+    result = run(*args, *fine, "--lr-schedule", "fixed", "--learning-rate", "2e-4",
+                 "--run-name", "fixed")
+    assert result.exit_code == 0, result.output
+    (row,) = metrics(tmp_path / "fixed")
+    assert row["learning_rate"] == pytest.approx(2e-4)
+    config = yaml.safe_load((tmp_path / "fixed" / "config.yaml").read_text())
+    assert config["ppo"]["schedule"] == "fixed"
+    assert config["ppo"]["learning_rate"] == pytest.approx(2e-4)
+    assert adam_steps(tmp_path / "fixed" / "checkpoints" / "latest.pt") == \
+        2 * adam_steps(tmp_path / "base" / "checkpoints" / "latest.pt")
+    result = run(*args, "--lr-schedule", "sometimes", "--run-name", "bad")
+    assert result.exit_code == 2 and "sometimes" in result.output
+
 def test_symmetry_augmentation_trains(tmp_path):
     result = run("train", "--symmetry", "--num-envs", "4", "--engine", "mujoco",
                  "--iterations", "1", "--runs-dir", str(tmp_path), "--run-name", "sym")

@@ -70,12 +70,18 @@ def _resolve_init_from(init_from: str | None, runs_dir: str, init_optimizer: boo
         return str(path)
 
 
-def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None):
-    """``ppo`` with --init-std and --entropy-coef applied where given."""
+def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None,
+                learning_rate: float | None = None, lr_schedule: str | None = None):
+    """``ppo`` with --init-std, --entropy-coef, --learning-rate and --lr-schedule applied
+    where given."""
     if init_std is not None:
         ppo = replace(ppo, init_std=init_std)
     if entropy_coef is not None:
         ppo = replace(ppo, entropy_coef=entropy_coef)
+    if learning_rate is not None:
+        ppo = replace(ppo, learning_rate=learning_rate)
+    if lr_schedule is not None:
+        ppo = replace(ppo, schedule=lr_schedule)
     return ppo
 
 
@@ -107,6 +113,15 @@ _RESET_STD = click.option(
 _INIT_STD = click.option(
     "--init-std", type=click.FloatRange(min=0, min_open=True), default=None,
     help="initial action noise std (default 1.0); with --init-from, its cap")
+_LEARNING_RATE = click.option(
+    "--learning-rate", type=click.FloatRange(min=0, min_open=True), default=None,
+    help="PPO's learning rate (default 1e-3): the start of the adaptive schedule, or the "
+         "whole run's with --lr-schedule fixed")
+_LR_SCHEDULE = click.option(
+    "--lr-schedule", type=click.Choice(["adaptive", "fixed"]), default=None,
+    help="adaptive (default: rsl-rl's KL-driven step, floored at 1e-5) or fixed at "
+         "--learning-rate, with --init-optimizer too (the source's Adam moments, this "
+         "run's rate)")
 _ENTROPY_COEF = click.option(
     "--entropy-coef", type=click.FloatRange(min=0), default=None,
     help="PPO entropy bonus (default 0.01)")
@@ -157,6 +172,8 @@ def _task(task_config: str | None) -> TaskConfig:
 @_RESET_STD
 @_INIT_STD
 @_ENTROPY_COEF
+@_LEARNING_RATE
+@_LR_SCHEDULE
 @click.option("--save-interval", type=click.IntRange(1), default=50, show_default=True)
 @click.option("--threshold-start", type=click.FloatRange(0, 1, min_open=True), default=None,
               help="initial waypoint threshold (default 0.03, the paper's)")
@@ -164,7 +181,8 @@ def _task(task_config: str | None) -> TaskConfig:
 def train(reward, reward_config, task_config, ablation, engine, num_envs, threads, device,
           distributed, workers, iterations, stage1_iterations, seed, run_name, runs_dir,
           resume, symmetry, save_interval, threshold_start, log_every, init_from,
-          init_optimizer, reset_std, init_std, entropy_coef) -> None:
+          init_optimizer, reset_std, init_std, entropy_coef, learning_rate,
+          lr_schedule) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
 
     The cores are shared between the physics and the PPO update by brachia itself
@@ -201,7 +219,7 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
     if threshold_start is not None:
         task = replace(task, waypoints=replace(task.waypoints, threshold_start=threshold_start))
     init_from = _resolve_init_from(init_from, runs_dir, init_optimizer, reset_std)
-    ppo = _ppo_config(PPOConfig(), init_std, entropy_coef)
+    ppo = _ppo_config(PPOConfig(), init_std, entropy_coef, learning_rate, lr_schedule)
     cfg = TrainConfig(
         task=task, ppo=ppo, init_from=init_from, init_optimizer=init_optimizer,
         reset_std=reset_std,
@@ -240,9 +258,12 @@ ABLATIONS = {
 @_RESET_STD
 @_INIT_STD
 @_ENTROPY_COEF
+@_LEARNING_RATE
+@_LR_SCHEDULE
 @_LOG_EVERY
 def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, task_config,
-           init_from, init_optimizer, reset_std, init_std, entropy_coef, log_every) -> None:
+           init_from, init_optimizer, reset_std, init_std, entropy_coef, learning_rate,
+           lr_schedule, log_every) -> None:
     """The paper's ablations, one command each, over seeds: `rpos` (the four r_pos
     variants), `wgrl-terms` (the eight on/off combinations of r_pos, r_prog, r_succ) or
     `prog-succ` (WGRL-d whole, without r_prog, without r_succ). Every run gets the same
@@ -256,7 +277,7 @@ def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, 
     _check_choices("wgrl-d", engine)
     task = _task(task_config)
     init_from = _resolve_init_from(init_from, runs_dir, init_optimizer, reset_std)
-    ppo = _ppo_config(PPOConfig(), init_std, entropy_coef)
+    ppo = _ppo_config(PPOConfig(), init_std, entropy_coef, learning_rate, lr_schedule)
     names = []
     for variant in ABLATIONS[study]:
         for seed in range(seeds):

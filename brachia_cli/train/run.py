@@ -363,7 +363,8 @@ def _episode_means(ep_extras: list[dict]) -> dict:
 def _init_from(runner, env, cfg: TrainConfig) -> None:
     """Start ``runner`` and ``env`` from ``cfg.init_from``'s networks and curriculum, the
     action noise std capped at ``cfg.ppo.init_std`` (set to it with ``cfg.reset_std``);
-    with ``cfg.init_optimizer`` its optimiser's state and learning rate too."""
+    with ``cfg.init_optimizer`` its optimiser's state and learning rate too (with a
+    fixed schedule, its state and this run's rate)."""
     source = Path(cfg.init_from)
     loaded = _load_latest(source)
     actor = dict(loaded["actor_state_dict"])
@@ -380,6 +381,11 @@ def _init_from(runner, env, cfg: TrainConfig) -> None:
         detail = (lines[1] if len(lines) > 1 else lines[0]).strip()
         raise BrachiaError(f"--init-from {source}: its networks do not fit this run's "
                            f"(observations, hidden layers): {detail}") from exc
+    if cfg.init_optimizer and cfg.ppo.schedule == "fixed":  # this run's rate, not the
+        # one the source's adaptive schedule had reached
+        for group in runner.alg.optimizer.param_groups:
+            group["lr"] = cfg.ppo.learning_rate
+        runner.alg.learning_rate = cfg.ppo.learning_rate
     env.waypoints.load_state_dict(loaded["infos"]["env"]["waypoints"])  # its thresholds
 
 
