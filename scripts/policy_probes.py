@@ -1,0 +1,165 @@
+"""Probes of where a policy's flat400 trials stop: the same evaluation as ``brachia eval
+--course flat400`` (MuJoCo, the hardware start, seed 0) of the policy changed in one way,
+or the state it ends in.
+
+    python scripts/policy_probes.py POLICY PROBE [--other CHECKPOINT] [--episodes 30]
+        [--seconds 60] [--json OUT]
+
+PROBE is one of:
+
+- ``plain``: the policy as it is (``brachia eval``'s figure).
+- ``obs-noise``: the actor's observations with its training's noise added (uniform, the
+  task's ``noise`` amplitudes; ``brachia eval`` has none). Does sensor noise shake the
+  policy out of a still hang?
+- ``mirror-left`` / ``mirror-right``: both hands reach with one hand's skill: an
+  observation of the other hand's phase is mirrored (``brachia_cli.train.symmetry``),
+  and the action mirrored back.
+- ``normaliser-of``: the policy with ``--other``'s observation normaliser (the running
+  mean and std a fine-tune moves along with the weights).
+- ``end-state``: no changed policy; for each trial, the state at its last step (before
+  a fall or the time limit): the bars, the phase, the reaching hand's waypoint target and
+  l~, and each joint's position against the PD target the env sends (the policy's,
+  clamped to the joint's limits).
+
+Prints the bars of each trial, their mean, how many reach none, and the falls (or the
+end states); ``--json`` writes them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+from pathlib import Path
+
+import torch
+
+from brachia_cli.course.resolve import resolve_course
+from brachia_cli.evaluate import evaluate, make_eval_env, run_episodes
+from brachia_cli.policy import load_policy
+from brachia_cli.robot.model import load_robot
+from brachia_cli.train.symmetry import mirror_actor, mirror_joints
+
+PROBES = ("plain", "obs-noise", "mirror-left", "mirror-right", "normaliser-of", "end-state")
+
+
+def with_act(policy, act):
+    """A shallow copy of ``policy`` whose ``act`` is ``act(original_act, obs)``."""
+    changed = copy.copy(policy)
+    original = policy.act
+    changed.act = lambda obs: act(original, obs)
+    return changed
+
+
+def mirrored(policy, skill: int):
+    """Both hands reach with phase ``skill``'s (0 left, 1 right) behaviour."""
+    def act(original, obs):
+        other = (obs[:, -1] != skill)[:, None]
+        actions = original(torch.where(other, mirror_actor(obs), obs))
+        return torch.where(other, mirror_joints(actions), actions)
+    return with_act(policy, act)
+
+
+def noise_scale(noise) -> torch.Tensor:
+    """(27,) the uniform noise amplitude of each actor observation entry (none on the
+    phase), from a task's ``NoiseConfig``."""
+    return torch.tensor([noise.ang_vel] * 3 + [noise.gravity] * 3 + [noise.q] * 10
+                        + [noise.qd] * 10 + [0.0])
+
+
+def noisy(policy, scale: torch.Tensor, seed: int = 0):
+    generator = torch.Generator().manual_seed(seed)
+
+    def act(original, obs):
+        u = torch.rand(obs.shape, generator=generator)
+        return original(obs + (2 * u - 1) * scale)
+    return with_act(policy, act)
+
+
+def with_normaliser(policy, other):
+    """``policy`` with ``other``'s observation normaliser."""
+    changed = copy.copy(policy)
+    changed.actor = copy.deepcopy(policy.actor)
+    changed.actor.obs_normalizer.load_state_dict(other.actor.obs_normalizer.state_dict())
+    return changed
+
+
+def end_states(policy, robot, course, episodes: int, seconds: float) -> list[dict]:
+    """Each trial's last live step (before a fall or the time limit ended it)."""
+    env = make_eval_env(policy, robot, course, "mujoco", episodes, seconds, 0, True)
+    finished = torch.zeros(episodes, dtype=torch.bool)
+    last: dict[str, torch.Tensor] = {}
+
+    def keep(key, value):
+        last[key] = value.clone() if key not in last else torch.where(
+            finished.reshape(-1, *[1] * (value.dim() - 1)), last[key], value)
+
+    def actions_fn(env):
+        finished.copy_(finished | env.terminated | env.time_out)  # by the last step
+        actions = policy.act(env.get_observations()["policy"])
+        clip = env.task_cfg.action_clip  # the PD target as the env sends it
+        target = (env.default_pose + env.task_cfg.action_scale * actions.clamp(-clip, clip))
+        keep("target", target.clamp(env.q_lower, env.q_upper))
+        keep("index", env.waypoints.index)
+        keep("l", env.waypoints.target_dist_norm)
+        keep("phase", env.phase)
+        keep("q", env.q)
+        keep("bars", env.bars_reached)
+        return actions
+    try:
+        run_episodes(env, policy, course, actions_fn=actions_fn)
+    finally:
+        env.close()
+    names = robot.joint_names
+    return [{"episode": e, "bars": int(last["bars"][e]),
+             "reaching": ("left", "right")[int(last["phase"][e])],
+             "waypoint": f"w{int(last['index'][e]) + 1}", "l": round(float(last["l"][e]), 2),
+             "q": {n: round(float(last["q"][e, j]), 2) for j, n in enumerate(names)},
+             "target": {n: round(float(last["target"][e, j]), 2)
+                        for j, n in enumerate(names)}}
+            for e in range(episodes)]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policy")
+    parser.add_argument("probe", choices=PROBES)
+    parser.add_argument("--other", help="normaliser-of: the checkpoint whose normaliser")
+    parser.add_argument("--episodes", type=int, default=30)
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args(argv)
+    robot = load_robot()
+    policy = load_policy(args.policy, robot)
+    course = resolve_course("flat400")
+    if args.probe == "end-state":
+        rows = end_states(policy, robot, course, args.episodes, args.seconds)
+        for r in rows:
+            print(r)
+        record = {"policy": args.policy, "probe": args.probe, "seconds": args.seconds,
+                  "end_states": rows}
+    else:
+        if args.probe == "obs-noise":
+            policy = noisy(policy, noise_scale(policy.task_config().noise))
+        elif args.probe.startswith("mirror-"):
+            policy = mirrored(policy, 0 if args.probe == "mirror-left" else 1)
+        elif args.probe == "normaliser-of":
+            if not args.other:
+                parser.error("normaliser-of needs --other CHECKPOINT")
+            policy = with_normaliser(policy, load_policy(args.other, robot))
+        report = evaluate(policy, robot, course, "mujoco", episodes=args.episodes,
+                          seconds=args.seconds, seed=0)
+        bars = [e["bars_reached"] for e in report["per_episode"]]
+        record = {"policy": args.policy, "probe": args.probe, "other": args.other,
+                  "seconds": args.seconds, "bars": bars,
+                  "bars_mean": round(sum(bars) / len(bars), 2),
+                  "no_bar": bars.count(0), "falls": report["total"]["falls"]}
+        print(f"{args.policy} {args.probe}: bars {bars}, mean {record['bars_mean']}, "
+              f"{record['no_bar']} reach none, {record['falls']} fall")
+    if args.json:
+        args.json.write_text(json.dumps(record, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

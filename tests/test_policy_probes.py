@@ -1,0 +1,79 @@
+"""scripts/policy_probes.py: the changed policies its probes evaluate, and the end
+states it reads."""
+
+import copy
+from types import SimpleNamespace
+
+import pytest
+import torch
+from conftest import load_script
+
+from brachia_cli import runs
+from brachia_cli.policy import load_policy
+from brachia_cli.task.config import NoiseConfig
+from brachia_cli.train.symmetry import mirror_actor, mirror_joints
+
+RUN = runs.PROJECT_ROOT / "docs" / "results" / "runs" / "wgrl11-optim-s0"
+
+
+def observations(phase: float, n: int = 4) -> torch.Tensor:
+    obs = torch.randn(n, 27, generator=torch.Generator().manual_seed(1))
+    obs[:, -1] = phase
+    return obs
+
+
+def test_a_mirrored_policy_keeps_one_hands_skill_and_mirrors_it_for_the_other(robot):
+    probes = load_script("policy_probes")
+    policy = load_policy(RUN, robot)
+    left = probes.mirrored(policy, 0)
+    left_phase, right_phase = observations(0.0), observations(1.0)
+    assert torch.equal(left.act(left_phase), policy.act(left_phase))
+    assert torch.allclose(left.act(right_phase),
+                          mirror_joints(policy.act(mirror_actor(right_phase))))
+    right = probes.mirrored(policy, 1)
+    assert torch.equal(right.act(right_phase), policy.act(right_phase))
+    assert not torch.allclose(right.act(left_phase), policy.act(left_phase))
+
+
+def test_the_noise_is_the_trainings_and_stays_within_its_amplitudes():
+    probes = load_script("policy_probes")
+    noise = NoiseConfig(ang_vel=0.2, gravity=0.05, q=0.01, qd=1.5)
+    scale = probes.noise_scale(noise)
+    assert scale.shape == (27,) and scale[-1] == 0.0  # none on the phase command
+    assert scale[:3].tolist() == pytest.approx([0.2] * 3)
+    assert scale[16:26].tolist() == pytest.approx([1.5] * 10)
+    echo = SimpleNamespace(act=lambda obs: obs)
+    obs = observations(1.0, 500)
+    moved = probes.noisy(echo, scale).act(obs) - obs
+    assert (moved.abs() <= scale + 1e-6).all()
+    assert (moved[:, :26].abs() > 0).all() and (moved[:, -1] == 0).all()
+    assert moved[:, 16:26].abs().max() > 1.0  # spread over the amplitude, not a bias
+
+
+def test_the_normaliser_of_another_checkpoint_replaces_only_the_normaliser(robot):
+    probes = load_script("policy_probes")
+    policy = load_policy(RUN, robot)
+    other = copy.copy(policy)
+    other.actor = copy.deepcopy(policy.actor)
+    other.actor.obs_normalizer._mean.add_(0.5)
+    changed = probes.with_normaliser(policy, other)
+    assert torch.equal(changed.actor.obs_normalizer._mean, other.actor.obs_normalizer._mean)
+    assert not torch.equal(policy.actor.obs_normalizer._mean,
+                           other.actor.obs_normalizer._mean)  # the original is untouched
+    weights = dict(changed.actor.named_parameters())
+    assert all(torch.equal(p, weights[k]) for k, p in policy.actor.named_parameters())
+
+
+def test_end_states_name_the_phase_the_waypoint_and_the_clamped_targets(robot):
+    from brachia_cli.course.resolve import resolve_course
+
+    probes = load_script("policy_probes")
+    policy = load_policy(RUN, robot)
+    (row,) = probes.end_states(policy, robot, resolve_course("flat400"), 1, 0.2)
+    assert row["bars"] == 0 and row["reaching"] == "right"  # the hardware start
+    assert row["waypoint"] in {f"w{k}" for k in range(1, 7)}
+    assert set(row["q"]) == set(row["target"]) == set(robot.joint_names)
+    for j, name in enumerate(robot.joint_names):
+        assert robot.lower[j] <= row["target"][name] <= robot.upper[j]
+    with pytest.raises(SystemExit):
+        probes.main([str(RUN), "normaliser-of"])  # needs --other
