@@ -1,6 +1,7 @@
 """Probes of where a policy's flat400 trials stop: the same evaluation as ``brachia eval
---course flat400`` (MuJoCo, the hardware start, seed 0) of the policy changed in one way,
-or the state it ends in.
+--course flat400`` (MuJoCo, the hardware start, seed 0, and its threads: torch's thread
+count changes the policy's last bits, and a trial can diverge from them) of the policy
+changed in one way, or the state it ends in.
 
     python scripts/policy_probes.py POLICY PROBE [--other CHECKPOINT] [--episodes 30]
         [--seconds 60] [--json OUT]
@@ -34,6 +35,7 @@ from pathlib import Path
 
 import torch
 
+from brachia_cli.commands.evaluate import _engine_config
 from brachia_cli.course.resolve import resolve_course
 from brachia_cli.evaluate import evaluate, make_eval_env, run_episodes
 from brachia_cli.policy import load_policy
@@ -86,7 +88,8 @@ def with_normaliser(policy, other):
 
 def end_states(policy, robot, course, episodes: int, seconds: float) -> list[dict]:
     """Each trial's last live step (before a fall or the time limit ended it)."""
-    env = make_eval_env(policy, robot, course, "mujoco", episodes, seconds, 0, True)
+    env = make_eval_env(policy, robot, course, "mujoco", episodes, seconds, 0, True,
+                        _engine_config("mujoco", episodes, 0))
     finished = torch.zeros(episodes, dtype=torch.bool)
     last: dict[str, torch.Tensor] = {}
 
@@ -148,7 +151,8 @@ def main(argv=None) -> int:
                 parser.error("normaliser-of needs --other CHECKPOINT")
             policy = with_normaliser(policy, load_policy(args.other, robot))
         report = evaluate(policy, robot, course, "mujoco", episodes=args.episodes,
-                          seconds=args.seconds, seed=0)
+                          seconds=args.seconds, seed=0,
+                          engine_config=_engine_config("mujoco", args.episodes, 0))
         bars = [e["bars_reached"] for e in report["per_episode"]]
         record = {"policy": args.policy, "probe": args.probe, "other": args.other,
                   "seconds": args.seconds, "bars": bars,
