@@ -9,6 +9,9 @@ changed in one way, or the state it ends in.
 PROBE is one of:
 
 - ``plain``: the policy as it is (``brachia eval``'s figure).
+- ``sampled``: the actions drawn as in training, around the policy's mean with its
+  learned noise std (``brachia eval`` takes the mean). PPO improves this policy; the
+  deterministic one can differ.
 - ``obs-noise``: the actor's observations with its training's noise added (uniform, the
   task's ``noise`` amplitudes; ``brachia eval`` has none). Does sensor noise shake the
   policy out of a still hang?
@@ -42,7 +45,8 @@ from brachia_cli.policy import load_policy
 from brachia_cli.robot.model import load_robot
 from brachia_cli.train.symmetry import mirror_actor, mirror_joints
 
-PROBES = ("plain", "obs-noise", "mirror-left", "mirror-right", "normaliser-of", "end-state")
+PROBES = ("plain", "sampled", "obs-noise", "mirror-left", "mirror-right", "normaliser-of",
+          "end-state")
 
 
 def with_act(policy, act):
@@ -75,6 +79,20 @@ def noisy(policy, scale: torch.Tensor, seed: int = 0):
     def act(original, obs):
         u = torch.rand(obs.shape, generator=generator)
         return original(obs + (2 * u - 1) * scale)
+    return with_act(policy, act)
+
+
+def action_std(policy) -> torch.Tensor:
+    """(J,) the actor's learned action noise std."""
+    return policy.actor.distribution.std_param.detach().reshape(-1).clone()
+
+
+def sampled(policy, std: torch.Tensor, seed: int = 0):
+    generator = torch.Generator().manual_seed(seed)
+
+    def act(original, obs):
+        mean = original(obs)
+        return mean + torch.randn(mean.shape, generator=generator) * std
     return with_act(policy, act)
 
 
@@ -142,7 +160,9 @@ def main(argv=None) -> int:
         record = {"policy": args.policy, "probe": args.probe, "seconds": args.seconds,
                   "end_states": rows}
     else:
-        if args.probe == "obs-noise":
+        if args.probe == "sampled":
+            policy = sampled(policy, action_std(policy))
+        elif args.probe == "obs-noise":
             policy = noisy(policy, noise_scale(policy.task_config().noise))
         elif args.probe.startswith("mirror-"):
             policy = mirrored(policy, 0 if args.probe == "mirror-left" else 1)

@@ -50,6 +50,16 @@ def test_the_noise_is_the_trainings_and_stays_within_its_amplitudes():
     assert moved[:, 16:26].abs().max() > 1.0  # spread over the amplitude, not a bias
 
 
+def test_sampled_actions_spread_by_the_learned_std(robot):
+    probes = load_script("policy_probes")
+    policy = load_policy(RUN, robot)
+    std = probes.action_std(policy)
+    assert std.shape == (10,) and (std > 0).all()
+    obs = observations(0.0, 1).expand(4000, 27)
+    spread = (probes.sampled(policy, std).act(obs) - policy.act(obs)).std(dim=0)
+    assert torch.allclose(spread, std, rtol=0.1)
+
+
 def test_the_normaliser_of_another_checkpoint_replaces_only_the_normaliser(robot):
     probes = load_script("policy_probes")
     policy = load_policy(RUN, robot)
