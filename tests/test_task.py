@@ -332,6 +332,33 @@ def test_no_swap_from_a_hang_on_one_bar(robot, rewards):
     env.close()
 
 
+def test_a_hook_let_go_before_w1_moves_the_target_on_to_w2(robot, rewards):
+    """The reaching hook off its bar while the target is still w1 (the release): the
+    target is w2, its leg from w1, and the phase votes from w2 on; off, it stays w1."""
+    for on, index in ((True, 1), (False, 0)):
+        env = make_env(robot, rewards, n=1, course="flat400",
+                       cfg=replace(QUIET, fixed_start=(0, 0, 1), release_passes_w1=on))
+        assert env.phase.tolist() == [1] and env.waypoints.index.tolist() == [0]
+        env.hook_engaged[:] = torch.tensor([True, True])  # both still on bar 0
+        env._update_phase()
+        assert env.waypoints.index.tolist() == [0]
+        env.hook_engaged[:] = torch.tensor([True, False])  # the right hook let go
+        env.hook_bar[:] = torch.tensor([0, -1])
+        env._update_phase()
+        assert env.waypoints.index.tolist() == [index]
+        assert env.waypoints.start_index.tolist() == [index]
+        if on:
+            assert torch.equal(env.waypoints.p_prev[0], env.waypoints.points[0, 0])
+        env.close()
+
+
+def test_configs_saved_before_the_release_rule_keep_it_off():
+    saved = TaskConfig().to_dict()
+    del saved["release_passes_w1"]
+    assert TaskConfig.from_dict(saved).release_passes_w1 is False
+    assert TaskConfig().release_passes_w1 is True
+
+
 def test_configs_saved_before_the_swap_keep_it_off():
     saved = TaskConfig().to_dict()
     del saved["lost_support_s"]

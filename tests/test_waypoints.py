@@ -215,6 +215,19 @@ def test_a_mid_reach_start_targets_its_waypoint_from_the_one_before():
     assert t.dist_norm.item() == pytest.approx(0.5)  # normalised by the w2-w3 segment
 
 
+def test_skipping_to_a_waypoint_targets_it_from_the_one_before_without_a_vote():
+    t = tracker(2)
+    t.start_phase(torch.tensor([0, 1]), square_points(2), torch.tensor([[0.0, 0.0]] * 2))
+    t.index[1] = 3  # already past w1..w3: not moved back
+    t.skip_to(torch.tensor([0, 1]), 1)
+    assert t.index.tolist() == [1, 3] and t.start_index.tolist() == [1, 0]
+    assert t.p_ref[0].tolist() == [2.0, 0.0] and t.p_prev[0].tolist() == [1.0, 0.0]
+    assert t.dist_norm[0].item() == pytest.approx(2.0)  # 2 m from w2, on the w1-w2 leg
+    t.end_phase(torch.tensor([0]), False)  # it fell on the way to w2
+    assert t.phases_voted.tolist() == [0, 1, 0, 0, 0]  # w1 not voted on: not passed
+    assert t.phases_passed.tolist() == [0, 0, 0, 0, 0]
+
+
 def test_a_waypoint_with_too_few_phases_carries_its_votes_over():
     t = tracker(8, curriculum_min_phases=8, curriculum_votes="all")
     end_phases(t, [5, 5, 5, 5, 5], start=3)  # 5 votes on w4, w5: too few

@@ -128,6 +128,13 @@ class TaskConfig:
     #: to let go: 7 of 10 of wgrl9-finetune2-s0's 60 s flat400 trials hung so for the rest
     #: of the trial (docs/results/stalls_flat400.md). 0 = off (configs saved before it).
     lost_support_s: float = 0.5
+    #: The reaching hook off every bar while its target is still w1 (the release: the tip
+    #: turned up over the bar it holds) moves the target on to w2: the hook has let go,
+    #: by another way than w1's. Without it the guidance then pays the free hand for going
+    #: back up over the bar it left, and the default's trials that reach no bar end so,
+    #: hanging from the other hand with the target still w1 (docs/results/gap.md). False
+    #: in configs saved before the field.
+    release_passes_w1: bool = True
     #: training only: the share of resets that restart an env from the state it had at
     #: its last reach in an earlier episode (the whole physical state and the phase,
     #: the reach's snapshot used once), instead of a hanging start. A run's own reaches
@@ -180,6 +187,8 @@ class TaskConfig:
             data["mid_reach_prob"] = 0.0  # saved before mid-reach starts existed
         if data and "lost_support_s" not in data:
             data["lost_support_s"] = 0.0  # saved before the swap existed
+        if data and "release_passes_w1" not in data:
+            data["release_passes_w1"] = False  # saved before the field existed
         if "mid_reach_speed" in data:
             data["mid_reach_speed"] = tuple(data["mid_reach_speed"])
         return cls(waypoints=wp, randomization=rnd, noise=noise, **data)

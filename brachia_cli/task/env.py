@@ -465,6 +465,10 @@ class BrachiationEnv(VecEnv):
         for ``reach_hold_steps``; then the phase flips."""
         self.waypoints.update(self._sagittal(self._reaching_point()))
         n = torch.arange(self.num_envs)
+        if self.task_cfg.release_passes_w1:  # let go before w1 was passed: on to w2
+            released = ~self.hook_engaged[n, self.phase] & (self.waypoints.index == 0)
+            if released.any():
+                self.waypoints.skip_to(released.nonzero(as_tuple=True)[0], 1)
         on_target = self.hook_engaged[n, self.phase] & (self.hook_bar[n, self.phase]
                                                         == self.target_bar)
         self.hold_steps = torch.where(on_target, self.hold_steps + 1,

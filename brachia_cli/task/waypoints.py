@@ -165,6 +165,23 @@ class WaypointTracker:
         if self._steps % self.cfg.curriculum_interval == 0:
             self.update_curriculum()
 
+    def skip_to(self, env_ids, index: int) -> None:
+        """Move ``env_ids`` whose target is before waypoint ``index`` (0-based) on to it,
+        as if the ones before had been passed (the leg normalised from waypoint
+        ``index - 1``), without counting them for the curriculum: the phase votes from
+        ``index`` on, as a start mid-reach does."""
+        env_ids = torch.as_tensor(env_ids, dtype=torch.long, device=self.device).reshape(-1)
+        ids = env_ids[self.index[env_ids] < index]
+        if not len(ids):
+            return
+        self.index[ids] = index
+        self.start_index[ids] = torch.clamp(self.start_index[ids], min=index)
+        if index > 0:
+            self.p_prev[ids] = self.points[ids, index - 1]
+        d = self._distance(ids, self._hand_last[ids])
+        self._last_dist[ids] = d
+        self.dist_norm[ids] = d
+
     # --------------------------------------------------------------- curriculum
     def end_phase(self, env_ids, reached) -> None:
         """Record the phases of ``env_ids`` that end now, before a new one starts.
