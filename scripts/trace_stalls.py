@@ -7,7 +7,9 @@ hands' lateral positions (y, along the bars) at the start and the end. The hands
 crossed. Last, the torso's largest turn about the vertical (yaw from the course's +x,
 degrees) in the trial, which the actor does not see, and its turn at the end. And how
 the trial ends: the hand the phase has reaching, and how long the torso has stayed
-within 2 cm of where it ends (a still hang: the policy has stopped moving).
+within 2 cm of where it ends (a still hang: the policy has stopped moving). And how much
+of the time before the last reach each shoulder roll spends within 0.03 rad of a limit
+(its range is +-0.6 rad, and the still hang sits at both ends).
 
     brachia eval --policy default --course flat400 --seconds 60 --traces /tmp/tr60 \\
         --json /tmp/eval60.json
@@ -35,6 +37,17 @@ def still_seconds(base_pos: np.ndarray, times: np.ndarray, radius: float = 0.02)
     away = np.flatnonzero(np.linalg.norm(base_pos - base_pos[-1], axis=1) > radius)
     start = int(away[-1]) + 1 if len(away) else 0
     return round(float(times[-1] - (times[start - 1] if start else 0.0)), 2)
+
+
+ROLLS = (0, 5)  # l_shoulder_roll, r_shoulder_roll in SPEC order
+ROLL_LIMIT = 0.6  # rad, the default robot's (load_robot().upper of both rolls)
+
+
+def at_limit(q: np.ndarray, joint: int, margin: float = 0.03) -> float | None:
+    """The share of the rows of ``q`` (T, 10) with ``joint`` within ``margin`` of +-0.6."""
+    if not len(q):
+        return None
+    return round(float((np.abs(q[:, joint]) > ROLL_LIMIT - margin).mean()), 2)
 
 
 def reacher_only(phase: np.ndarray, engaged: np.ndarray) -> float:
@@ -72,6 +85,10 @@ def stall_rows(trace_dir: Path) -> list[dict]:
             "reaching_end": ("left", "right")[int(t["phase"][-1])],
             "still_end_s": (still_seconds(t["base_pos"], times)
                             if "base_pos" in t.files else None),
+            "l_roll_at_limit_before": at_limit(t["q"][:last], ROLLS[0]) if "q" in t.files
+            else None,
+            "r_roll_at_limit_before": at_limit(t["q"][:last], ROLLS[1]) if "q" in t.files
+            else None,
         })
     return rows
 
