@@ -19,6 +19,7 @@ task:
   phase_timeout_s: 0.0
   overspeed_ratio: 0.0
   lost_support_s: 0.5
+  release_passes_w1: false
   restart_prob: 0.0
   fall_drop: 1.3
   no_contact_steps: 25
