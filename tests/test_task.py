@@ -352,11 +352,12 @@ def test_a_hook_let_go_before_w1_moves_the_target_on_to_w2(robot, rewards):
         env.close()
 
 
-def test_configs_saved_before_the_release_rule_keep_it_off():
-    saved = TaskConfig().to_dict()
+def test_the_release_rule_is_off_by_default_and_in_configs_saved_before_it():
+    saved = replace(TaskConfig(), release_passes_w1=True).to_dict()
+    assert TaskConfig.from_dict(saved).release_passes_w1 is True
     del saved["release_passes_w1"]
     assert TaskConfig.from_dict(saved).release_passes_w1 is False
-    assert TaskConfig().release_passes_w1 is True
+    assert TaskConfig().release_passes_w1 is False
 
 
 def test_configs_saved_before_the_swap_keep_it_off():

@@ -131,10 +131,11 @@ class TaskConfig:
     #: The reaching hook off every bar while its target is still w1 (the release: the tip
     #: turned up over the bar it holds) moves the target on to w2: the hook has let go,
     #: by another way than w1's. Without it the guidance then pays the free hand for going
-    #: back up over the bar it left, and the default's trials that reach no bar end so,
-    #: hanging from the other hand with the target still w1 (docs/results/gap.md). False
-    #: in configs saved before the field.
-    release_passes_w1: bool = True
+    #: back up over the bar it left, and the fine-tunes' trials that reach no bar end so,
+    #: hanging from the other hand with the target still w1 (docs/results/gap.md). Off by
+    #: default: its one fine-tune (wgrl12-release-s3) lost the start from the still hang
+    #: sooner than the same run without it (docs/results/training.md).
+    release_passes_w1: bool = False
     #: training only: the share of resets that restart an env from the state it had at
     #: its last reach in an earlier episode (the whole physical state and the phase,
     #: the reach's snapshot used once), instead of a hanging start. A run's own reaches

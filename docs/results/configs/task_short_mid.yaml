@@ -12,4 +12,4 @@ task:
   episode_s: 8.0
   mid_reach_prob: 0.5
   lost_support_s: 0.0  # the runs with this file predate the swap (its default is 0.5 now)
-  release_passes_w1: false  # and the rule for a hook let go before w1 (on by default now)
+  release_passes_w1: false  # and the rule for a hook let go before w1 (its default too)
