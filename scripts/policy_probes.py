@@ -43,6 +43,7 @@ from brachia_cli.course.resolve import resolve_course
 from brachia_cli.evaluate import evaluate, make_eval_env, run_episodes
 from brachia_cli.policy import load_policy
 from brachia_cli.robot.model import load_robot
+from brachia_cli.task.observations import ACTOR_LAYOUT
 from brachia_cli.train.symmetry import mirror_actor, mirror_joints
 
 PROBES = ("plain", "sampled", "obs-noise", "mirror-left", "mirror-right", "normaliser-of",
@@ -66,11 +67,17 @@ def mirrored(policy, skill: int):
     return with_act(policy, act)
 
 
+#: the NoiseConfig field of each actor observation term (the env's jitter); none on phase
+NOISE_FIELDS = {"base_ang_vel": "ang_vel", "projected_gravity": "gravity", "q": "q",
+                "qd": "qd"}
+
+
 def noise_scale(noise) -> torch.Tensor:
-    """(27,) the uniform noise amplitude of each actor observation entry (none on the
-    phase), from a task's ``NoiseConfig``."""
-    return torch.tensor([noise.ang_vel] * 3 + [noise.gravity] * 3 + [noise.q] * 10
-                        + [noise.qd] * 10 + [0.0])
+    """(27,) the uniform noise amplitude of each actor observation entry, by the actor's
+    layout, from a task's ``NoiseConfig``."""
+    return torch.cat([torch.full((size,), getattr(noise, NOISE_FIELDS[name])
+                                 if name in NOISE_FIELDS else 0.0)
+                      for name, size in ACTOR_LAYOUT])
 
 
 def noisy(policy, scale: torch.Tensor, seed: int = 0):

@@ -9,7 +9,7 @@ degrees) in the trial, which the actor does not see, and its turn at the end. An
 the trial ends: the hand the phase has reaching, and how long the torso has stayed
 within 2 cm of where it ends (a still hang: the policy has stopped moving). And how much
 of the time before the last reach each shoulder roll spends within 0.03 rad of a limit
-(its range is +-0.6 rad, and the still hang sits at both ends).
+(the default robot's limits, +-0.6 rad; the still hang sits at both ends).
 
     brachia eval --policy default --course flat400 --seconds 60 --traces /tmp/tr60 \\
         --json /tmp/eval60.json
@@ -39,15 +39,29 @@ def still_seconds(base_pos: np.ndarray, times: np.ndarray, radius: float = 0.02)
     return round(float(times[-1] - (times[start - 1] if start else 0.0)), 2)
 
 
-ROLLS = (0, 5)  # l_shoulder_roll, r_shoulder_roll in SPEC order
-ROLL_LIMIT = 0.6  # rad, the default robot's (load_robot().upper of both rolls)
+ROLLS = ("l_shoulder_roll", "r_shoulder_roll")
 
 
-def at_limit(q: np.ndarray, joint: int, margin: float = 0.03) -> float | None:
-    """The share of the rows of ``q`` (T, 10) with ``joint`` within ``margin`` of +-0.6."""
+def roll_limits() -> dict[str, tuple[int, float, float]]:
+    """Each shoulder roll's column in a trace's ``q`` and its limits, from the default
+    robot (the one ``brachia eval`` runs)."""
+    from brachia_cli.robot.model import load_robot
+
+    robot = load_robot()
+    names = list(robot.joint_names)
+    return {name: (names.index(name), float(robot.lower[names.index(name)]),
+                   float(robot.upper[names.index(name)])) for name in ROLLS}
+
+
+def at_limit(q: np.ndarray, limit: tuple[int, float, float],
+             margin: float = 0.03) -> float | None:
+    """The share of the rows of ``q`` (T, J) with joint ``limit[0]`` within ``margin`` of
+    its limits ``limit[1:]``."""
     if not len(q):
         return None
-    return round(float((np.abs(q[:, joint]) > ROLL_LIMIT - margin).mean()), 2)
+    joint, lower, upper = limit
+    near = (q[:, joint] < lower + margin) | (q[:, joint] > upper - margin)
+    return round(float(near.mean()), 2)
 
 
 def reacher_only(phase: np.ndarray, engaged: np.ndarray) -> float:
@@ -62,6 +76,7 @@ def reacher_only(phase: np.ndarray, engaged: np.ndarray) -> float:
 
 
 def stall_rows(trace_dir: Path) -> list[dict]:
+    limits = roll_limits()
     rows = []
     for path in sorted(trace_dir.glob("episode_*.npz")):
         t = np.load(path, allow_pickle=True)
@@ -85,10 +100,10 @@ def stall_rows(trace_dir: Path) -> list[dict]:
             "reaching_end": ("left", "right")[int(t["phase"][-1])],
             "still_end_s": (still_seconds(t["base_pos"], times)
                             if "base_pos" in t.files else None),
-            "l_roll_at_limit_before": at_limit(t["q"][:last], ROLLS[0]) if "q" in t.files
-            else None,
-            "r_roll_at_limit_before": at_limit(t["q"][:last], ROLLS[1]) if "q" in t.files
-            else None,
+            "l_roll_at_limit_before": (at_limit(t["q"][:last], limits[ROLLS[0]])
+                                       if "q" in t.files else None),
+            "r_roll_at_limit_before": (at_limit(t["q"][:last], limits[ROLLS[1]])
+                                       if "q" in t.files else None),
         })
     return rows
 

@@ -212,7 +212,8 @@ def test_init_optimizer_continues_the_sources_adam_state(tmp_path):
 def test_a_fixed_schedule_keeps_its_learning_rate_over_a_continued_optimiser(tmp_path):
     """--lr-schedule fixed --learning-rate: the run steps at that rate throughout, also
     where --init-optimizer brings the source's Adam moments (and its adaptive rate, which
-    is replaced); both are saved, and a schedule that is neither is refused."""
+    is replaced); both are saved, and a schedule that is neither is refused, as is a
+    fine-tune at a fixed rate that does not name it."""
     args = ("train", "--engine", "mujoco", "--num-envs", "4", "--iterations", "1",
             "--runs-dir", str(tmp_path))
     assert run(*args, "--run-name", "base", "--learning-rate", "3e-3").exit_code == 0
@@ -229,6 +230,9 @@ def test_a_fixed_schedule_keeps_its_learning_rate_over_a_continued_optimiser(tmp
         2 * adam_steps(tmp_path / "base" / "checkpoints" / "latest.pt")
     result = run(*args, "--lr-schedule", "sometimes", "--run-name", "bad")
     assert result.exit_code == 2 and "sometimes" in result.output
+    result = run(*args, *fine, "--lr-schedule", "fixed", "--run-name", "no-rate")
+    assert result.exit_code == 2 and "needs --learning-rate" in result.output
+    assert "Traceback" not in result.output and not (tmp_path / "no-rate").exists()
 
 def test_symmetry_augmentation_trains(tmp_path):
     result = run("train", "--symmetry", "--num-envs", "4", "--engine", "mujoco",

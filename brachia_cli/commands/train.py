@@ -71,9 +71,15 @@ def _resolve_init_from(init_from: str | None, runs_dir: str, init_optimizer: boo
 
 
 def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None,
-                learning_rate: float | None = None, lr_schedule: str | None = None):
+                learning_rate: float | None = None, lr_schedule: str | None = None,
+                init_from: str | None = None):
     """``ppo`` with --init-std, --entropy-coef, --learning-rate and --lr-schedule applied
-    where given."""
+    where given. A fine-tune at a fixed rate must name the rate: the default (1e-3) is a
+    fresh run's, a hundred times the rate a fine-tune's adaptive schedule sits at."""
+    if lr_schedule == "fixed" and learning_rate is None and init_from:
+        raise BrachiaError("--lr-schedule fixed with --init-from needs --learning-rate "
+                           "(the default 1e-3 is a fresh run's; 1e-4 already lost a "
+                           "fine-tune's start: docs/results/gap.md)")
     if init_std is not None:
         ppo = replace(ppo, init_std=init_std)
     if entropy_coef is not None:
@@ -219,7 +225,8 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
     if threshold_start is not None:
         task = replace(task, waypoints=replace(task.waypoints, threshold_start=threshold_start))
     init_from = _resolve_init_from(init_from, runs_dir, init_optimizer, reset_std)
-    ppo = _ppo_config(PPOConfig(), init_std, entropy_coef, learning_rate, lr_schedule)
+    ppo = _ppo_config(PPOConfig(), init_std, entropy_coef, learning_rate, lr_schedule,
+                      init_from)
     cfg = TrainConfig(
         task=task, ppo=ppo, init_from=init_from, init_optimizer=init_optimizer,
         reset_std=reset_std,
@@ -277,7 +284,8 @@ def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, 
     _check_choices("wgrl-d", engine)
     task = _task(task_config)
     init_from = _resolve_init_from(init_from, runs_dir, init_optimizer, reset_std)
-    ppo = _ppo_config(PPOConfig(), init_std, entropy_coef, learning_rate, lr_schedule)
+    ppo = _ppo_config(PPOConfig(), init_std, entropy_coef, learning_rate, lr_schedule,
+                      init_from)
     names = []
     for variant in ABLATIONS[study]:
         for seed in range(seeds):
