@@ -11,6 +11,8 @@ from brachia_builtin import rewards
 from hypothesis import given
 from hypothesis import strategies as st
 
+from brachia_cli.errors import BrachiaError
+
 N = 4  # envs
 J = 10  # joints
 
@@ -317,6 +319,24 @@ def test_joint_pos_limit_uses_per_joint_limits():
     assert_close(rewards.joint_pos_limit(env, soft_ratio=0.95), [0.1, 0.05, 0.05, 0.05])
     q[0, 0] = 1.25  # 0.25 past the real limit of joint 0
     assert_close(rewards.joint_pos_limit(env), [0.25, 0.0, 0.0, 0.0])
+
+
+def test_joint_pos_limit_may_sum_over_named_joints_only():
+    names = [f"j{i}" for i in range(J)]
+    q = torch.zeros(N, J)
+    q[0, 0] = 0.9  # soft limit 0.8: 0.1 past, on a named joint
+    q[0, 1] = 0.95  # 0.15 past, on a joint left out
+    q[1, 3] = -1.0  # 0.2 past, named
+    env = make_env(q=q, robot=SimpleNamespace(name="fake", joint_names=names))
+    assert_close(rewards.joint_pos_limit(env, soft_ratio=0.8, joints=["j0", "j3"]),
+                 [0.1, 0.2, 0.0, 0.0])
+    assert_close(rewards.joint_pos_limit(env, soft_ratio=0.8), [0.25, 0.2, 0.0, 0.0])
+    with pytest.raises(BrachiaError, match=r"params.joints \['elbow'\] are not joints"):
+        rewards.joint_pos_limit(env, joints=["j0", "elbow"])
+    with pytest.raises(BrachiaError, match="non-empty list"):
+        rewards.joint_pos_limit(env, joints="j0")
+    with pytest.raises(BrachiaError, match="soft_ratio 1.5 must lie in"):
+        rewards.joint_pos_limit(env, soft_ratio=1.5)
 
 
 def test_joint_vel_limit_counts_excess_over_ninety_percent_clipped_at_one():

@@ -44,6 +44,11 @@ def _report(summary: dict) -> None:
         f"{state}: {done}/{total} iterations; checkpoint {summary['checkpoint']}; resume with "
         f"[bold]brachia train --resume {run.name}[/]", soft_wrap=True
     )
+    best = summary.get("best")
+    if best:
+        say.print(f"best from the hardware start: iteration {best['iteration']}, "
+                  f"{best['bars_reached_mean']:.2f} bars per trial on {best['course']} "
+                  f"({run / 'checkpoints' / 'best.pt'})", soft_wrap=True, highlight=False)
     if summary["interrupted"]:
         raise SystemExit(130)
 
@@ -183,12 +188,22 @@ def _task(task_config: str | None) -> TaskConfig:
 @click.option("--save-interval", type=click.IntRange(1), default=50, show_default=True)
 @click.option("--threshold-start", type=click.FloatRange(0, 1, min_open=True), default=None,
               help="initial waypoint threshold (default 0.03, the paper's)")
+@click.option("--eval-every", type=click.IntRange(0), default=0, show_default=True,
+              help="every N iterations, evaluate the newest checkpoint from the hardware "
+                   "start as brachia eval does, log it (start_eval in metrics.jsonl) and "
+                   "keep the best as checkpoints/best.pt; 0 = off")
+@click.option("--eval-course", default="flat400", show_default=True,
+              help="with --eval-every: the course (a bundled name or a file)")
+@click.option("--eval-episodes", type=click.IntRange(1), default=10, show_default=True,
+              help="with --eval-every: trials per evaluation")
+@click.option("--eval-seconds", type=click.FloatRange(min=0, min_open=True), default=30.0,
+              show_default=True, help="with --eval-every: seconds per trial")
 @_LOG_EVERY
 def train(reward, reward_config, task_config, ablation, engine, num_envs, threads, device,
           distributed, workers, iterations, stage1_iterations, seed, run_name, runs_dir,
           resume, symmetry, save_interval, threshold_start, log_every, init_from,
           init_optimizer, reset_std, init_std, entropy_coef, learning_rate,
-          lr_schedule) -> None:
+          lr_schedule, eval_every, eval_course, eval_episodes, eval_seconds) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
 
     The cores are shared between the physics and the PPO update by brachia itself
@@ -234,7 +249,8 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
         num_envs=num_envs, iterations=iterations, stage1_iterations=stage1_iterations,
         seed=seed, run_name=run_name or f"{reward}-s{seed}", runs_dir=runs_dir,
         symmetry=symmetry, save_interval=save_interval, threads=threads, workers=workers,
-        device=device or "cpu", distributed=distributed,
+        device=device or "cpu", distributed=distributed, eval_every=eval_every,
+        eval_course=eval_course, eval_episodes=eval_episodes, eval_seconds=eval_seconds,
     )
     _report(run_training(cfg, console=console, log_every=log_every))
 

@@ -103,6 +103,16 @@ class TrainConfig:
     #: Measured once, at 0.05 on the default: it lost its start from the still hang
     #: (wgrl11-optstd-s0, docs/results/training.md). False: capped.
     reset_std: bool = False
+    #: every this many iterations, evaluate the newest checkpoint from the hardware start
+    #: as ``brachia eval`` does (``eval_episodes`` trials of ``eval_seconds`` on
+    #: ``eval_course`` in this run's engine, seed 0), log it as ``start_eval`` and keep the
+    #: best checkpoint as ``checkpoints/best.pt`` (brachia_cli/train/start_eval.py). Every
+    #: fine-tune drifted off that start with a flat training curve (docs/results/gap.md).
+    #: 0 = off.
+    eval_every: int = 0
+    eval_course: str = "flat400"
+    eval_episodes: int = 10
+    eval_seconds: float = 30.0
     ppo: PPOConfig = field(default_factory=PPOConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
 
@@ -427,6 +437,10 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             return {"run_dir": str(out), "rank": ranks.rank, "completed_iterations": done,
                     "total_iterations": total, "interrupted": False, "finished_before": True,
                     "checkpoint": str(latest)}
+    if writes and cfg.eval_every:
+        from brachia_cli.train import start_eval
+
+        start_eval.check_course(cfg.eval_course)
     if writes:
         ckpt_dir.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(rank_seed(cfg, ranks))
@@ -457,9 +471,9 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     from brachia_cli.threads import split_update_threads
 
     split_update_threads(runner, thread_plan(cfg))
-    state = {"completed": -1, "start": time.time()}
+    state = {"completed": -1, "start": time.time(), "saved": None, "best": None}
 
-    def save(path: Path | None = None) -> None:
+    def save() -> None:
         if not writes:  # every rank holds the same policy; rank 0 keeps it
             return
         it = state["completed"]
@@ -474,6 +488,22 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         })
         _atomic_torch_save(saved, runs.iteration_checkpoint(out, it))
         _atomic_torch_save(saved, latest)
+        state["saved"] = it
+
+    def evaluate_start(it: int) -> dict:
+        """The hardware start's evaluation of iteration ``it`` (saved first)."""
+        from brachia_cli.train import start_eval
+
+        if state["saved"] != it:
+            save()
+        result = start_eval.evaluate_checkpoint(
+            runs.iteration_checkpoint(out, it), cfg.engine, cfg.eval_course,
+            cfg.eval_episodes, cfg.eval_seconds, threads=cfg.threads)
+        state["best"] = start_eval.keep_if_best(result, runs.iteration_checkpoint(out, it),
+                                                ckpt_dir, state["best"])
+        if not quiet:
+            console.print(start_eval.describe(result, state["best"]), highlight=False)
+        return result
 
     start_it = 0
     if cfg.init_from and not resume:
@@ -489,6 +519,11 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             torch.manual_seed(int(streams.generate_state(1)[0]))
             env.rng = np.random.default_rng(streams)
         state["completed"] = start_it - 1
+        state["saved"] = start_it - 1
+    if writes and cfg.eval_every:
+        from brachia_cli.train import start_eval
+
+        state["best"] = start_eval.read_best(ckpt_dir)
     runner.current_learning_iteration = start_it
     env.set_stage(1 if start_it < stage1 else 2)
     remaining = total - start_it
@@ -531,6 +566,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             # the episodes that ended this iteration, as tensorboard's Episode/* scalars
             "episode": episode,
         }
+        if writes and cfg.eval_every and (it + 1) % cfg.eval_every == 0:
+            record["start_eval"] = evaluate_start(it)
         if metrics_file is not None:
             metrics_file.write(json.dumps(record) + "\n")
             metrics_file.flush()
@@ -543,7 +580,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         })
         if it + 1 == stage1:
             env.set_stage(2)
-        if (it + 1) % cfg.save_interval == 0:
+        if (it + 1) % cfg.save_interval == 0 and state["saved"] != it:  # not twice
             save()
 
     def init_once():
@@ -584,5 +621,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
                "completed_iterations": state["completed"] + 1,
                "total_iterations": total, "interrupted": interrupted,
                # the one rank 0 saved: rank 0 saves whenever an iteration was completed
-               "checkpoint": str(latest) if state["completed"] >= 0 else None}
+               "checkpoint": str(latest) if state["completed"] >= 0 else None,
+               # the best hardware-start evaluation (eval_every), None without one
+               "best": state["best"]}
     return summary

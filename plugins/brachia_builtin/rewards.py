@@ -251,21 +251,45 @@ def joint_acc(env) -> torch.Tensor:
     return _as_float(env.qdd.square().sum(dim=1))
 
 
-def joint_pos_limit(env, soft_ratio: float = 1.0) -> torch.Tensor:
+def joint_pos_limit(env, soft_ratio: float = 1.0, joints: list[str] | None = None
+                    ) -> torch.Tensor:
     """Joint Pos. Limit: ``Σ_j |q − clip(q, q_min, q_max)|``. Table III row 15.
 
     ``q_min, q_max``: the middle of ``env.q_lower``/``env.q_upper`` (J,) ± ``soft_ratio``
     × half the range. The default 1 is the paper's clip at the real limits; a reward file
     may ask for soft limits inside them (e.g. 0.95, Legged Gym's ``soft_dof_pos_limit``),
     which also penalises the wrist rotation that detaches the hook (docs/wgrl.md).
+    ``joints``: the sum over these joints only (names of ``env.robot.joint_names``; None =
+    every joint), so that a second term may hold some joints to a softer limit, e.g. the
+    shoulder rolls the still two-hook hang sits at both ends of (docs/results/gap.md).
     """
+    if not 0.0 < soft_ratio <= 1.0:
+        raise BrachiaError(f"reward term joint_pos_limit: params.soft_ratio {soft_ratio!r} "
+                           "must lie in (0, 1]")
     q = env.q  # (N, J)
     lower = _limit_like(env.q_lower, q)
     upper = _limit_like(env.q_upper, q)
     mid = 0.5 * (lower + upper)
     half = 0.5 * soft_ratio * (upper - lower)
     soft_lo, soft_hi = mid - half, mid + half
-    return _as_float((q - q.clamp(min=soft_lo, max=soft_hi)).abs().sum(dim=1))
+    excess = (q - q.clamp(min=soft_lo, max=soft_hi)).abs()
+    if joints is not None:
+        excess = excess[:, _joint_columns(env, joints, "joint_pos_limit")]
+    return _as_float(excess.sum(dim=1))
+
+
+def _joint_columns(env, joints, term: str) -> list[int]:
+    """The columns of ``joints`` (names) in ``env.robot.joint_names``; an unknown name,
+    or none at all, is an error naming the term."""
+    names = list(env.robot.joint_names)
+    if isinstance(joints, str) or not joints:
+        raise BrachiaError(f"reward term {term}: params.joints must be a non-empty list of "
+                           f"joint names, got {joints!r}")
+    unknown = [j for j in joints if j not in names]
+    if unknown:
+        raise BrachiaError(f"reward term {term}: params.joints {unknown} are not joints of "
+                           f"robot {env.robot.name!r} ({', '.join(names)})")
+    return [names.index(j) for j in joints]
 
 
 def joint_vel_limit(env, ratio: float = 0.9) -> torch.Tensor:

@@ -1,0 +1,103 @@
+"""Evaluation of the hardware start during training, and the best checkpoint by it.
+
+Every fine-tune of the shipped policy drifted off its start from the still hang: its
+flat400 trials from the hardware start reached fewer bars, while the training curve
+(random starts, randomised courses) stayed flat (docs/results/gap.md, section 3). With
+``TrainConfig.eval_every`` the run evaluates its newest checkpoint as ``brachia eval``
+would (the hardware start, noise off, the same thread plan), writes the result into that
+iteration's ``metrics.jsonl`` line as ``start_eval``, and keeps the best checkpoint so
+far as ``checkpoints/best.pt``, with ``best.json`` beside it saying which and why.
+
+"Best": more bars per trial, then fewer trials with no bar, then fewer falls. A few
+trials are a noisy measure and the best of many such draws flatters the checkpoint it
+picks; confirm it with a longer ``brachia eval`` (and another seed) before shipping it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+BEST_CHECKPOINT = "best.pt"
+BEST_RECORD = "best.json"
+
+
+def check_course(name: str) -> None:
+    """Fail before training if ``name`` is not a course the robot can start on."""
+    from brachia_cli.course.resolve import resolve_course
+    from brachia_cli.evaluate import check_start
+    from brachia_cli.robot.model import load_robot
+
+    check_start(load_robot(), resolve_course(name))
+
+
+def evaluate_checkpoint(path: Path, engine: str, course: str, episodes: int,
+                        seconds: float, threads: int = 0, seed: int = 0) -> dict:
+    """``episodes`` trials of ``seconds`` of checkpoint ``path`` on ``course`` from the
+    hardware start, as ``brachia eval --policy PATH`` runs them; a short summary."""
+    import torch
+
+    from brachia_cli.course.resolve import resolve_course
+    from brachia_cli.engines.base import EngineConfig
+    from brachia_cli.evaluate import evaluate
+    from brachia_cli.policy import load_policy
+    from brachia_cli.robot.model import load_robot
+    from brachia_cli.threads import plan_evaluation, torch_threads
+
+    robot = load_robot()
+    policy = load_policy(path, robot)
+    with torch_threads(torch.get_num_threads()):  # training's count back afterwards
+        plan = plan_evaluation(engine, episodes, threads)  # sets torch's, as eval's does
+        report = evaluate(policy, robot, resolve_course(course), engine=engine,
+                          episodes=episodes, seconds=seconds, seed=seed,
+                          engine_config=EngineConfig(threads=plan.physics_threads,
+                                                     workers=plan.workers))
+    bars = [e["bars_reached"] for e in report["per_episode"]]
+    total = report["total"]
+    return {"iteration": policy.iteration, "course": course, "engine": engine,
+            "episodes": episodes, "seconds": seconds, "seed": seed,
+            "bars_reached_mean": total["bars_reached_mean"],
+            "bars_reached": bars, "no_bar": sum(b == 0 for b in bars),
+            "falls": total["falls"]}
+
+
+def score(result: dict) -> tuple:
+    """The order of "best": more bars per trial, fewer with no bar, fewer falls."""
+    return (result["bars_reached_mean"], -result["no_bar"], -result["falls"])
+
+
+def read_best(ckpt_dir: Path) -> dict | None:
+    """The best evaluation so far (``best.json``), None if there is none or it is
+    unreadable (then the next evaluation starts the record again)."""
+    path = Path(ckpt_dir) / BEST_RECORD
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def keep_if_best(result: dict, checkpoint: Path, ckpt_dir: Path,
+                 best: dict | None) -> dict:
+    """Copy ``checkpoint`` to ``best.pt`` (and ``result`` to ``best.json``) if ``result``
+    beats ``best``, atomically; returns the best evaluation after this one."""
+    if best is not None and score(result) <= score(best):
+        return best
+    ckpt_dir = Path(ckpt_dir)
+    tmp = ckpt_dir / (BEST_CHECKPOINT + ".tmp")
+    shutil.copyfile(checkpoint, tmp)
+    os.replace(tmp, ckpt_dir / BEST_CHECKPOINT)
+    tmp = ckpt_dir / (BEST_RECORD + ".tmp")
+    tmp.write_text(json.dumps(result, indent=2) + "\n")
+    os.replace(tmp, ckpt_dir / BEST_RECORD)
+    return result
+
+
+def describe(result: dict, best: dict) -> str:
+    """One progress line for an evaluation."""
+    return (f"iteration {result['iteration']}: {result['course']} {result['episodes']} x "
+            f"{result['seconds']:g} s from the hardware start: "
+            f"{result['bars_reached_mean']:.2f} bars per trial, {result['no_bar']} with "
+            f"none, {result['falls']} falls (best: iteration {best['iteration']}, "
+            f"{best['bars_reached_mean']:.2f})")
