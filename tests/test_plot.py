@@ -245,3 +245,51 @@ def test_the_deploy_log_figure_has_a_legend_for_both_panels(robot):
         "torso x (forward)", "torso pitch", "safety stop", "phase switch"}
     bottom = {t.get_text() for t in fig.axes[2].get_legend().get_texts()}
     assert {"torso energy", "e_ref", "phase switch"} <= bottom
+
+
+def make_eval_run(root, name, evals, *, course="flat400", every=5, iterations=20):
+    """A run whose every ``every``-th iteration has a start_eval: ``evals`` gives each
+    one's (bars per trial, trials with no bar, falls)."""
+    run_dir = root / name
+    run_dir.mkdir(parents=True)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump({"run_name": name, "seed": 0}))
+    rows = []
+    for i in range(iterations):
+        row = {"iteration": i, "stage": 1, "bars_reached": 0.1 * i,
+               "episode": {"bars_reached": 0.05 * i} if i % 2 else {}}
+        if (i + 1) % every == 0:
+            bars, none, falls = evals[(i + 1) // every - 1]
+            row["start_eval"] = {"iteration": i, "course": course, "episodes": 10,
+                                 "seconds": 30.0, "bars_reached_mean": bars,
+                                 "no_bar": none, "falls": falls}
+        rows.append(row)
+    (run_dir / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    return run_dir
+
+
+def test_start_eval_curves_mark_the_best_evaluation(tmp_path):
+    from brachia_cli.analysis.curves import start_eval_series
+
+    run = make_eval_run(tmp_path, "a", [(3.0, 1, 0), (4.0, 2, 0), (4.0, 1, 1), (2.0, 0, 0)])
+    s = start_eval_series(run)
+    assert s.iterations.tolist() == [4, 9, 14, 19]
+    assert s.best() == 2  # 4 bars, one trial with none beats two
+    assert np.isnan(s.train_bars[0]) and s.train_bars[1] == pytest.approx(0.05)
+    other = make_eval_run(tmp_path, "b", [(1.0, 0, 0)] * 4)
+    result = CliRunner().invoke(cli, ["plot", "start-eval", str(run), str(other), "-o",
+                                      str(tmp_path / "start.png")])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "start.png").stat().st_size > 0
+    assert "4.00 (1) @14" in result.output and "3.00 (1) @4" in result.output
+
+
+def test_start_eval_curves_refuse_runs_without_or_with_mixed_evaluations(tmp_path):
+    plain = make_run(tmp_path, "plain")
+    result = CliRunner().invoke(cli, ["plot", "start-eval", str(plain), "-o",
+                                      str(tmp_path / "x.png")])
+    assert result.exit_code == 2 and "no start_eval rows" in result.output
+    a = make_eval_run(tmp_path, "a", [(1.0, 0, 0)] * 4)
+    b = make_eval_run(tmp_path, "b", [(1.0, 0, 0)] * 4, course="circular36")
+    result = CliRunner().invoke(cli, ["plot", "start-eval", str(a), str(b), "-o",
+                                      str(tmp_path / "x.png")])
+    assert result.exit_code == 2 and "evaluations differ" in result.output

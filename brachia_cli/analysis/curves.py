@@ -555,3 +555,94 @@ def summarize_run(run_dir: str | Path, window: int = 10) -> dict:
         "bars_reached_max_mean_over_envs": max(float(r.get("bars_reached", 0.0)) for r in rows),
         "iterations_with_a_bar_reached": sum(float(r.get("bars_reached", 0.0)) > 0 for r in rows),
     }
+
+
+@dataclass(frozen=True)
+class StartEvalSeries:
+    """One run's hardware-start evaluations (``start_eval`` rows of ``metrics.jsonl``,
+    written with ``brachia train --eval-every``) and its training's bars per ended
+    episode at every iteration."""
+
+    run: Path
+    iterations: np.ndarray  # (E,) evaluated iterations
+    bars: np.ndarray  # (E,) bars per trial from the hardware start
+    no_bar: np.ndarray  # (E,) trials that reached no bar
+    falls: np.ndarray  # (E,)
+    setting: str  # e.g. "flat400, 10 x 30 s"
+    train_iterations: np.ndarray  # (T,)
+    train_bars: np.ndarray  # (T,) bars per ended episode; NaN where none ended
+
+    def best(self) -> int:
+        """Index of the best evaluation: more bars, then fewer with none, fewer falls
+        (the order brachia_cli/train/start_eval.py keeps best.pt by); the first of equals."""
+        keys = list(zip(self.bars, -self.no_bar, -self.falls, strict=True))
+        return max(range(len(keys)), key=keys.__getitem__)
+
+
+def start_eval_series(run_dir: str | Path) -> StartEvalSeries:
+    """The hardware-start evaluations of ``run_dir``; an error naming the run if it has
+    none (trained without ``--eval-every``)."""
+    run_dir = Path(run_dir)
+    rows = load_metrics(run_dir)
+    by_iteration = {row["iteration"]: row for row in rows}  # a resumed run: the last row
+    rows = [by_iteration[i] for i in sorted(by_iteration)]
+    evals = [row["start_eval"] for row in rows if isinstance(row.get("start_eval"), dict)]
+    if not evals:
+        raise BrachiaError(f"{run_dir / METRICS_FILE}: no start_eval rows (train with "
+                           "brachia train --eval-every N)")
+    settings = {(e["course"], e["episodes"], e["seconds"]) for e in evals}
+    if len(settings) > 1:
+        raise BrachiaError(f"{run_dir / METRICS_FILE}: its start_eval rows mix settings "
+                           f"{sorted(settings)}; they would not compare")
+    course, episodes, seconds = settings.pop()
+    train_bars = [(row.get("episode") or {}).get("bars_reached", math.nan) for row in rows]
+    return StartEvalSeries(
+        run=run_dir,
+        iterations=np.array([e["iteration"] for e in evals]),
+        bars=np.array([e["bars_reached_mean"] for e in evals], dtype=float),
+        no_bar=np.array([e["no_bar"] for e in evals]),
+        falls=np.array([e["falls"] for e in evals]),
+        setting=f"{course}, {episodes} x {seconds:g} s",
+        train_iterations=np.array([row["iteration"] for row in rows]),
+        train_bars=np.array([math.nan if v is None else float(v) for v in train_bars]),
+    )
+
+
+def plot_start_eval(run_dirs: Iterable[str | Path], out_png: str | Path,
+                    smooth: int = 50) -> tuple[Path, list[StartEvalSeries]]:
+    """The hardware start against training's own curve, one colour per run: bars per
+    trial from the hardware start (top), trials with no bar (middle), and bars per
+    ended training episode, a ``smooth``-iteration trailing mean (bottom)."""
+    out_png = Path(out_png)
+    _check_suffix(out_png)
+    series = [start_eval_series(run) for run in run_dirs]
+    settings = {s.setting for s in series}
+    if len(settings) > 1:
+        raise BrachiaError(f"the runs' evaluations differ ({', '.join(sorted(settings))}); "
+                           "plot runs evaluated alike together")
+    fig = Figure(figsize=(9, 8), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    start_ax, none_ax, train_ax = fig.subplots(3, 1, sharex=True)
+    for k, s in enumerate(series):
+        color = f"C{k % 10}"
+        label = s.run.name
+        start_ax.plot(s.iterations, s.bars, color=color, marker="o", ms=3, lw=1.2,
+                      label=label)
+        b = s.best()
+        start_ax.plot(s.iterations[b], s.bars[b], color=color, marker="*", ms=12)
+        none_ax.plot(s.iterations, s.no_bar, color=color, marker="o", ms=3, lw=1.0)
+        train_ax.plot(s.train_iterations, moving_average(s.train_bars, smooth), color=color,
+                      lw=1.2, label=label)
+    start_ax.set_ylabel("bars per trial")
+    start_ax.set_title(f"from the hardware start ({settings.pop()}; star: the best)",
+                       fontsize=10)
+    start_ax.legend(fontsize=8, loc="best")
+    none_ax.set_ylabel("trials with no bar")
+    train_ax.set_ylabel("bars per ended episode")
+    train_ax.set_title(f"training's own curve (random starts; {smooth}-iteration mean)",
+                       fontsize=10)
+    train_ax.set_xlabel("iteration")
+    for ax in (start_ax, none_ax, train_ax):
+        ax.grid(True, lw=0.3)
+    fig.suptitle("The hardware start during training")
+    return _save(fig, out_png, "start-eval figure"), series

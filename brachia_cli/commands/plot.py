@@ -113,6 +113,40 @@ def curriculum(run: str, output: Path) -> None:
     console.print(f"[green]wrote[/] {path}", soft_wrap=True, highlight=False)
 
 
+@plot.command("start-eval")
+@click.argument("runs", nargs=-1, required=True, metavar="RUN...")
+@click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)
+@click.option("--smooth", type=click.IntRange(min=1), default=50, show_default=True,
+              help="Trailing mean of training's bars per ended episode, in iterations.")
+def start_eval(runs: tuple[str, ...], output: Path, smooth: int) -> None:
+    """The hardware start during training (runs trained with `--eval-every`) against
+    training's own curve: bars per trial, trials with no bar, bars per ended episode.
+
+    \b
+      brachia plot start-eval runs/wgrl13-cont-s0 runs/wgrl13-rollsoft-s0 -o start.png
+    """
+    from brachia_cli.analysis.curves import plot_start_eval
+    from brachia_cli.runs import resolve_run
+
+    path, series = plot_start_eval([resolve_run(run) for run in runs], output, smooth)
+    table = Table(title=f"from the hardware start ({series[0].setting})",
+                  title_justify="left",
+                  caption="bars per trial (trials with no bar) @ iteration",
+                  caption_justify="left")
+    table.add_column("run", overflow="fold")
+    for column in ("evals", "first", "best", "last"):
+        table.add_column(column, justify="right", no_wrap=True)
+
+    def at(s, i):
+        return f"{s.bars[i]:.2f} ({s.no_bar[i]}) @{s.iterations[i]}"
+
+    for s in series:
+        table.add_row(s.run.name, str(len(s.iterations)), at(s, 0), at(s, s.best()),
+                      at(s, -1))
+    console.print(table)
+    console.print(f"[green]wrote[/] {path}", soft_wrap=True, highlight=False)
+
+
 @plot.command("waypoints")
 @click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)
 def waypoints(output: Path) -> None:

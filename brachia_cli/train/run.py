@@ -502,7 +502,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         state["best"] = start_eval.keep_if_best(result, runs.iteration_checkpoint(out, it),
                                                 ckpt_dir, state["best"])
         if not quiet:
-            console.print(start_eval.describe(result, state["best"]), highlight=False)
+            console.print(start_eval.describe(result, state["best"]), highlight=False,
+                          soft_wrap=True)
         return result
 
     start_it = 0
