@@ -3,8 +3,8 @@
 count changes the policy's last bits, and a trial can diverge from them) of the policy
 changed in one way, or the state it ends in.
 
-    python scripts/policy_probes.py POLICY PROBE [--other CHECKPOINT] [--episodes 30]
-        [--seconds 60] [--json OUT]
+    python scripts/policy_probes.py POLICY PROBE [--other CHECKPOINT] [--sigma S]
+        [--noise-seed K] [--episodes 30] [--seconds 60] [--seed 0] [--json OUT]
 
 PROBE is one of:
 
@@ -20,6 +20,10 @@ PROBE is one of:
   and the action mirrored back.
 - ``normaliser-of``: the policy with ``--other``'s observation normaliser (the running
   mean and std a fine-tune moves along with the weights).
+- ``perturbed``: Gaussian noise of std ``--sigma`` added to every layer weight and bias
+  of the actor (not the normaliser, not the action std), drawn from torch seed
+  ``--noise-seed``: the policy's neighbourhood, at the size of a fine-tune's change
+  (``scripts/weight_drift.py``). Is the policy's figure its neighbourhood's?
 - ``end-state``: no changed policy; for each trial, the state at its last step (before
   a fall or the time limit): the bars, the phase, the reaching hand's waypoint target and
   l~, and each joint's position against the PD target the env sends (the policy's,
@@ -47,7 +51,7 @@ from brachia_cli.task.observations import ACTOR_LAYOUT
 from brachia_cli.train.symmetry import mirror_actor, mirror_joints
 
 PROBES = ("plain", "sampled", "obs-noise", "mirror-left", "mirror-right", "normaliser-of",
-          "end-state")
+          "perturbed", "end-state")
 
 
 def with_act(policy, act):
@@ -111,6 +115,19 @@ def with_normaliser(policy, other):
     return changed
 
 
+def perturbed(policy, sigma: float, seed: int = 0):
+    """A copy of ``policy`` with N(0, sigma^2) added to each of its actor's layer weights
+    and biases (``mlp.*``), from torch seed ``seed``."""
+    changed = copy.copy(policy)
+    changed.actor = copy.deepcopy(policy.actor)
+    generator = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for name, p in changed.actor.named_parameters():
+            if name.startswith("mlp."):
+                p.add_(torch.randn(p.shape, generator=generator) * sigma)
+    return changed
+
+
 def end_states(policy, robot, course, episodes: int, seconds: float) -> list[dict]:
     """Each trial's last live step (before a fall or the time limit ended it)."""
     env = make_eval_env(policy, robot, course, "mujoco", episodes, seconds, 0, True,
@@ -153,8 +170,12 @@ def main(argv=None) -> int:
     parser.add_argument("policy")
     parser.add_argument("probe", choices=PROBES)
     parser.add_argument("--other", help="normaliser-of: the checkpoint whose normaliser")
+    parser.add_argument("--sigma", type=float, default=1e-4,
+                        help="perturbed: the std of the noise on each layer weight")
+    parser.add_argument("--noise-seed", type=int, default=0, help="perturbed: its torch seed")
     parser.add_argument("--episodes", type=int, default=30)
     parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--seed", type=int, default=0, help="the evaluation's seed")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
     robot = load_robot()
@@ -177,14 +198,18 @@ def main(argv=None) -> int:
             if not args.other:
                 parser.error("normaliser-of needs --other CHECKPOINT")
             policy = with_normaliser(policy, load_policy(args.other, robot))
+        elif args.probe == "perturbed":
+            policy = perturbed(policy, args.sigma, args.noise_seed)
         report = evaluate(policy, robot, course, "mujoco", episodes=args.episodes,
-                          seconds=args.seconds, seed=0,
+                          seconds=args.seconds, seed=args.seed,
                           engine_config=_engine_config("mujoco", args.episodes, 0))
         bars = [e["bars_reached"] for e in report["per_episode"]]
         record = {"policy": args.policy, "probe": args.probe, "other": args.other,
-                  "seconds": args.seconds, "bars": bars,
+                  "seconds": args.seconds, "seed": args.seed, "bars": bars,
                   "bars_mean": round(sum(bars) / len(bars), 2),
                   "no_bar": bars.count(0), "falls": report["total"]["falls"]}
+        if args.probe == "perturbed":
+            record.update(sigma=args.sigma, noise_seed=args.noise_seed)
         print(f"{args.policy} {args.probe}: bars {bars}, mean {record['bars_mean']}, "
               f"{record['no_bar']} reach none, {record['falls']} fall")
     if args.json:

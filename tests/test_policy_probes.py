@@ -87,3 +87,22 @@ def test_end_states_name_the_phase_the_waypoint_and_the_clamped_targets(robot):
         assert robot.lower[j] <= row["target"][name] <= robot.upper[j]
     with pytest.raises(SystemExit):
         probes.main([str(RUN), "normaliser-of"])  # needs --other
+
+
+def test_a_perturbed_policy_changes_its_layers_only_and_by_sigma(robot):
+    probes = load_script("policy_probes")
+    policy = load_policy(RUN, robot)
+    before = copy.deepcopy(policy.actor.state_dict())
+    changed = probes.perturbed(policy, 1e-3, seed=3)
+    after = changed.actor.state_dict()
+    squares, count = 0.0, 0
+    for key, value in before.items():
+        if key.startswith("mlp."):
+            squares += ((after[key] - value) ** 2).sum().item()
+            count += value.numel()
+        else:  # the normaliser and the action std
+            assert torch.equal(after[key], value), key
+    assert (squares / count) ** 0.5 == pytest.approx(1e-3, rel=0.02)
+    assert all(torch.equal(policy.actor.state_dict()[k], v) for k, v in before.items())
+    again = probes.perturbed(policy, 1e-3, seed=3).actor.state_dict()
+    assert all(torch.equal(again[k], after[k]) for k in after)  # the seed fixes it
