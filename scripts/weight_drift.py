@@ -11,7 +11,8 @@
     python scripts/weight_drift.py BASE CHECKPOINT... [--json OUT]
 
 A checkpoint's updates since BASE are its iteration + 1 (a fine-tune started from BASE
-counts from 0). Its run is the folder it belongs to (brachia_cli/runs.py).
+counts from 0). Its run is the run name in its training config, else the folder it
+belongs to (brachia_cli/runs.py).
 """
 
 from __future__ import annotations
@@ -28,27 +29,30 @@ from brachia_cli.policy import load_checkpoint
 from brachia_cli.runs import resolve_checkpoint, run_of_checkpoint
 
 
-def layer_vector(path: Path) -> tuple[torch.Tensor, int]:
-    """The actor's layer weights and biases as one vector, and the checkpoint's iteration."""
+def layer_vector(path: Path) -> tuple[torch.Tensor, int, str]:
+    """The actor's layer weights and biases as one vector, the checkpoint's iteration and
+    its run: the run name its training config gives, else the folder it belongs to."""
     ckpt = load_checkpoint(path)
     actor = ckpt["actor_state_dict"]
     keys = sorted(k for k in actor if k.startswith("mlp."))
     if not keys:
         raise SystemExit(f"{path}: no actor layers (mlp.*) in its actor_state_dict")
-    return torch.cat([actor[k].double().reshape(-1) for k in keys]), int(ckpt["iter"])
+    run = ((ckpt.get("infos") or {}).get("train_config") or {}).get("run_name")
+    return (torch.cat([actor[k].double().reshape(-1) for k in keys]), int(ckpt["iter"]),
+            run or run_of_checkpoint(path).name)
 
 
 def drift(base: str, checkpoints: list[str]) -> dict:
-    base_vec, _ = layer_vector(resolve_checkpoint(base))
+    base_vec, _, _ = layer_vector(resolve_checkpoint(base))
     rows = []
     for name in checkpoints:
         path = resolve_checkpoint(name)
-        vec, iteration = layer_vector(path)
+        vec, iteration, run = layer_vector(path)
         if vec.shape != base_vec.shape:
             raise SystemExit(f"{path}: {vec.numel()} layer weights, the base has "
                              f"{base_vec.numel()}")
         change = vec - base_vec
-        rows.append({"checkpoint": str(name), "run": run_of_checkpoint(path).name,
+        rows.append({"checkpoint": str(name), "run": run,
                      "updates": iteration + 1,
                      "rms": float(change.pow(2).mean().sqrt()), "_change": change})
     cosines = [[float(torch.nn.functional.cosine_similarity(a["_change"], b["_change"],
