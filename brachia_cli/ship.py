@@ -47,7 +47,8 @@ GIT_DIR = "git"  # where rsl-rl's runner stores the code state of a run
 MODEL_STEM = "policy"
 #: TrainConfig fields that say how a run was executed, not what it learned
 HOW_IT_RAN = ("run_name", "runs_dir", "device", "distributed", "threads", "workers",
-              "learn_threads", "save_interval")
+              "learn_threads", "save_interval", "eval_every", "eval_course", "eval_episodes",
+              "eval_seconds")
 #: TrainConfig fields `brachia train` sets from its options (the command below gives them)
 #: (and every ``task.`` field when the shipped task.yaml gives them through --task-config)
 TRAIN_OPTIONS = ("reward", "reward_config", "ablation", "engine", "num_envs", "iterations",
@@ -275,6 +276,38 @@ def train_command(config: dict, iterations: int, task_file: str | None = None) -
     return " ".join(str(a) for a in args)
 
 
+def search_command(searched: dict, run_name: str) -> str:
+    """The ``brachia search`` command of a search's saved ``search`` section."""
+    return (f"brachia search {searched['base']} --sigma {searched['sigma']:g} --candidates "
+            f"{searched['candidates']} --course {searched['course']} --episodes "
+            f"{searched['episodes']} --seconds {searched['seconds']:g} --seeds "
+            f"{','.join(str(s) for s in searched['seeds'])} --engine {searched['engine']} "
+            f"--run-name {run_name}")
+
+
+def reproduce_commands(config: dict, done: int, task_file: str) -> list[str]:
+    """The commands that make the run: its training, and for a search (brachia search)
+    the training of its base, then the search."""
+    searched = config.get("search")
+    if not searched:
+        return [train_command(config, done, task_file)]
+    base = {**config, "run_name": searched.get("base_run", "BASE")}
+    return [train_command(base, done, task_file),
+            search_command(searched, config.get("run_name", "RUN"))]
+
+
+def search_summary(searched: dict, info: dict) -> str:
+    """One line: which candidate (the checkpoint's ``infos.search``) of which search."""
+    k = info.get("candidate")
+    which = ("the base itself" if k is not None and k < 0 else
+             f"candidate {k} (noise seed {info.get('noise_seed')})" if k is not None else
+             "the best candidate")
+    return (f"{which}, the best of a random search around `{searched['base']}`: "
+            f"{searched['candidates']} copies, layer noise sigma {searched['sigma']:g}, each "
+            f"{searched['episodes']} x {searched['seconds']:g} s on {searched['course']}, "
+            f"seeds {', '.join(str(s) for s in searched['seeds'])} (`brachia search`)")
+
+
 def _flat(data: dict, prefix: str = "") -> dict:
     """Nested mappings as {"a.b.c": value}, lists and tuples alike (as JSON has them)."""
     flat = {}
@@ -358,6 +391,12 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
         f"{threshold} |",
         f"| training code | {code} (`git/`) |",
     ]
+    searched = config.get("search")
+    if searched:
+        from brachia_cli.policy import load_checkpoint
+
+        info = (load_checkpoint(checkpoint).get("infos") or {}).get("search") or {}
+        lines.append(f"| searched | {search_summary(searched, info)} |")
     trained_task = TaskConfig.from_dict(config.get("task", {}))
     for key, value in (rules or {}).items():
         lines.append(f"| runs under | `{key}` {value} (`{runs.RULES_FILE}`; trained with "
@@ -388,8 +427,9 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
     lines += [f"- not drawn: {s}" for s in skipped]
     lines += ["", "## Reproduce", "",
               "config.yaml does not record the command line; this one is built from its "
-              f"fields and trains to the shipped iteration ({trained}):", "",
-              "```", train_command(config, done, f"{where}/{TASK_FILE}"),
+              f"fields and trains to the shipped iteration ({trained})"
+              + (", then searches around it" if config.get("search") else "") + ":", "",
+              "```", *reproduce_commands(config, done, f"{where}/{TASK_FILE}"),
               f"brachia ship {config.get('run_name', 'RUN')} --name {name}"
               + "".join(f" --{k.replace('_', '-')} {v}" for k, v in (rules or {}).items()),
               "```", ""]

@@ -47,6 +47,7 @@ from brachia_cli.course.resolve import resolve_course
 from brachia_cli.evaluate import evaluate, make_eval_env, run_episodes
 from brachia_cli.policy import load_policy
 from brachia_cli.robot.model import load_robot
+from brachia_cli.search import perturbed
 from brachia_cli.task.observations import ACTOR_LAYOUT
 from brachia_cli.train.symmetry import mirror_actor, mirror_joints
 
@@ -112,19 +113,6 @@ def with_normaliser(policy, other):
     changed = copy.copy(policy)
     changed.actor = copy.deepcopy(policy.actor)
     changed.actor.obs_normalizer.load_state_dict(other.actor.obs_normalizer.state_dict())
-    return changed
-
-
-def perturbed(policy, sigma: float, seed: int = 0):
-    """A copy of ``policy`` with N(0, sigma^2) added to each of its actor's layer weights
-    and biases (``mlp.*``), from torch seed ``seed``."""
-    changed = copy.copy(policy)
-    changed.actor = copy.deepcopy(policy.actor)
-    generator = torch.Generator().manual_seed(seed)
-    with torch.no_grad():
-        for name, p in changed.actor.named_parameters():
-            if name.startswith("mlp."):
-                p.add_(torch.randn(p.shape, generator=generator) * sigma)
     return changed
 
 

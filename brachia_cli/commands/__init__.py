@@ -10,8 +10,9 @@ from brachia_cli.commands.info import info
 from brachia_cli.commands.physics import physics
 from brachia_cli.commands.plot import plot
 from brachia_cli.commands.render import render
+from brachia_cli.commands.search import search
 from brachia_cli.commands.ship import ship
 from brachia_cli.commands.train import ablate, train
 
 COMMANDS = [design_course, train, eval_, sim2sim, deploy, info, physics, plot, ablate,
-            experiment, export, ship, render, bench, follower]
+            experiment, export, ship, render, bench, follower, search]

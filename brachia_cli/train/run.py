@@ -133,6 +133,7 @@ class TrainConfig:
             data["random_episode_start"] = False  # configs saved before the field existed
         task = TaskConfig.from_dict(data.pop("task", {}))
         data.pop("rewards", None)
+        data.pop("search", None)  # a search's record (brachia_cli/search.py), not training's
         return cls(ppo=PPOConfig(**ppo), task=task, **data)
 
 

@@ -37,27 +37,36 @@ def evaluate_checkpoint(path: Path, engine: str, course: str, episodes: int,
                         seconds: float, threads: int = 0, seed: int = 0) -> dict:
     """``episodes`` trials of ``seconds`` of checkpoint ``path`` on ``course`` from the
     hardware start, as ``brachia eval --policy PATH`` runs them; a short summary."""
-    import torch
-
     from brachia_cli.course.resolve import resolve_course
-    from brachia_cli.engines.base import EngineConfig
-    from brachia_cli.evaluate import evaluate
     from brachia_cli.policy import load_policy
     from brachia_cli.robot.model import load_robot
-    from brachia_cli.threads import plan_evaluation, torch_threads
 
     robot = load_robot()
     policy = load_policy(path, robot)
-    with torch_threads(torch.get_num_threads()):  # training's count back afterwards
+    result = evaluate_policy(policy, robot, resolve_course(course), engine, episodes,
+                             seconds, threads, seed)
+    return {"iteration": policy.iteration, "course": course, **result}
+
+
+def evaluate_policy(policy, robot, course, engine: str, episodes: int, seconds: float,
+                    threads: int = 0, seed: int = 0) -> dict:
+    """``episodes`` trials of ``policy`` on ``course`` (a Course) from the hardware start,
+    with ``brachia eval``'s thread plan; torch's thread count is put back afterwards."""
+    import torch
+
+    from brachia_cli.engines.base import EngineConfig
+    from brachia_cli.evaluate import evaluate
+    from brachia_cli.threads import plan_evaluation, torch_threads
+
+    with torch_threads(torch.get_num_threads()):  # the caller's count back afterwards
         plan = plan_evaluation(engine, episodes, threads)  # sets torch's, as eval's does
-        report = evaluate(policy, robot, resolve_course(course), engine=engine,
-                          episodes=episodes, seconds=seconds, seed=seed,
+        report = evaluate(policy, robot, course, engine=engine, episodes=episodes,
+                          seconds=seconds, seed=seed,
                           engine_config=EngineConfig(threads=plan.physics_threads,
                                                      workers=plan.workers))
     bars = [e["bars_reached"] for e in report["per_episode"]]
     total = report["total"]
-    return {"iteration": policy.iteration, "course": course, "engine": engine,
-            "episodes": episodes, "seconds": seconds, "seed": seed,
+    return {"engine": engine, "episodes": episodes, "seconds": seconds, "seed": seed,
             "bars_reached_mean": total["bars_reached_mean"],
             "bars_reached": bars, "no_bar": sum(b == 0 for b in bars),
             "falls": total["falls"]}

@@ -1,0 +1,127 @@
+"""``brachia search``: the base and its perturbed copies evaluated on the hardware start,
+the best kept as a checkpoint that ships; resumable; bad input is one line."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+import yaml
+from click.testing import CliRunner
+
+from brachia_cli import runs
+from brachia_cli.cli import cli
+from brachia_cli.policy import load_policy
+from brachia_cli.search import SearchConfig, perturbed
+from brachia_cli.search import search as run_search
+from brachia_cli.train.start_eval import score
+
+pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
+
+BASE = str(runs.PROJECT_ROOT / "docs" / "results" / "runs" / "wgrl11-optim-s0" / "model_1699.pt")
+QUICK = ["--episodes", "2", "--seconds", "3", "--seeds", "0,1"]
+
+
+def brachia(*args: str):
+    return CliRunner().invoke(cli, list(args))
+
+
+def lines(run_dir):
+    return [json.loads(line) for line in (run_dir / "search.jsonl").read_text().splitlines()]
+
+
+def same_actor(a, b) -> bool:
+    sa, sb = a.actor.state_dict(), b.actor.state_dict()
+    return all(torch.equal(sa[k], sb[k]) for k in sa)
+
+
+def test_a_search_keeps_the_best_candidate_and_ships(tmp_path, robot, monkeypatch):
+    result = brachia("search", BASE, "--candidates", "2", *QUICK, "--run-name", "s",
+                     "--runs-dir", str(tmp_path))
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "s"
+    rows = lines(out)
+    assert [r["candidate"] for r in rows] == [-1, 0, 1]  # the base first
+    assert all([p["seed"] for p in r["per_seed"]] == [0, 1] for r in rows)
+    assert all(len(p["bars_reached"]) == 2 for r in rows for p in r["per_seed"])
+    best = max(rows, key=score)
+    kept = load_policy(out, robot)
+    base = load_policy(BASE, robot)
+    expected = base if best["candidate"] < 0 else perturbed(base, 1e-4, best["candidate"])
+    assert same_actor(kept, expected)
+    ckpt = torch.load(runs.latest_checkpoint(out), weights_only=True)
+    assert ckpt["infos"]["search"]["candidate"] == best["candidate"]
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    assert config["run_name"] == "s" and config["search"]["base_run"] == "wgrl11-optim-s0"
+    assert config["search"]["seeds"] == [0, 1] and config["search"]["candidates"] == 2
+    assert (out / "metrics.jsonl").is_file()  # the base's training curve
+    assert "--seed 2" in result.output  # the seed to check it on
+
+    # resume evaluates only the new candidates
+    result = brachia("search", "--resume", "s", "--runs-dir", str(tmp_path),
+                     "--candidates", "3")
+    assert result.exit_code == 0, result.output
+    assert [r["candidate"] for r in lines(out)] == [-1, 0, 1, 2]
+    assert yaml.safe_load((out / "config.yaml").read_text())["search"]["candidates"] == 3
+
+    # it ships, and the README names the search and gives its command
+    monkeypatch.setenv(runs.POLICIES_ENV, str(tmp_path / "policies"))
+    result = brachia("ship", str(out), "--name", "searched")
+    assert result.exit_code == 0, result.output
+    readme = (tmp_path / "policies" / "searched" / "README.md").read_text()
+    assert "| searched |" in readme and "the best of a random search around" in readme
+    assert "--run-name wgrl11-optim-s0" in readme  # the base's training, then the search
+    assert f"brachia search {BASE} --sigma 0.0001 --candidates 3" in readme
+    assert "--run-name s\n" in readme
+
+
+def test_perturbed_copies_differ_by_seed_and_leave_the_base_alone(robot):
+    base = load_policy(BASE, robot)
+    before = {k: v.clone() for k, v in base.actor.state_dict().items()}
+    a, b = perturbed(base, 1e-4, 0), perturbed(base, 1e-4, 1)
+    assert not same_actor(a, b) and same_actor(perturbed(base, 1e-4, 0), a)
+    assert all(torch.equal(base.actor.state_dict()[k], v) for k, v in before.items())
+
+
+def test_an_interrupted_search_keeps_what_it_evaluated(tmp_path, monkeypatch):
+    import brachia_cli.search as search_module
+
+    calls = []
+
+    def evaluate(policy, robot, cfg, course):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return {"bars_reached_mean": 1.0, "no_bar": 0, "falls": 0, "per_seed": []}
+
+    monkeypatch.setattr(search_module, "evaluate_candidate", evaluate)
+    cfg = SearchConfig(base=BASE, candidates=3, episodes=1, seconds=1.0, seeds=(0,))
+    result = run_search(cfg, "i", tmp_path)
+    assert result["interrupted"] and result["evaluated"] == 1
+    assert runs.latest_checkpoint(tmp_path / "i").is_file()
+    result = run_search(None, "i", tmp_path, resume=True)
+    assert not result["interrupted"] and [r["candidate"] for r in lines(tmp_path / "i")] \
+        == [-1, 0, 1, 2]
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--run-name", "x", "--seeds", "0,a"], "--seeds '0,a': comma-separated integers"),
+    (["--run-name", "x", "--seeds", "1,1"], "none twice"),
+    (["--run-name", "x", "--course", "moonbars"], "moonbars"),
+])
+def test_bad_input_is_one_line(tmp_path, args, says):
+    result = brachia("search", BASE, "--candidates", "1", "--runs-dir", str(tmp_path), *args)
+    assert result.exit_code == 2, result.output
+    assert says in result.output and "Traceback" not in result.output
+
+
+def test_an_existing_run_or_a_missing_search_is_named(tmp_path):
+    (tmp_path / "taken").mkdir()
+    (tmp_path / "taken" / "x").write_text("")
+    result = brachia("search", BASE, "--run-name", "taken", "--runs-dir", str(tmp_path))
+    assert result.exit_code == 2 and "already exists" in result.output
+    result = brachia("search", "--resume", "nothing", "--runs-dir", str(tmp_path))
+    assert result.exit_code == 2 and "no search to resume" in result.output
+    result = brachia("search", "--runs-dir", str(tmp_path))
+    assert result.exit_code == 2 and "give POLICY and --run-name" in result.output
