@@ -40,6 +40,10 @@ def test_eval_cli_reports_per_episode_and_total_and_writes_json_and_traces(check
     assert result.exit_code == 0, result.output
     report = json.loads(out.read_text())
     assert len(report["per_episode"]) == 2
+    # where it ran: trials are chaotic, another CPU or MuJoCo gives other outcomes
+    from importlib.metadata import version
+
+    assert report["versions"]["mujoco"] == version("mujoco") and report["cpu"]
     for key in ("bars_reached_mean", "reach_attempts", "reach_success_rate", "regrasps",
                 "falls", "distance_m_mean", "time_per_bar_s_mean"):
         assert key in report["total"]

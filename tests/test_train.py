@@ -41,6 +41,7 @@ def test_two_iteration_training_run_from_the_cli(tmp_path):
     config = yaml.safe_load((out / "config.yaml").read_text())
     assert config["reward"] == "wgrl-d" and config["num_envs"] == 8
     assert config["rewards"]["terms"]["termination"]["weight"] == [-70.0, -70.0]
+    assert config["resolved"]["versions"]["mujoco"] and config["resolved"]["cpu"]
     ckpt = torch.load(out / "checkpoints" / "latest.pt", weights_only=True)
     assert ckpt["iter"] == 1 and ckpt["format"] == "brachia-checkpoint-1"
     assert ckpt["infos"]["joint_names"][0] == "l_shoulder_roll"

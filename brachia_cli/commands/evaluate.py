@@ -50,11 +50,15 @@ def _safe(name: str) -> str:
 
 
 def _write_json(path: Path, report: dict) -> None:
+    from brachia_cli.bench import machine, versions
     from brachia_cli.commands.physics import _commit
 
+    # the CPU and the releases: a 60 s trial is chaotic, and another CPU's floating point
+    # (or another MuJoCo) takes the same policy to other outcomes (docs/results/gap.md)
     report = {"command": "brachia " + " ".join(sys.argv[1:]), "commit": _commit(),
               "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-              "machine": f"{platform.node()} {platform.machine()}", **report}
+              "machine": f"{platform.node()} {platform.machine()}",
+              "cpu": machine()["cpu"], "versions": versions(), **report}
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(report, indent=2, default=str) + "\n")

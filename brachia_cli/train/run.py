@@ -408,6 +408,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     iterations (and the first and last). With ``cfg.distributed`` every rank trains and
     only rank 0 writes (config, metrics, checkpoints, tensorboard) and shows progress.
     """
+    from brachia_cli.bench import machine as bench_machine
+    from brachia_cli.bench import versions as bench_versions
     from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
 
     ranks = distributed_ranks(cfg)
@@ -461,6 +463,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         # the numbers: the engines are deterministic over threads and workers)
         "pybullet_envs_per_client": envs_per_client(cfg),
         "world_size": ranks.world_size,  # processes, each with num_envs envs
+        # where it ran: the releases and the CPU step the same run to other numbers
+        "versions": bench_versions(), "cpu": bench_machine()["cpu"],
     }
     if writes:
         _atomic_text(out / runs.CONFIG_FILE, yaml.safe_dump(config_record, sort_keys=False))
