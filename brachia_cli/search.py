@@ -31,6 +31,7 @@ import copy
 import json
 import os
 import shutil
+import signal
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -186,6 +187,13 @@ def search(cfg: SearchConfig | None, run_name: str, runs_dir: str | Path,
     evaluated = {r["candidate"] for r in done}
     todo = [-1] + list(range(cfg.candidates))  # -1: the base as it is
     interrupted = False
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    # SIGINT explicitly too: a job started in the background inherits SIGINT ignored, and
+    # Ctrl-C (or kill -INT) must still stop it with what it evaluated kept
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         with lines.open("a") as log:
             for k in todo:
@@ -204,6 +212,9 @@ def search(cfg: SearchConfig | None, run_name: str, runs_dir: str | Path,
                     on_result(record, best)
     except KeyboardInterrupt:
         interrupted = True
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     if best is not None and not runs.latest_checkpoint(out).is_file():  # resumed: redo it
         policy = base if best["candidate"] < 0 else perturbed(base, cfg.sigma,
                                                               best["candidate"])

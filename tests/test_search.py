@@ -125,3 +125,26 @@ def test_an_existing_run_or_a_missing_search_is_named(tmp_path):
     assert result.exit_code == 2 and "no search to resume" in result.output
     result = brachia("search", "--runs-dir", str(tmp_path))
     assert result.exit_code == 2 and "give POLICY and --run-name" in result.output
+
+
+def test_sigterm_stops_a_search_with_what_it_evaluated_kept(tmp_path, monkeypatch):
+    import os
+    import signal
+
+    import brachia_cli.search as search_module
+
+    calls = []
+
+    def evaluate(policy, robot, cfg, course):
+        calls.append(1)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return {"bars_reached_mean": float(len(calls)), "no_bar": 0, "falls": 0,
+                "per_seed": []}
+
+    monkeypatch.setattr(search_module, "evaluate_candidate", evaluate)
+    before = signal.getsignal(signal.SIGTERM)
+    cfg = SearchConfig(base=BASE, candidates=3, episodes=1, seconds=1.0, seeds=(0,))
+    result = run_search(cfg, "t", tmp_path)
+    assert result["interrupted"] and result["evaluated"] == 1
+    assert signal.getsignal(signal.SIGTERM) is before  # put back
