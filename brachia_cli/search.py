@@ -42,6 +42,7 @@ from brachia_cli import runs
 from brachia_cli.errors import BrachiaError
 
 SEARCH_FILE = "search.jsonl"
+CONFIRM_FILE = "confirm.json"
 SEARCH_KEY = "search"
 
 
@@ -55,16 +56,21 @@ class SearchConfig:
     seconds: float = 60.0
     seeds: tuple[int, ...] = (0, 1)
     engine: str = "mujoco"
+    #: seeds the best and the base are evaluated on again once the search is done, to
+    #: see whether the best's lead holds on trials it was not chosen by (confirm.json)
+    confirm_seeds: tuple[int, ...] = (2, 3)
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["seeds"] = list(self.seeds)
+        d["confirm_seeds"] = list(self.confirm_seeds)
         return d
 
     @classmethod
     def from_dict(cls, data: dict) -> SearchConfig:
         data = dict(data)
         data["seeds"] = tuple(data.get("seeds", (0, 1)))
+        data["confirm_seeds"] = tuple(data.get("confirm_seeds", ()))
         for key in ("base_iteration", "base_run"):
             data.pop(key, None)
         return cls(**data)
@@ -95,6 +101,22 @@ def evaluate_candidate(policy, robot, cfg: SearchConfig, course) -> dict:
             "per_seed": [{"seed": s, "bars_reached": r["bars_reached"],
                           "bars_reached_mean": r["bars_reached_mean"], "falls": r["falls"]}
                          for s, r in zip(cfg.seeds, per_seed, strict=True)]}
+
+
+def confirm(cfg: SearchConfig, base, best: dict, robot, course) -> dict:
+    """The best and the base on ``cfg.confirm_seeds``: does the best's lead hold on trials
+    it was not chosen by? (The best of many is flattered by the seeds that chose it.)"""
+    held_out = replace(cfg, seeds=cfg.confirm_seeds)
+    base_result = evaluate_candidate(base, robot, held_out, course)
+    if best["candidate"] < 0:
+        best_result = base_result
+    else:
+        best_result = evaluate_candidate(perturbed(base, cfg.sigma, best["candidate"]),
+                                         robot, held_out, course)
+    return {"seeds": list(cfg.confirm_seeds), "candidate": best["candidate"],
+            "best": best_result, "base": base_result,
+            "holds": best["candidate"] < 0
+            or best_result["bars_reached_mean"] > base_result["bars_reached_mean"]}
 
 
 def _read_lines(path: Path) -> list[dict]:
@@ -158,6 +180,10 @@ def search(cfg: SearchConfig | None, run_name: str, runs_dir: str | Path,
     if cfg.sigma <= 0 or cfg.candidates < 0 or cfg.episodes < 1 or not cfg.seeds:
         raise BrachiaError(f"search {cfg}: sigma > 0, candidates >= 0, episodes >= 1 and a "
                            "seed at least")
+    if set(cfg.seeds) & set(cfg.confirm_seeds):
+        raise BrachiaError(f"confirm seeds {list(cfg.confirm_seeds)} overlap the search's "
+                           f"{list(cfg.seeds)}: the check needs trials the best was not "
+                           "chosen by")
     robot = load_robot()
     course = resolve_course(cfg.course)
     check_start(robot, course)
@@ -219,5 +245,11 @@ def search(cfg: SearchConfig | None, run_name: str, runs_dir: str | Path,
         policy = base if best["candidate"] < 0 else perturbed(base, cfg.sigma,
                                                               best["candidate"])
         _save_best(out, base_ckpt, policy, best, config)
-    return {"run_dir": str(out), "best": best, "config": cfg,
+    confirmed = None
+    if best is not None and not interrupted and cfg.confirm_seeds:
+        confirmed = confirm(cfg, base, best, robot, course)
+        tmp = out / (CONFIRM_FILE + ".tmp")
+        tmp.write_text(json.dumps(confirmed, indent=1) + "\n")
+        os.replace(tmp, out / CONFIRM_FILE)
+    return {"run_dir": str(out), "best": best, "config": cfg, "confirm": confirmed,
             "evaluated": len(_read_lines(lines)), "interrupted": interrupted}

@@ -281,8 +281,9 @@ def search_command(searched: dict, run_name: str) -> str:
     return (f"brachia search {searched['base']} --sigma {searched['sigma']:g} --candidates "
             f"{searched['candidates']} --course {searched['course']} --episodes "
             f"{searched['episodes']} --seconds {searched['seconds']:g} --seeds "
-            f"{','.join(str(s) for s in searched['seeds'])} --engine {searched['engine']} "
-            f"--run-name {run_name}")
+            f"{','.join(str(s) for s in searched['seeds'])} --confirm-seeds "
+            f"{','.join(str(s) for s in searched.get('confirm_seeds', [])) or 'none'} "
+            f"--engine {searched['engine']} --run-name {run_name}")
 
 
 def reproduce_commands(config: dict, done: int, task_file: str) -> list[str]:

@@ -201,6 +201,9 @@ def main(argv=None) -> int:
         print(f"{args.policy} {args.probe}: bars {bars}, mean {record['bars_mean']}, "
               f"{record['no_bar']} reach none, {record['falls']} fall")
     if args.json:
+        from brachia_cli.bench import machine, versions
+
+        record.update(cpu=machine()["cpu"], versions=versions())  # outcomes depend on both
         args.json.write_text(json.dumps(record, indent=1) + "\n")
     return 0
 

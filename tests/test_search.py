@@ -20,7 +20,7 @@ from brachia_cli.train.start_eval import score
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
 
 BASE = str(runs.PROJECT_ROOT / "docs" / "results" / "runs" / "wgrl11-optim-s0" / "model_1699.pt")
-QUICK = ["--episodes", "2", "--seconds", "3", "--seeds", "0,1"]
+QUICK = ["--episodes", "2", "--seconds", "3", "--seeds", "0,1", "--confirm-seeds", "2"]
 
 
 def brachia(*args: str):
@@ -56,7 +56,12 @@ def test_a_search_keeps_the_best_candidate_and_ships(tmp_path, robot, monkeypatc
     assert config["run_name"] == "s" and config["search"]["base_run"] == "wgrl11-optim-s0"
     assert config["search"]["seeds"] == [0, 1] and config["search"]["candidates"] == 2
     assert (out / "metrics.jsonl").is_file()  # the base's training curve
-    assert "--seed 2" in result.output  # the seed to check it on
+    assert "--seed 3" in result.output  # a seed neither chose nor checked it
+    confirmed = json.loads((out / "confirm.json").read_text())
+    assert confirmed["seeds"] == [2] and confirmed["candidate"] == best["candidate"]
+    assert [p["seed"] for p in confirmed["base"]["per_seed"]] == [2]
+    assert confirmed["holds"] == (best["candidate"] < 0 or confirmed["best"]
+                                  ["bars_reached_mean"] > confirmed["base"]["bars_reached_mean"])
 
     # resume evaluates only the new candidates
     result = brachia("search", "--resume", "s", "--runs-dir", str(tmp_path),
@@ -96,7 +101,8 @@ def test_an_interrupted_search_keeps_what_it_evaluated(tmp_path, monkeypatch):
         return {"bars_reached_mean": 1.0, "no_bar": 0, "falls": 0, "per_seed": []}
 
     monkeypatch.setattr(search_module, "evaluate_candidate", evaluate)
-    cfg = SearchConfig(base=BASE, candidates=3, episodes=1, seconds=1.0, seeds=(0,))
+    cfg = SearchConfig(base=BASE, candidates=3, episodes=1, seconds=1.0, seeds=(0,),
+                       confirm_seeds=())
     result = run_search(cfg, "i", tmp_path)
     assert result["interrupted"] and result["evaluated"] == 1
     assert runs.latest_checkpoint(tmp_path / "i").is_file()
@@ -109,6 +115,7 @@ def test_an_interrupted_search_keeps_what_it_evaluated(tmp_path, monkeypatch):
     (["--run-name", "x", "--seeds", "0,a"], "--seeds '0,a': comma-separated integers"),
     (["--run-name", "x", "--seeds", "1,1"], "none twice"),
     (["--run-name", "x", "--course", "moonbars"], "moonbars"),
+    (["--run-name", "x", "--seeds", "0,1", "--confirm-seeds", "1,2"], "overlap the search's"),
 ])
 def test_bad_input_is_one_line(tmp_path, args, says):
     result = brachia("search", BASE, "--candidates", "1", "--runs-dir", str(tmp_path), *args)
@@ -144,7 +151,8 @@ def test_sigterm_stops_a_search_with_what_it_evaluated_kept(tmp_path, monkeypatc
 
     monkeypatch.setattr(search_module, "evaluate_candidate", evaluate)
     before = signal.getsignal(signal.SIGTERM)
-    cfg = SearchConfig(base=BASE, candidates=3, episodes=1, seconds=1.0, seeds=(0,))
+    cfg = SearchConfig(base=BASE, candidates=3, episodes=1, seconds=1.0, seeds=(0,),
+                       confirm_seeds=())
     result = run_search(cfg, "t", tmp_path)
     assert result["interrupted"] and result["evaluated"] == 1
     assert signal.getsignal(signal.SIGTERM) is before  # put back

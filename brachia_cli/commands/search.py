@@ -11,13 +11,15 @@ from brachia_cli.errors import BrachiaError
 console = Console()
 
 
-def _seeds(text: str) -> tuple[int, ...]:
+def _seeds(text: str, option: str = "--seeds", empty_ok: bool = False) -> tuple[int, ...]:
+    if empty_ok and text.strip().lower() in ("", "none"):
+        return ()
     try:
         seeds = tuple(int(s) for s in text.split(",") if s.strip())
     except ValueError:
-        raise BrachiaError(f"--seeds {text!r}: comma-separated integers, e.g. 0,1") from None
+        raise BrachiaError(f"{option} {text!r}: comma-separated integers, e.g. 0,1") from None
     if not seeds or len(set(seeds)) != len(seeds):
-        raise BrachiaError(f"--seeds {text!r}: at least one seed, none twice")
+        raise BrachiaError(f"{option} {text!r}: at least one seed, none twice")
     return seeds
 
 
@@ -45,6 +47,9 @@ def _line(record: dict, best: dict) -> str:
               show_default=True)
 @click.option("--seeds", default="0,1", show_default=True,
               help="evaluation seeds, comma-separated: each candidate runs on every one")
+@click.option("--confirm-seeds", default="2,3", show_default=True,
+              help="after the search, the best and the base again on these seeds (none: "
+                   "skip): does the best's lead hold on trials it was not chosen by?")
 @engine_option("mujoco")
 @click.option("--run-name", default=None, help="the search's run name (required unless "
               "--resume)")
@@ -52,8 +57,8 @@ def _line(record: dict, best: dict) -> str:
               help="where runs are written (default: $BRACHIA_RUNS, else ./runs)")
 @click.option("--resume", default=None, metavar="RUN",
               help="continue the search RUN (a name under --runs-dir or a folder)")
-def search(policy, sigma, candidates, course, episodes, seconds, seeds, engine, run_name,
-           runs_dir, resume) -> None:
+def search(policy, sigma, candidates, course, episodes, seconds, seeds, confirm_seeds,
+           engine, run_name, runs_dir, resume) -> None:
     """Random search around POLICY's weights on the hardware start: the base and each
     perturbed copy evaluated as `brachia eval` does on every seed, the best kept as
     RUNS_DIR/RUN_NAME/checkpoints/latest.pt (ship it with `brachia ship RUN_NAME`).
@@ -80,6 +85,7 @@ def search(policy, sigma, candidates, course, episodes, seconds, seeds, engine, 
             raise click.UsageError("give POLICY and --run-name (or --resume RUN)")
         cfg = SearchConfig(base=policy, sigma=sigma, course=course, episodes=episodes,
                            seconds=seconds, seeds=_seeds(seeds), engine=engine,
+                           confirm_seeds=_seeds(confirm_seeds, "--confirm-seeds", True),
                            candidates=8 if candidates is None else candidates)
         name = run_name
     result = run_search(cfg, name, runs_dir, resume=bool(resume), candidates=candidates,
@@ -91,7 +97,7 @@ def search(policy, sigma, candidates, course, episodes, seconds, seeds, engine, 
         raise SystemExit(130)
     won = "the base (unchanged)" if best["candidate"] < 0 else \
         f"candidate {best['candidate']} (noise seed {best['noise_seed']}, sigma {used.sigma:g})"
-    other = max(used.seeds) + 1
+    other = max(used.seeds + used.confirm_seeds) + 1
     console.print(
         f"{'interrupted, kept' if result['interrupted'] else 'searched'}: "
         f"{result['evaluated']} evaluated; best {won}: {best['bars_reached_mean']:.2f} bars "
@@ -100,5 +106,13 @@ def search(policy, sigma, candidates, course, episodes, seconds, seeds, engine, 
         f"chosen on these seeds: check it on another, e.g. brachia eval --policy "
         f"{result['run_dir']} --course {used.course} --episodes {used.episodes} --seconds "
         f"{used.seconds:g} --seed {other}", highlight=False, soft_wrap=True)
+    checked = result.get("confirm")
+    if checked and checked["candidate"] >= 0:
+        b, a = checked["best"]["bars_reached_mean"], checked["base"]["bars_reached_mean"]
+        verdict = "holds" if checked["holds"] else "does not hold: the base is as good or better"
+        console.print(f"on seeds {','.join(map(str, checked['seeds']))}, not used to choose: "
+                      f"best {b:.2f}, base {a:.2f} bars per trial; its lead {verdict} "
+                      f"({Path(result['run_dir']) / 'confirm.json'})", highlight=False,
+                      soft_wrap=True)
     if result["interrupted"]:
         raise SystemExit(130)
