@@ -105,3 +105,19 @@ def test_best_is_more_bars_then_fewer_trials_without_one_then_fewer_falls(tmp_pa
     assert best["bars_reached"] == [5, 0] and (tmp_path / "best.pt").read_bytes() == b"third"
     (tmp_path / "best.json").write_text("{not json")
     assert start_eval.read_best(tmp_path) is None
+
+
+def test_a_stop_during_an_evaluation_still_logs_and_saves_the_iteration(tmp_path,
+                                                                         monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(start_eval, "evaluate_checkpoint", interrupted)
+    result = CliRunner().invoke(cli, ["train", "--engine", "mujoco", "--num-envs", "4",
+                                      "--iterations", "3", "--runs-dir", str(tmp_path),
+                                      "--run-name", "x", *EVAL])
+    assert result.exit_code == 130, result.output
+    out = tmp_path / "x"
+    assert [r["iteration"] for r in rows(out)] == [0]
+    assert "start_eval" not in rows(out)[0]
+    assert torch.load(out / "checkpoints" / "latest.pt", weights_only=True)["iter"] == 0

@@ -107,8 +107,8 @@ class TrainConfig:
     #: as ``brachia eval`` does (``eval_episodes`` trials of ``eval_seconds`` on
     #: ``eval_course`` in this run's engine, seed 0), log it as ``start_eval`` and keep the
     #: best checkpoint as ``checkpoints/best.pt`` (brachia_cli/train/start_eval.py). Every
-    #: fine-tune drifted off that start with a flat training curve (docs/results/gap.md).
-    #: 0 = off.
+    #: fine-tune drifted off that start while training's own curve stayed flat, or fell
+    #: later and less (docs/results/gap.md). 0 = off.
     eval_every: int = 0
     eval_course: str = "flat400"
     eval_episodes: int = 10
@@ -459,8 +459,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         "kp": env.robot.kp.tolist(), "kd": env.robot.kd.tolist(),
         "torque_limit": env.robot.torque_limit.tolist(),
         "joint_names": list(env.robot.joint_names),
-        "threads": thread_plan(cfg).to_dict(),  # how the cores were shared (no effect on
-        # the numbers: the engines are deterministic over threads and workers)
+        "threads": thread_plan(cfg).to_dict(),  # how the cores were shared (a run repeats
+        # under one plan; another can change the last bits: docs/results/gap.md, section 5)
         "pybullet_envs_per_client": envs_per_client(cfg),
         "world_size": ranks.world_size,  # processes, each with num_envs envs
         # where it ran: the releases and the CPU step the same run to other numbers
@@ -572,11 +572,13 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             # the episodes that ended this iteration, as tensorboard's Episode/* scalars
             "episode": episode,
         }
-        if writes and cfg.eval_every and (it + 1) % cfg.eval_every == 0:
-            record["start_eval"] = evaluate_start(it)
-        if metrics_file is not None:
-            metrics_file.write(json.dumps(record) + "\n")
-            metrics_file.flush()
+        try:
+            if writes and cfg.eval_every and (it + 1) % cfg.eval_every == 0:
+                record["start_eval"] = evaluate_start(it)
+        finally:  # a stop during the evaluation still logs the iteration it trained
+            if metrics_file is not None:
+                metrics_file.write(json.dumps(record) + "\n")
+                metrics_file.flush()
         reward = record["mean_reward"]
         reporter.update(it + 1, {
             "stage": str(stage), "samples/s": f"{sps:.0f}",
