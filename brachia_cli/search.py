@@ -209,10 +209,14 @@ def search(cfg: SearchConfig | None, run_name: str, runs_dir: str | Path,
             elif src.is_dir():
                 shutil.copytree(src, out / name)
     done = _read_lines(lines)
+    if done:  # without a line a crash may have cut short, so that appending stays JSON
+        tmp = out / (SEARCH_FILE + ".tmp")
+        tmp.write_text("".join(json.dumps(r) + "\n" for r in done))
+        os.replace(tmp, lines)
     best = max(done, key=score) if done else None
     evaluated = {r["candidate"] for r in done}
     todo = [-1] + list(range(cfg.candidates))  # -1: the base as it is
-    interrupted = False
+    interrupted, confirmed = False, None
 
     def stop(signum, frame):
         raise KeyboardInterrupt
@@ -236,20 +240,19 @@ def search(cfg: SearchConfig | None, run_name: str, runs_dir: str | Path,
                     _save_best(out, base_ckpt, policy, record, config)
                 if on_result is not None:
                     on_result(record, best)
+        if best is not None and not runs.latest_checkpoint(out).is_file():  # lost: redo it
+            policy = base if best["candidate"] < 0 else perturbed(base, cfg.sigma,
+                                                                  best["candidate"])
+            _save_best(out, base_ckpt, policy, best, config)
+        if best is not None and cfg.confirm_seeds:
+            confirmed = confirm(cfg, base, best, robot, course)
+            tmp = out / (CONFIRM_FILE + ".tmp")
+            tmp.write_text(json.dumps(confirmed, indent=1) + "\n")
+            os.replace(tmp, out / CONFIRM_FILE)
     except KeyboardInterrupt:
         interrupted = True
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    if best is not None and not runs.latest_checkpoint(out).is_file():  # resumed: redo it
-        policy = base if best["candidate"] < 0 else perturbed(base, cfg.sigma,
-                                                              best["candidate"])
-        _save_best(out, base_ckpt, policy, best, config)
-    confirmed = None
-    if best is not None and not interrupted and cfg.confirm_seeds:
-        confirmed = confirm(cfg, base, best, robot, course)
-        tmp = out / (CONFIRM_FILE + ".tmp")
-        tmp.write_text(json.dumps(confirmed, indent=1) + "\n")
-        os.replace(tmp, out / CONFIRM_FILE)
     return {"run_dir": str(out), "best": best, "config": cfg, "confirm": confirmed,
             "evaluated": len(_read_lines(lines)), "interrupted": interrupted}

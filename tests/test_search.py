@@ -156,3 +156,19 @@ def test_sigterm_stops_a_search_with_what_it_evaluated_kept(tmp_path, monkeypatc
     result = run_search(cfg, "t", tmp_path)
     assert result["interrupted"] and result["evaluated"] == 1
     assert signal.getsignal(signal.SIGTERM) is before  # put back
+
+
+def test_a_line_cut_by_a_crash_is_dropped_and_the_search_goes_on(tmp_path, monkeypatch):
+    import brachia_cli.search as search_module
+
+    def evaluate(policy, robot, cfg, course):
+        return {"bars_reached_mean": 1.0, "no_bar": 0, "falls": 0, "per_seed": []}
+
+    monkeypatch.setattr(search_module, "evaluate_candidate", evaluate)
+    cfg = SearchConfig(base=BASE, candidates=1, episodes=1, seconds=1.0, seeds=(0,),
+                       confirm_seeds=())
+    run_search(cfg, "c", tmp_path)
+    log = tmp_path / "c" / "search.jsonl"
+    log.write_text(log.read_text() + '{"candidate": 1, "bars_re')  # cut mid-line
+    run_search(None, "c", tmp_path, resume=True, candidates=2)
+    assert [r["candidate"] for r in lines(tmp_path / "c")] == [-1, 0, 1]
