@@ -10,8 +10,9 @@ PROBE is one of:
 
 - ``plain``: the policy as it is (``brachia eval``'s figure).
 - ``sampled``: the actions drawn as in training, around the policy's mean with its
-  learned noise std (``brachia eval`` takes the mean). PPO improves this policy; the
-  deterministic one can differ.
+  learned noise std (``brachia eval`` takes the mean), or with ``--std S`` on every joint.
+  PPO improves this policy; the deterministic one can differ. Does exploration of that
+  size get out of the still hang?
 - ``obs-noise``: the actor's observations with its training's noise added (uniform, the
   task's ``noise`` amplitudes; ``brachia eval`` has none). Does sensor noise shake the
   policy out of a still hang?
@@ -161,6 +162,9 @@ def main(argv=None) -> int:
     parser.add_argument("--sigma", type=float, default=1e-4,
                         help="perturbed: the std of the noise on each layer weight")
     parser.add_argument("--noise-seed", type=int, default=0, help="perturbed: its torch seed")
+    parser.add_argument("--std", type=float, default=None,
+                        help="sampled: this action noise std on every joint (default: the "
+                             "policy's learned one)")
     parser.add_argument("--episodes", type=int, default=30)
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--seed", type=int, default=0, help="the evaluation's seed")
@@ -177,7 +181,9 @@ def main(argv=None) -> int:
                   "end_states": rows}
     else:
         if args.probe == "sampled":
-            policy = sampled(policy, action_std(policy))
+            std = action_std(policy) if args.std is None else torch.full_like(
+                action_std(policy), args.std)
+            policy = sampled(policy, std)
         elif args.probe == "obs-noise":
             policy = noisy(policy, noise_scale(policy.task_config().noise))
         elif args.probe.startswith("mirror-"):
@@ -198,6 +204,8 @@ def main(argv=None) -> int:
                   "no_bar": bars.count(0), "falls": report["total"]["falls"]}
         if args.probe == "perturbed":
             record.update(sigma=args.sigma, noise_seed=args.noise_seed)
+        if args.probe == "sampled":
+            record.update(std=args.std)
         print(f"{args.policy} {args.probe}: bars {bars}, mean {record['bars_mean']}, "
               f"{record['no_bar']} reach none, {record['falls']} fall")
     if args.json:
