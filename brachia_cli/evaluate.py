@@ -91,6 +91,17 @@ def _course_distances(course: Course) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(c, axis=0), axis=1))])
 
 
+def eval_engine_config(engine: str, episodes: int, threads: int = 0):
+    """The engine config ``brachia eval`` steps with: the physics gets the cores, torch one
+    thread (set now). A trial's outcome depends on the plan (docs/results/gap.md, section
+    5), so everything that must match eval's figures builds its engine with this."""
+    from brachia_cli.engines.base import EngineConfig
+    from brachia_cli.threads import plan_evaluation
+
+    plan = plan_evaluation(engine, episodes, threads)
+    return EngineConfig(threads=plan.physics_threads, workers=plan.workers)
+
+
 def make_eval_env(policy, robot, course: Course, engine: str, episodes: int, seconds: float,
                   seed: int, randomize: bool, engine_config=None,
                   lost_support_s: float | None = None):
@@ -306,4 +317,5 @@ def write_traces(record, course: Course, engine: str, dt: float, out: Path,
     return paths
 
 
-__all__ = ["evaluate", "summarize", "run_episodes", "make_eval_env", "EpisodeMetrics"]
+__all__ = ["evaluate", "summarize", "run_episodes", "make_eval_env", "EpisodeMetrics",
+           "eval_engine_config"]

@@ -123,13 +123,14 @@ def _read_lines(path: Path) -> list[dict]:
     if not path.is_file():
         return []
     rows = []
-    for n, line in enumerate(path.read_text().splitlines(), 1):
+    text = path.read_text().splitlines()
+    for n, line in enumerate(text, 1):
         if not line.strip():
             continue
         try:
             rows.append(json.loads(line))
-        except ValueError as exc:  # a line cut by a crash: the rest is still good
-            if n == len(path.read_text().splitlines()):
+        except ValueError as exc:
+            if n == len(text):  # the last line, cut by a crash: the rest is still good
                 break
             raise BrachiaError(f"{path}: line {n} is not JSON") from exc
     return rows

@@ -43,9 +43,8 @@ from pathlib import Path
 
 import torch
 
-from brachia_cli.commands.evaluate import _engine_config
 from brachia_cli.course.resolve import resolve_course
-from brachia_cli.evaluate import evaluate, make_eval_env, run_episodes
+from brachia_cli.evaluate import eval_engine_config, evaluate, make_eval_env, run_episodes
 from brachia_cli.policy import load_policy
 from brachia_cli.robot.model import load_robot
 from brachia_cli.search import perturbed
@@ -120,7 +119,7 @@ def with_normaliser(policy, other):
 def end_states(policy, robot, course, episodes: int, seconds: float) -> list[dict]:
     """Each trial's last live step (before a fall or the time limit ended it)."""
     env = make_eval_env(policy, robot, course, "mujoco", episodes, seconds, 0, True,
-                        _engine_config("mujoco", episodes, 0))
+                        eval_engine_config("mujoco", episodes))
     finished = torch.zeros(episodes, dtype=torch.bool)
     last: dict[str, torch.Tensor] = {}
 
@@ -196,7 +195,7 @@ def main(argv=None) -> int:
             policy = perturbed(policy, args.sigma, args.noise_seed)
         report = evaluate(policy, robot, course, "mujoco", episodes=args.episodes,
                           seconds=args.seconds, seed=args.seed,
-                          engine_config=_engine_config("mujoco", args.episodes, 0))
+                          engine_config=eval_engine_config("mujoco", args.episodes))
         bars = [e["bars_reached"] for e in report["per_episode"]]
         record = {"policy": args.policy, "probe": args.probe, "other": args.other,
                   "seconds": args.seconds, "seed": args.seed, "bars": bars,

@@ -14,7 +14,6 @@ still hook the target bar in at least half of the phases.
 
 from __future__ import annotations
 
-import copy
 import sys
 
 import torch
@@ -22,6 +21,7 @@ import torch
 from brachia_cli.follower import run_policy
 from brachia_cli.policy import load_policy
 from brachia_cli.robot.model import load_robot
+from brachia_cli.search import perturbed
 
 
 def layers(policy) -> dict[str, torch.Tensor]:
@@ -48,12 +48,7 @@ def main(argv: list[str]) -> None:
     print(f"{argv[0]} as it is: one-bar reached {one_bar(base):.0%}")
     kept = 0
     for seed in range(count):
-        noisy = copy.copy(base)
-        noisy.actor = copy.deepcopy(base.actor)
-        generator = torch.Generator().manual_seed(seed)
-        with torch.no_grad():
-            for p in layers(noisy).values():
-                p.add_(torch.randn(p.shape, generator=generator) * sigma)
+        noisy = perturbed(base, sigma, seed)  # the same copies as brachia search's
         rate = one_bar(noisy)
         kept += rate >= 0.5
         print(f"  noise std {sigma:g}, seed {seed}: one-bar reached {rate:.0%} "

@@ -573,10 +573,13 @@ class StartEvalSeries:
     train_bars: np.ndarray  # (T,) bars per ended episode; NaN where none ended
 
     def best(self) -> int:
-        """Index of the best evaluation: more bars, then fewer with none, fewer falls
-        (the order brachia_cli/train/start_eval.py keeps best.pt by); the first of equals."""
-        keys = list(zip(self.bars, -self.no_bar, -self.falls, strict=True))
-        return max(range(len(keys)), key=keys.__getitem__)
+        """Index of the best evaluation, in the order best.pt is kept by
+        (brachia_cli/train/start_eval.py's ``score``); the first of equals."""
+        from brachia_cli.train.start_eval import score
+
+        return max(range(len(self.bars)), key=lambda i: score(
+            {"bars_reached_mean": self.bars[i], "no_bar": self.no_bar[i],
+             "falls": self.falls[i]}))
 
 
 def start_eval_series(run_dir: str | Path) -> StartEvalSeries:

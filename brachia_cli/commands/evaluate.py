@@ -109,11 +109,9 @@ def _load(policy: str | None, course: str, runs_dir: str | None):
 
 def _engine_config(engine: str, episodes: int, threads: int):
     """Threads for evaluation: the physics gets the cores, torch one thread."""
-    from brachia_cli.engines.base import EngineConfig
-    from brachia_cli.threads import plan_evaluation
+    from brachia_cli.evaluate import eval_engine_config
 
-    plan = plan_evaluation(engine, episodes, threads)
-    return EngineConfig(threads=plan.physics_threads, workers=plan.workers)
+    return eval_engine_config(engine, episodes, threads)
 
 
 def _episode_progress(reporter, label: str = "", offset: int = 0, episodes: int = 0):

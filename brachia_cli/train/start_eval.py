@@ -54,16 +54,13 @@ def evaluate_policy(policy, robot, course, engine: str, episodes: int, seconds: 
     with ``brachia eval``'s thread plan; torch's thread count is put back afterwards."""
     import torch
 
-    from brachia_cli.engines.base import EngineConfig
-    from brachia_cli.evaluate import evaluate
-    from brachia_cli.threads import plan_evaluation, torch_threads
+    from brachia_cli.evaluate import eval_engine_config, evaluate
+    from brachia_cli.threads import torch_threads
 
     with torch_threads(torch.get_num_threads()):  # the caller's count back afterwards
-        plan = plan_evaluation(engine, episodes, threads)  # sets torch's, as eval's does
+        config = eval_engine_config(engine, episodes, threads)  # sets torch's, as eval's
         report = evaluate(policy, robot, course, engine=engine, episodes=episodes,
-                          seconds=seconds, seed=seed,
-                          engine_config=EngineConfig(threads=plan.physics_threads,
-                                                     workers=plan.workers))
+                          seconds=seconds, seed=seed, engine_config=config)
     bars = [e["bars_reached"] for e in report["per_episode"]]
     total = report["total"]
     return {"engine": engine, "episodes": episodes, "seconds": seconds, "seed": seed,
