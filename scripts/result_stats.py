@@ -1,0 +1,82 @@
+"""Summary statistics of a search's log or of a run's hardware-start evaluations, as
+``docs/results/gap.md`` and ``training.md`` quote them.
+
+    python scripts/result_stats.py search SEARCH.jsonl [OTHER.jsonl]
+    python scripts/result_stats.py start-eval RUN [--window 6]
+
+``search``: the base's bars per trial, the candidates' mean ± sd and range, the standard
+deviation of one trial's bars (over every trial of the log) and so of a candidate's mean,
+and the correlation of the candidates' first-seed and second-seed means; with OTHER (the
+same search under another release, say), the correlation of the candidates' means
+between the two.
+
+``start-eval``: a run's ``start_eval`` rows (``brachia train --eval-every``): how many,
+their bars per trial as mean ± sd, the mean of the first and of the last WINDOW, and the
+trials that reached no bar over all of them.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+from pathlib import Path
+
+
+def _lines(path: str | Path) -> list[dict]:
+    return [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+
+
+def search_stats(path: str | Path, other: str | Path | None = None) -> dict:
+    rows = {r["candidate"]: r for r in _lines(path)}
+    if -1 not in rows or len(rows) < 3:
+        raise SystemExit(f"{path}: needs the base (candidate -1) and two candidates or more")
+    copies = sorted(k for k in rows if k >= 0)
+    means = [rows[k]["bars_reached_mean"] for k in copies]
+    trials = [b for r in rows.values() for s in r["per_seed"] for b in s["bars_reached"]]
+    per_candidate = len(trials) // len(rows)
+    trial_sd = statistics.stdev(trials)
+    out = {"base": rows[-1]["bars_reached_mean"], "candidates": len(copies),
+           "candidates_mean": statistics.mean(means), "candidates_sd": statistics.stdev(means),
+           "candidates_min": min(means), "candidates_max": max(means),
+           "trial_sd": trial_sd, "mean_sd": trial_sd / per_candidate ** 0.5,
+           "trials_per_candidate": per_candidate}
+    if all(len(rows[k]["per_seed"]) >= 2 for k in rows):
+        first = [rows[k]["per_seed"][0]["bars_reached_mean"] for k in sorted(rows)]
+        second = [rows[k]["per_seed"][1]["bars_reached_mean"] for k in sorted(rows)]
+        out["seed_correlation"] = statistics.correlation(first, second)
+    if other is not None:
+        theirs = {r["candidate"]: r for r in _lines(other)}
+        shared = [k for k in copies if k in theirs]
+        out["release_correlation"] = statistics.correlation(
+            [rows[k]["bars_reached_mean"] for k in shared],
+            [theirs[k]["bars_reached_mean"] for k in shared])
+    return out
+
+
+def start_eval_stats(run: str | Path, window: int = 6) -> dict:
+    rows = _lines(Path(run) / "metrics.jsonl")
+    evals = [r["start_eval"] for r in rows if isinstance(r.get("start_eval"), dict)]
+    if len(evals) < 2:
+        raise SystemExit(f"{run}: fewer than two start_eval rows")
+    bars = [e["bars_reached_mean"] for e in evals]
+    return {"evaluations": len(evals), "mean": statistics.mean(bars),
+            "sd": statistics.stdev(bars), "first": statistics.mean(bars[:window]),
+            "last": statistics.mean(bars[-window:]),
+            "no_bar": sum(e["no_bar"] for e in evals), "window": window}
+
+
+def main(argv: list[str]) -> None:
+    if len(argv) >= 2 and argv[0] == "search" and len(argv) <= 3:
+        result = search_stats(*argv[1:])
+    elif len(argv) >= 2 and argv[0] == "start-eval":
+        window = int(argv[argv.index("--window") + 1]) if "--window" in argv else 6
+        result = start_eval_stats(argv[1], window)
+    else:
+        raise SystemExit(__doc__)
+    for key, value in result.items():
+        print(f"{key}: {value:.3f}" if isinstance(value, float) else f"{key}: {value}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

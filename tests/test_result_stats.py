@@ -1,0 +1,45 @@
+"""scripts/result_stats.py: the statistics gap.md quotes, on made-up logs."""
+
+import json
+
+import pytest
+from conftest import load_script
+
+
+def write_search(path, means):
+    """A search log: candidate k (base -1) with two seeds of two trials each."""
+    rows = []
+    for k, (a, b) in enumerate(means, start=-1):
+        rows.append({"candidate": k, "bars_reached_mean": (a + b) / 2,
+                     "per_seed": [{"bars_reached": [a, a], "bars_reached_mean": a},
+                                  {"bars_reached": [b, b], "bars_reached_mean": b}]})
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    return path
+
+
+def test_search_statistics(tmp_path):
+    stats = load_script("result_stats")
+    log = write_search(tmp_path / "a.jsonl", [(4, 4), (2, 3), (4, 5), (6, 7)])
+    other = write_search(tmp_path / "b.jsonl", [(1, 1), (1, 1), (2, 2), (3, 3)])
+    out = stats.search_stats(log, other)
+    assert out["base"] == 4 and out["candidates"] == 3
+    assert out["candidates_mean"] == pytest.approx(4.5)
+    assert (out["candidates_min"], out["candidates_max"]) == (2.5, 6.5)
+    assert out["trials_per_candidate"] == 4
+    assert out["mean_sd"] == pytest.approx(out["trial_sd"] / 2)
+    # seeds [4, 2, 4, 6] and [4, 3, 5, 7], the base included: 8 / sqrt(8 * 8.75)
+    assert out["seed_correlation"] == pytest.approx(8 / (8 * 8.75) ** 0.5)
+    assert out["release_correlation"] == pytest.approx(1.0)
+
+
+def test_start_eval_statistics(tmp_path):
+    stats = load_script("result_stats")
+    run = tmp_path / "run"
+    run.mkdir()
+    rows = [{"iteration": i} for i in range(10)]
+    for i, bars in zip((1, 3, 5, 7, 9), (4.0, 3.0, 2.0, 1.0, 0.0), strict=True):
+        rows[i]["start_eval"] = {"bars_reached_mean": bars, "no_bar": int(bars == 0)}
+    (run / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    out = stats.start_eval_stats(run, window=2)
+    assert out["evaluations"] == 5 and out["mean"] == pytest.approx(2.0)
+    assert (out["first"], out["last"], out["no_bar"]) == (3.5, 0.5, 1)
