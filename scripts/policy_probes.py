@@ -25,6 +25,11 @@ PROBE is one of:
   of the actor (not the normaliser, not the action std), drawn from torch seed
   ``--noise-seed``: the policy's neighbourhood, at the size of a fine-tune's change
   (``scripts/weight_drift.py``). Is the policy's figure its neighbourhood's?
+- ``saturation``: no changed policy; for each joint, over the trials' live steps, the
+  share of steps whose PD target, before the env clamps it, lies past the joint's limit,
+  the share past it by more than three of the policy's noise stds, and the median
+  overshoot there (rad). Exploration past a limit changes nothing the env does
+  (``brachia_cli/train/bounds.py``).
 - ``end-state``: no changed policy; for each trial, the state at its last step (before
   a fall or the time limit): the bars, the phase, the reaching hand's waypoint target and
   l~, and each joint's position against the PD target the env sends (the policy's,
@@ -49,10 +54,11 @@ from brachia_cli.policy import load_policy
 from brachia_cli.robot.model import load_robot
 from brachia_cli.search import perturbed
 from brachia_cli.task.observations import ACTOR_LAYOUT
+from brachia_cli.train.bounds import action_bounds, overshoot
 from brachia_cli.train.symmetry import mirror_actor, mirror_joints
 
 PROBES = ("plain", "sampled", "obs-noise", "mirror-left", "mirror-right", "normaliser-of",
-          "perturbed", "end-state")
+          "perturbed", "end-state", "saturation")
 
 
 def with_act(policy, act):
@@ -153,6 +159,40 @@ def end_states(policy, robot, course, episodes: int, seconds: float) -> list[dic
             for e in range(episodes)]
 
 
+def saturation(policy, robot, course, episodes: int, seconds: float) -> dict:
+    """Per joint, how far past its limits the policy's mean PD targets lie in its trials."""
+    env = make_eval_env(policy, robot, course, "mujoco", episodes, seconds, 0, True,
+                        eval_engine_config("mujoco", episodes))
+    cfg = env.task_cfg
+    lo, hi = action_bounds(env.default_pose, env.q_lower, env.q_upper, cfg.action_scale,
+                           cfg.action_clip)
+    std_rad = action_std(policy) * cfg.action_scale  # (J,)
+    finished = torch.zeros(episodes, dtype=torch.bool)
+    past: list[torch.Tensor] = []  # per step, (episodes, J) rad past a limit, 0 inside
+
+    def actions_fn(env):
+        finished.copy_(finished | env.terminated | env.time_out)
+        actions = policy.act(env.get_observations()["policy"])
+        over = overshoot(actions.clamp(-cfg.action_clip, cfg.action_clip), lo, hi)
+        past.append(torch.where(finished[:, None], torch.nan, over * cfg.action_scale))
+        return actions
+    try:
+        run_episodes(env, policy, course, actions_fn=actions_fn)
+    finally:
+        env.close()
+    steps = torch.stack(past).flatten(0, 1)  # (live and finished steps, J)
+    joints = {}
+    for j, name in enumerate(robot.joint_names):
+        live = steps[:, j][~steps[:, j].isnan()]
+        beyond = live[live > 0]
+        joints[name] = {
+            "past_limit": round(float((live > 0).float().mean()), 3),
+            "past_by_3_std": round(float((live > 3 * std_rad[j]).float().mean()), 3),
+            "median_overshoot_rad": round(float(beyond.median()), 3) if len(beyond) else 0.0,
+            "noise_std_rad": round(float(std_rad[j]), 4)}
+    return joints
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policy")
@@ -172,7 +212,15 @@ def main(argv=None) -> int:
     robot = load_robot()
     policy = load_policy(args.policy, robot)
     course = resolve_course("flat400")
-    if args.probe == "end-state":
+    if args.probe == "saturation":
+        joints = saturation(policy, robot, course, args.episodes, args.seconds)
+        for name, row in joints.items():
+            print(f"{name:18s} past its limit {row['past_limit']:.2f}, by > 3 std "
+                  f"{row['past_by_3_std']:.2f}, median {row['median_overshoot_rad']:.3f} "
+                  f"rad (noise std {row['noise_std_rad']:.4f} rad)")
+        record = {"policy": args.policy, "probe": args.probe, "seconds": args.seconds,
+                  "episodes": args.episodes, "joints": joints}
+    elif args.probe == "end-state":
         rows = end_states(policy, robot, course, args.episodes, args.seconds)
         for r in rows:
             print(r)

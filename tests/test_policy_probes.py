@@ -2,6 +2,7 @@
 states it reads."""
 
 import copy
+import json
 from types import SimpleNamespace
 
 import pytest
@@ -9,6 +10,7 @@ import torch
 from conftest import load_script
 
 from brachia_cli import runs
+from brachia_cli.course.resolve import resolve_course
 from brachia_cli.policy import load_policy
 from brachia_cli.task.config import NoiseConfig
 from brachia_cli.train.symmetry import mirror_actor, mirror_joints
@@ -106,3 +108,43 @@ def test_a_perturbed_policy_changes_its_layers_only_and_by_sigma(robot):
     assert all(torch.equal(policy.actor.state_dict()[k], v) for k, v in before.items())
     again = probes.perturbed(policy, 1e-3, seed=3).actor.state_dict()
     assert all(torch.equal(again[k], after[k]) for k in after)  # the seed fixes it
+
+
+def test_saturation_measures_how_far_past_its_limits_each_mean_target_lies(robot,
+                                                                          tmp_path):
+    probes = load_script("policy_probes")
+    policy = load_policy(RUN, robot)
+    joints = probes.saturation(policy, robot, resolve_course("flat400"), 2, 1.0)
+    assert list(joints) == list(robot.joint_names)
+    roll = joints["r_shoulder_roll"]  # the default presses it past its limit (gap.md)
+    assert roll["past_limit"] > 0.5 and roll["median_overshoot_rad"] > 0.1
+    assert roll["past_by_3_std"] <= roll["past_limit"]
+    assert joints["l_elbow_pitch"]["past_limit"] == 0.0
+    assert all(0 <= j["past_limit"] <= 1 and j["noise_std_rad"] > 0 for j in joints.values())
+    out = tmp_path / "saturation.json"
+    assert probes.main([str(RUN), "saturation", "--episodes", "1", "--seconds", "0.5",
+                        "--json", str(out)]) == 0
+    record = json.loads(out.read_text())
+    assert record["probe"] == "saturation" and set(record["joints"]) == set(joints)
+
+
+def test_refit_bounds_saves_a_policy_with_its_means_inside_that_eval_takes(robot, tmp_path):
+    refit = load_script("refit_bounds")
+    out, report = tmp_path / "refit.pt", tmp_path / "refit.json"
+    assert refit.main([str(RUN / "model_1699.pt"), str(out), "--episodes", "2",
+                       "--seconds", "2", "--json", str(report)]) == 0
+    rows = json.loads(report.read_text())["joints"]
+    roll = rows["r_shoulder_roll"]
+    assert roll["refitted"] and roll["past_limit_after"] < roll["past_limit_before"]
+    assert not rows["l_elbow_pitch"]["refitted"]
+    assert rows["l_elbow_pitch"]["target_moved_p99_rad"] == 0.0
+    saved = torch.load(out, weights_only=True)
+    assert saved["infos"]["refit_bounds"]["refitted"][0] == "l_shoulder_roll"
+    base, refitted = load_policy(RUN / "model_1699.pt", robot), load_policy(out, robot)
+    obs = observations(1.0, 8)
+    # only the refitted joints' outputs change
+    moved = (refitted.act(obs) - base.act(obs)).abs().amax(0)
+    names = list(robot.joint_names)
+    for j, name in enumerate(names):
+        if not rows[name]["refitted"]:
+            assert moved[j] == 0, name

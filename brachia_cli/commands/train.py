@@ -77,10 +77,11 @@ def _resolve_init_from(init_from: str | None, runs_dir: str, init_optimizer: boo
 
 def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None,
                 learning_rate: float | None = None, lr_schedule: str | None = None,
-                init_from: str | None = None):
-    """``ppo`` with --init-std, --entropy-coef, --learning-rate and --lr-schedule applied
-    where given. A fine-tune at a fixed rate must name the rate: the default (1e-3) is a
-    fresh run's, a hundred times the rate a fine-tune's adaptive schedule sits at."""
+                init_from: str | None = None, bound_loss: float | None = None):
+    """``ppo`` with --init-std, --entropy-coef, --learning-rate, --lr-schedule and
+    --bound-loss applied where given. A fine-tune at a fixed rate must name the rate: the
+    default (1e-3) is a fresh run's, a hundred times the rate a fine-tune's adaptive
+    schedule sits at."""
     if lr_schedule == "fixed" and learning_rate is None and init_from:
         raise BrachiaError("--lr-schedule fixed with --init-from needs --learning-rate "
                            "(the default 1e-3 is a fresh run's; 1e-4 already lost a "
@@ -93,6 +94,8 @@ def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None,
         ppo = replace(ppo, learning_rate=learning_rate)
     if lr_schedule is not None:
         ppo = replace(ppo, schedule=lr_schedule)
+    if bound_loss is not None:
+        ppo = replace(ppo, bound_coef=bound_loss)
     return ppo
 
 
@@ -136,6 +139,10 @@ _LR_SCHEDULE = click.option(
 _ENTROPY_COEF = click.option(
     "--entropy-coef", type=click.FloatRange(min=0), default=None,
     help="PPO entropy bonus (default 0.01)")
+_BOUND_LOSS = click.option(
+    "--bound-loss", type=click.FloatRange(min=0), default=None,
+    help="PPO's bound loss coefficient: mean actions whose PD target lies past a joint "
+         "limit are pulled back to it (brachia_cli/train/bounds.py; default 0, off)")
 
 
 def _task(task_config: str | None) -> TaskConfig:
@@ -198,12 +205,14 @@ def _task(task_config: str | None) -> TaskConfig:
               help="with --eval-every: trials per evaluation")
 @click.option("--eval-seconds", type=click.FloatRange(min=0, min_open=True), default=30.0,
               show_default=True, help="with --eval-every: seconds per trial")
+@_BOUND_LOSS
 @_LOG_EVERY
 def train(reward, reward_config, task_config, ablation, engine, num_envs, threads, device,
           distributed, workers, iterations, stage1_iterations, seed, run_name, runs_dir,
           resume, symmetry, save_interval, threshold_start, log_every, init_from,
           init_optimizer, reset_std, init_std, entropy_coef, learning_rate,
-          lr_schedule, eval_every, eval_course, eval_episodes, eval_seconds) -> None:
+          lr_schedule, eval_every, eval_course, eval_episodes, eval_seconds,
+          bound_loss) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
 
     The cores are shared between the physics and the PPO update by brachia itself
@@ -241,7 +250,7 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
         task = replace(task, waypoints=replace(task.waypoints, threshold_start=threshold_start))
     init_from = _resolve_init_from(init_from, runs_dir, init_optimizer, reset_std)
     ppo = _ppo_config(PPOConfig(), init_std, entropy_coef, learning_rate, lr_schedule,
-                      init_from)
+                      init_from, bound_loss)
     cfg = TrainConfig(
         task=task, ppo=ppo, init_from=init_from, init_optimizer=init_optimizer,
         reset_std=reset_std,
@@ -283,10 +292,11 @@ ABLATIONS = {
 @_ENTROPY_COEF
 @_LEARNING_RATE
 @_LR_SCHEDULE
+@_BOUND_LOSS
 @_LOG_EVERY
 def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, task_config,
            init_from, init_optimizer, reset_std, init_std, entropy_coef, learning_rate,
-           lr_schedule, log_every) -> None:
+           lr_schedule, bound_loss, log_every) -> None:
     """The paper's ablations, one command each, over seeds: `rpos` (the four r_pos
     variants), `wgrl-terms` (the eight on/off combinations of r_pos, r_prog, r_succ) or
     `prog-succ` (WGRL-d whole, without r_prog, without r_succ). Every run gets the same
@@ -301,7 +311,7 @@ def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, 
     task = _task(task_config)
     init_from = _resolve_init_from(init_from, runs_dir, init_optimizer, reset_std)
     ppo = _ppo_config(PPOConfig(), init_std, entropy_coef, learning_rate, lr_schedule,
-                      init_from)
+                      init_from, bound_loss)
     names = []
     for variant in ABLATIONS[study]:
         for seed in range(seeds):

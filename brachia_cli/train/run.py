@@ -56,6 +56,10 @@ class PPOConfig:
     critic_hidden: tuple[int, ...] = (256, 128, 64)
     #: initial action noise std (Legged Gym's 1.0); a saved config keeps its own value
     init_std: float = 1.0
+    #: the bound loss's coefficient: the actor's mean pulled back inside the actions
+    #: whose PD targets are the joint limits (brachia_cli/train/bounds.py). 0 = off (the
+    #: share of means past their bounds is still logged, ``mean_beyond_limit``)
+    bound_coef: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -476,6 +480,11 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     from brachia_cli.threads import split_update_threads
 
     split_update_threads(runner, thread_plan(cfg))
+    from brachia_cli.train import bounds
+
+    bound = bounds.install(runner.alg.actor, *bounds.action_bounds(
+        env.default_pose, env.q_lower, env.q_upper, cfg.task.action_scale,
+        cfg.task.action_clip), cfg.ppo.bound_coef)
     state = {"completed": -1, "start": time.time(), "saved": None, "best": None}
 
     def save() -> None:
@@ -569,6 +578,9 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             # action noise std of each joint: a fine-tune's learning is read from them
             "learning_rate": _as_float(kwargs.get("learning_rate")),
             "action_std": _as_list(kwargs.get("action_std")),
+            # per joint, the share of the update's mean actions whose PD target lies past
+            # a joint limit: exploration there changes nothing (brachia_cli/train/bounds.py)
+            "mean_beyond_limit": bound.beyond(),
             # the episodes that ended this iteration, as tensorboard's Episode/* scalars
             "episode": episode,
         }
