@@ -3,9 +3,12 @@
     python scripts/compare_runs.py docs/results/runs/A docs/results/runs/B -o fig.png
 
 Prints, per window of iterations, the mean of bars reached, the waypoint pass rates
-(w1..w5) and the episode length of each run, and plots bars reached and the w2 pass rate
-vs iteration. Runs are labelled by their directory names. Only iterations every run has
-are compared.
+(w1..w5) and the episode length of each run, and, where every run logs them (since
+``mean_beyond_limit``, 2026-12-21), the share of PPO's mean actions past the left and
+right shoulder roll's limits and those joints' action noise std (rad): in a joint past
+its limit, exploration changes nothing (brachia_cli/train/bounds.py). Plots bars reached
+and the w2 pass rate vs iteration. Runs are labelled by their directory names. Only
+iterations every run has are compared.
 """
 
 from __future__ import annotations
@@ -16,37 +19,56 @@ from pathlib import Path
 
 import numpy as np
 
+ROLLS = (0, 5)  # l_shoulder_roll, r_shoulder_roll in the joint order
+ACTION_SCALE = 0.5  # rad per unit action (TaskConfig.action_scale)
+
 
 def load(run: Path) -> dict[str, np.ndarray]:
     rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()
             if line.strip()]
-    return {
+    data = {
         "iteration": np.array([r["iteration"] for r in rows]),
         "bars": np.array([r["bars_reached"] for r in rows]),
         "passes": np.array([r["waypoint_pass_rate"] for r in rows]),
         "length": np.array([r["mean_episode_length"] for r in rows]),
     }
+    if all(r.get("mean_beyond_limit") and r.get("action_std") for r in rows):
+        data["beyond"] = np.array([r["mean_beyond_limit"] for r in rows])
+        data["std"] = np.array([r["action_std"] for r in rows]) * ACTION_SCALE
+    return data
 
 
-def main() -> None:
+def window_cell(d: dict[str, np.ndarray], sel: np.ndarray, limits: bool) -> str:
+    """One run's numbers over the iterations ``sel``."""
+    p = d["passes"][sel].mean(axis=0)
+    cell = (f"{d['bars'][sel].mean():.3f} " + " ".join(f"{x:.2f}" for x in p)
+            + f" {d['length'][sel].mean():5.0f}")
+    if limits:
+        past = d["beyond"][sel][:, ROLLS].mean(axis=0)
+        std = d["std"][sel][:, ROLLS].mean(axis=0)
+        cell += f" {past[0]:.2f} {past[1]:.2f} {std[0]:.4f} {std[1]:.4f}"
+    return cell
+
+
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+", type=Path)
     ap.add_argument("--window", type=int, default=200, help="iterations per row")
     ap.add_argument("-o", "--output", type=Path, help="figure (.png)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     data = {run.name: load(run) for run in args.runs}
     last = min(int(d["iteration"].max()) for d in data.values())
+    limits = all("beyond" in d for d in data.values())
     print(f"iterations 0..{last}, windows of {args.window}; per run: bars reached, "
-          "pass w1..w5, episode length (steps)")
+          "pass w1..w5, episode length (steps)"
+          + (", roll means past their limit L R, roll noise std L R (rad)" if limits
+             else ""))
     for start in range(0, last + 1, args.window):
         cells = []
         for d in data.values():
             sel = (d["iteration"] >= start) & (d["iteration"] < min(start + args.window,
                                                                     last + 1))
-            p = d["passes"][sel].mean(axis=0)
-            cells.append(f"{d['bars'][sel].mean():.3f} "
-                         + " ".join(f"{x:.2f}" for x in p)
-                         + f" {d['length'][sel].mean():5.0f}")
+            cells.append(window_cell(d, sel, limits))
         print(f"{start:5d}-{min(start + args.window, last + 1) - 1:<5d} | " + " | ".join(cells))
     print("runs:", " | ".join(data))
     if args.output:
