@@ -143,3 +143,33 @@ def test_the_refit_brings_means_inside_and_keeps_what_the_env_does_with_them():
     assert moved.mean() < 0.1
     assert torch.equal(actor.mlp[-1].weight[1], untouched[0])  # joint 1 was inside
     assert torch.equal(actor.mlp[-1].bias[1], untouched[1])
+
+
+def test_with_a_margin_the_loss_starts_that_many_noise_stds_past_the_limit():
+    actor = Actor()
+    actor.obs_normalizer = torch.nn.Identity()
+    std = torch.tensor([0.5, 0.1])
+    hook = bounds.BoundLoss(LO, HI, coef=1.0, margin=2.0, std=lambda: std)
+    actor.mlp[-1].register_forward_hook(hook)
+    with torch.no_grad():
+        actor.mlp[-1].weight.zero_()
+        actor.mlp[-1].bias.copy_(torch.tensor([1.8, 0.5]))  # 0.8 and 0.3 past the bounds
+    actor.mlp(torch.randn(16, 3)).sum().mul(0).backward()
+    grad = actor.mlp[-1].bias.grad
+    assert grad[0] == 0  # within 2 * 0.5 of its bound 1.0: free
+    assert grad[1] == pytest.approx(2 * (0.5 - (0.2 + 2 * 0.1)))  # 0.1 past 0.2 + 0.2
+    assert hook.beyond() == [1.0, 1.0]  # counted against the limits themselves
+    with pytest.raises(ValueError, match="noise std"):
+        bounds.BoundLoss(LO, HI, coef=1.0, margin=1.0)
+
+
+def test_the_margin_is_recorded_and_needs_the_bound_loss(tmp_path):
+    args = ["train", "--engine", "mujoco", "--num-envs", "4", "--iterations", "1",
+            "--runs-dir", str(tmp_path)]
+    result = CliRunner().invoke(cli, [*args, "--bound-margin", "2", "--run-name", "a"])
+    assert result.exit_code == 2 and "--bound-margin needs --bound-loss" in result.output
+    result = CliRunner().invoke(cli, [*args, "--bound-loss", "1", "--bound-margin", "2",
+                                      "--run-name", "b"], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    ppo = yaml.safe_load((tmp_path / "b" / "config.yaml").read_text())["ppo"]
+    assert ppo["bound_coef"] == 1.0 and ppo["bound_margin"] == 2.0

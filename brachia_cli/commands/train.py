@@ -77,11 +77,12 @@ def _resolve_init_from(init_from: str | None, runs_dir: str, init_optimizer: boo
 
 def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None,
                 learning_rate: float | None = None, lr_schedule: str | None = None,
-                init_from: str | None = None, bound_loss: float | None = None):
-    """``ppo`` with --init-std, --entropy-coef, --learning-rate, --lr-schedule and
-    --bound-loss applied where given. A fine-tune at a fixed rate must name the rate: the
-    default (1e-3) is a fresh run's, a hundred times the rate a fine-tune's adaptive
-    schedule sits at."""
+                init_from: str | None = None, bound_loss: float | None = None,
+                bound_margin: float | None = None):
+    """``ppo`` with --init-std, --entropy-coef, --learning-rate, --lr-schedule,
+    --bound-loss and --bound-margin applied where given. A fine-tune at a fixed rate must
+    name the rate: the default (1e-3) is a fresh run's, a hundred times the rate a
+    fine-tune's adaptive schedule sits at."""
     if lr_schedule == "fixed" and learning_rate is None and init_from:
         raise BrachiaError("--lr-schedule fixed with --init-from needs --learning-rate "
                            "(the default 1e-3 is a fresh run's; 1e-4 already lost a "
@@ -96,6 +97,10 @@ def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None,
         ppo = replace(ppo, schedule=lr_schedule)
     if bound_loss is not None:
         ppo = replace(ppo, bound_coef=bound_loss)
+    if bound_margin is not None:
+        if not ppo.bound_coef:
+            raise BrachiaError("--bound-margin needs --bound-loss")
+        ppo = replace(ppo, bound_margin=bound_margin)
     return ppo
 
 
@@ -143,6 +148,10 @@ _BOUND_LOSS = click.option(
     "--bound-loss", type=click.FloatRange(min=0), default=None,
     help="PPO's bound loss coefficient: mean actions whose PD target lies past a joint "
          "limit are pulled back to it (brachia_cli/train/bounds.py; default 0, off)")
+_BOUND_MARGIN = click.option(
+    "--bound-margin", type=click.FloatRange(min=0), default=None,
+    help="with --bound-loss: the loss starts this many of the joint's noise stds past "
+         "its limit (default 0: at the limit)")
 
 
 def _task(task_config: str | None) -> TaskConfig:
@@ -206,13 +215,14 @@ def _task(task_config: str | None) -> TaskConfig:
 @click.option("--eval-seconds", type=click.FloatRange(min=0, min_open=True), default=30.0,
               show_default=True, help="with --eval-every: seconds per trial")
 @_BOUND_LOSS
+@_BOUND_MARGIN
 @_LOG_EVERY
 def train(reward, reward_config, task_config, ablation, engine, num_envs, threads, device,
           distributed, workers, iterations, stage1_iterations, seed, run_name, runs_dir,
           resume, symmetry, save_interval, threshold_start, log_every, init_from,
           init_optimizer, reset_std, init_std, entropy_coef, learning_rate,
           lr_schedule, eval_every, eval_course, eval_episodes, eval_seconds,
-          bound_loss) -> None:
+          bound_loss, bound_margin) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
 
     The cores are shared between the physics and the PPO update by brachia itself
@@ -250,7 +260,7 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
         task = replace(task, waypoints=replace(task.waypoints, threshold_start=threshold_start))
     init_from = _resolve_init_from(init_from, runs_dir, init_optimizer, reset_std)
     ppo = _ppo_config(PPOConfig(), init_std, entropy_coef, learning_rate, lr_schedule,
-                      init_from, bound_loss)
+                      init_from, bound_loss, bound_margin)
     cfg = TrainConfig(
         task=task, ppo=ppo, init_from=init_from, init_optimizer=init_optimizer,
         reset_std=reset_std,
@@ -293,10 +303,11 @@ ABLATIONS = {
 @_LEARNING_RATE
 @_LR_SCHEDULE
 @_BOUND_LOSS
+@_BOUND_MARGIN
 @_LOG_EVERY
 def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, task_config,
            init_from, init_optimizer, reset_std, init_std, entropy_coef, learning_rate,
-           lr_schedule, bound_loss, log_every) -> None:
+           lr_schedule, bound_loss, bound_margin, log_every) -> None:
     """The paper's ablations, one command each, over seeds: `rpos` (the four r_pos
     variants), `wgrl-terms` (the eight on/off combinations of r_pos, r_prog, r_succ) or
     `prog-succ` (WGRL-d whole, without r_prog, without r_succ). Every run gets the same
@@ -311,7 +322,7 @@ def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, 
     task = _task(task_config)
     init_from = _resolve_init_from(init_from, runs_dir, init_optimizer, reset_std)
     ppo = _ppo_config(PPOConfig(), init_std, entropy_coef, learning_rate, lr_schedule,
-                      init_from, bound_loss)
+                      init_from, bound_loss, bound_margin)
     names = []
     for variant in ABLATIONS[study]:
         for seed in range(seeds):

@@ -70,10 +70,22 @@ class _BoundGradient(torch.autograd.Function):
 
 class BoundLoss:
     """The forward hook on an actor's output layer; ``beyond()`` is the share of the means
-    past their bounds per joint, over the update's mini-batches since the last call."""
+    past their bounds per joint, over the update's mini-batches since the last call.
 
-    def __init__(self, lo: torch.Tensor, hi: torch.Tensor, coef: float):
+    With ``margin`` m > 0 the loss starts only ``m`` noise stds past each bound (``std()``,
+    the joint's current std, (J,)): a mean there still pins the joint at its limit in all
+    but a share Phi(-m) of the samples (2.3 % at m = 2), where at m = 0 it does in half,
+    so a policy can press a joint against its limit under large noise, and exploration
+    still reaches inside the range. Without it, from scratch at a noise std of 0.6 rad,
+    the bound held the rolls off their limits and slowed the reach's last waypoints
+    (``wgrl14-scratch-bound1-s0``, docs/results/gap.md section 9)."""
+
+    def __init__(self, lo: torch.Tensor, hi: torch.Tensor, coef: float, margin: float = 0.0,
+                 std=None):
+        if margin and std is None:
+            raise ValueError("a margin needs the noise std")
         self.lo, self.hi, self.coef = lo, hi, float(coef)
+        self.margin, self.std = float(margin), std
         self._beyond = torch.zeros_like(lo)
         self._batches = 0
 
@@ -86,6 +98,9 @@ class BoundLoss:
             self._batches += 1
         if self.coef == 0:  # off: only counted
             return mean
+        if self.margin:
+            room = self.margin * self.std().detach().to(mean.device)  # (J,)
+            lo, hi = lo - room, hi + room
         branch = torch.nn.functional.linear(inputs[0].detach(), layer.weight, layer.bias)
         branch = _BoundGradient.apply(branch, lo, hi, self.coef)
         return mean + (branch - branch.detach())  # + exact zeros
@@ -99,14 +114,22 @@ class BoundLoss:
         return share
 
 
+def noise_std(actor) -> torch.Tensor:
+    """(J,) the action noise std of an rsl-rl Gaussian actor, as its distribution uses it."""
+    dist = actor.distribution
+    if getattr(dist, "std_type", "scalar") == "log":
+        return dist.log_std_param.clamp(*dist.log_std_range).exp()
+    return dist.std_param.clamp(*dist.std_range)
+
+
 def install(actor: torch.nn.Module, lo: torch.Tensor, hi: torch.Tensor,
-            coef: float) -> BoundLoss:
+            coef: float, margin: float = 0.0) -> BoundLoss:
     """Hook the bound loss onto the last layer of ``actor.mlp`` (rsl-rl's MLPModel: the
     mean's layers, a Sequential ending in a Linear)."""
     layer = actor.mlp[-1]
     if not isinstance(layer, torch.nn.Linear):
         raise TypeError(f"the actor's last layer is a {type(layer).__name__}, not a Linear")
-    hook = BoundLoss(lo, hi, coef)
+    hook = BoundLoss(lo, hi, coef, margin, (lambda: noise_std(actor)) if margin else None)
     layer.register_forward_hook(hook)
     return hook
 

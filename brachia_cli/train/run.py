@@ -60,6 +60,9 @@ class PPOConfig:
     #: whose PD targets are the joint limits (brachia_cli/train/bounds.py). 0 = off (the
     #: share of means past their bounds is still logged, ``mean_beyond_limit``)
     bound_coef: float = 0.0
+    #: how many of a joint's noise stds past its limit the bound loss starts (0: at the
+    #: limit; brachia_cli/train/bounds.py, BoundLoss)
+    bound_margin: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -484,7 +487,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
 
     bound = bounds.install(runner.alg.actor, *bounds.action_bounds(
         env.default_pose, env.q_lower, env.q_upper, cfg.task.action_scale,
-        cfg.task.action_clip), cfg.ppo.bound_coef)
+        cfg.task.action_clip), cfg.ppo.bound_coef, cfg.ppo.bound_margin)
     state = {"completed": -1, "start": time.time(), "saved": None, "best": None}
 
     def save() -> None:
