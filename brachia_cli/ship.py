@@ -54,7 +54,7 @@ HOW_IT_RAN = ("run_name", "runs_dir", "device", "distributed", "threads", "worke
 TRAIN_OPTIONS = ("reward", "reward_config", "ablation", "engine", "num_envs", "iterations",
                  "stage1_iterations", "seed", "symmetry", "task.waypoints.threshold_start",
                  "init_from", "init_optimizer", "reset_std", "ppo.init_std", "ppo.entropy_coef",
-                 "ppo.learning_rate", "ppo.schedule")
+                 "ppo.learning_rate", "ppo.schedule", "ppo.bound_coef", "ppo.bound_margin")
 
 
 @dataclass(frozen=True)
@@ -267,7 +267,8 @@ def train_command(config: dict, iterations: int, task_file: str | None = None) -
                 args.append("--" + key.replace("_", "-"))
     ppo, default_ppo = config.get("ppo", {}), PPOConfig()
     for key, option in (("init_std", "--init-std"), ("entropy_coef", "--entropy-coef"),
-                        ("learning_rate", "--learning-rate"), ("schedule", "--lr-schedule")):
+                        ("learning_rate", "--learning-rate"), ("schedule", "--lr-schedule"),
+                        ("bound_coef", "--bound-loss"), ("bound_margin", "--bound-margin")):
         if key in ppo and ppo[key] != getattr(default_ppo, key):
             args += [option, ppo[key]]
     if config.get("device", "cpu") != "cpu":

@@ -152,6 +152,10 @@ def test_a_fine_tuned_run_on_its_own_task_is_reproduced_by_the_command(tmp_path)
     assert "--entropy-coef 0.0 --learning-rate 0.0001 --lr-schedule fixed --iterations" in \
         train_command(config, 500, "policies/tuned/task.yaml")
     assert unreproduced(config) == []
+    config["ppo"].update(bound_coef=1.0, bound_margin=2.0)  # the bound loss
+    assert "--lr-schedule fixed --bound-loss 1.0 --bound-margin 2.0 --iterations" in \
+        train_command(config, 500, "policies/tuned/task.yaml")
+    assert unreproduced(config) == []
 
 
 def test_ship_refuses_to_replace_a_policy_without_force(shipped):
