@@ -6,14 +6,14 @@ thing however far past it lies, and PPO's exploration there (mean + noise) chang
 nothing: the advantage does not depend on the noise, the policy gradient in that joint
 is noise, and the mean has no force pulling it back. The shipped policy's shoulder-roll
 targets lie past their limits in 69 % (left) and 97 % (right) of the steps of its
-flat400 trials, by a median 0.96 and 0.67 rad, two hundred times its learned noise
-(``scripts/policy_probes.py POLICY saturation``; docs/results/gap.md, section 9).
+flat400 trials, by a median 0.96 and 0.67 rad, two to three hundred times its learned
+noise (``scripts/policy_probes.py POLICY saturation``; docs/results/gap.md, section 9).
 
 The bound loss (as rl_games' ``bounds_loss_coef``) adds ``coef * mean over the batch of
 sum over joints of (mean - bound)^2`` for every mean past its bound to PPO's loss, so the
 mean comes back to the limit, where exploration reaches inside the range again. It is
-zero inside the range: it changes no action the env can tell apart until the mean is at
-the limit.
+zero inside the range (and, with a margin, up to the margin past it), and it changes no
+action the env can tell apart until the mean is back at the limit.
 
 It is added without re-implementing rsl-rl's update, and it moves the output layer
 alone: a forward hook on the actor's last linear layer (whose output is the Gaussian's
