@@ -127,6 +127,28 @@ def make_eval_env(policy, robot, course: Course, engine: str, episodes: int, sec
     return env
 
 
+def watch_trials(policy, robot, course: Course, episodes: int, seconds: float, record,
+                 seed: int = 0) -> None:
+    """``brachia eval``'s MuJoCo trials (the hardware start, noise off, eval's threads),
+    calling ``record(env, obs, actions, live)`` at every step with the actor's
+    observations (episodes, 27), the mean actions sent (episodes, J) and ``live``
+    (episodes,), False for the trials that have ended (a fall or the time limit)."""
+    env = make_eval_env(policy, robot, course, "mujoco", episodes, seconds, seed, True,
+                        eval_engine_config("mujoco", episodes))
+    ended = torch.zeros(episodes, dtype=torch.bool)
+
+    def actions_fn(env):
+        ended.copy_(ended | env.terminated | env.time_out)  # by the last step
+        obs = env.get_observations()["policy"]
+        actions = policy.act(obs)
+        record(env, obs, actions, ~ended)
+        return actions
+    try:
+        run_episodes(env, policy, course, actions_fn=actions_fn)
+    finally:
+        env.close()
+
+
 def run_episodes(env, policy, course: Course, max_steps: int | None = None,
                  traces: bool = False, actions_fn=None, on_step=None) -> dict:
     """Step every env until its episode ends; returns per-episode metrics (and traces).

@@ -7,7 +7,8 @@ Prints, per window of iterations, the mean of bars reached, the waypoint pass ra
 ``mean_beyond_limit``, 2026-12-21), the share of PPO's mean actions past the left and
 right shoulder roll's limits and those joints' action noise std (rad): in a joint past
 its limit, exploration changes nothing (brachia_cli/train/bounds.py). Plots bars reached
-and the w2 pass rate vs iteration. Runs are labelled by their directory names. Only
+and the w2 pass rate vs iteration. The joint order and action scale are each run's
+(config.yaml). Runs are labelled by their directory names. Only
 iterations every run has are compared.
 """
 
@@ -19,8 +20,22 @@ from pathlib import Path
 
 import numpy as np
 
-ROLLS = (0, 5)  # l_shoulder_roll, r_shoulder_roll in the joint order
-ACTION_SCALE = 0.5  # rad per unit action (TaskConfig.action_scale)
+ROLLS = ("l_shoulder_roll", "r_shoulder_roll")
+
+
+def _joints_and_scale(run: Path) -> tuple[list[str], float]:
+    """The run's joint order and action scale (rad per unit action), from its config.yaml,
+    else this brachia's robot and task defaults."""
+    import yaml
+
+    from brachia_cli.robot.model import load_robot
+    from brachia_cli.task.config import TaskConfig
+
+    config = run / "config.yaml"
+    data = yaml.safe_load(config.read_text()) if config.is_file() else {}
+    joints = (data.get("resolved") or {}).get("joint_names") or list(load_robot().joint_names)
+    scale = (data.get("task") or {}).get("action_scale", TaskConfig().action_scale)
+    return joints, float(scale)
 
 
 def load(run: Path) -> dict[str, np.ndarray]:
@@ -33,8 +48,10 @@ def load(run: Path) -> dict[str, np.ndarray]:
         "length": np.array([r["mean_episode_length"] for r in rows]),
     }
     if all(r.get("mean_beyond_limit") and r.get("action_std") for r in rows):
-        data["beyond"] = np.array([r["mean_beyond_limit"] for r in rows])
-        data["std"] = np.array([r["action_std"] for r in rows]) * ACTION_SCALE
+        joints, scale = _joints_and_scale(run)
+        rolls = [joints.index(name) for name in ROLLS]
+        data["beyond"] = np.array([r["mean_beyond_limit"] for r in rows])[:, rolls]
+        data["std"] = np.array([r["action_std"] for r in rows])[:, rolls] * scale
     return data
 
 
@@ -44,8 +61,8 @@ def window_cell(d: dict[str, np.ndarray], sel: np.ndarray, limits: bool) -> str:
     cell = (f"{d['bars'][sel].mean():.3f} " + " ".join(f"{x:.2f}" for x in p)
             + f" {d['length'][sel].mean():5.0f}")
     if limits:
-        past = d["beyond"][sel][:, ROLLS].mean(axis=0)
-        std = d["std"][sel][:, ROLLS].mean(axis=0)
+        past = d["beyond"][sel].mean(axis=0)
+        std = d["std"][sel].mean(axis=0)
         cell += f" {past[0]:.2f} {past[1]:.2f} {std[0]:.4f} {std[1]:.4f}"
     return cell
 

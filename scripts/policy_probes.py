@@ -49,12 +49,12 @@ from pathlib import Path
 import torch
 
 from brachia_cli.course.resolve import resolve_course
-from brachia_cli.evaluate import eval_engine_config, evaluate, make_eval_env, run_episodes
+from brachia_cli.evaluate import eval_engine_config, evaluate, watch_trials
 from brachia_cli.policy import load_policy
 from brachia_cli.robot.model import load_robot
 from brachia_cli.search import perturbed
 from brachia_cli.task.observations import ACTOR_LAYOUT
-from brachia_cli.train.bounds import action_bounds, overshoot
+from brachia_cli.train.bounds import overshoot, robot_action_bounds
 from brachia_cli.train.symmetry import mirror_actor, mirror_joints
 
 PROBES = ("plain", "sampled", "obs-noise", "mirror-left", "mirror-right", "normaliser-of",
@@ -124,31 +124,17 @@ def with_normaliser(policy, other):
 
 def end_states(policy, robot, course, episodes: int, seconds: float) -> list[dict]:
     """Each trial's last live step (before a fall or the time limit ended it)."""
-    env = make_eval_env(policy, robot, course, "mujoco", episodes, seconds, 0, True,
-                        eval_engine_config("mujoco", episodes))
-    finished = torch.zeros(episodes, dtype=torch.bool)
     last: dict[str, torch.Tensor] = {}
 
-    def keep(key, value):
-        last[key] = value.clone() if key not in last else torch.where(
-            finished.reshape(-1, *[1] * (value.dim() - 1)), last[key], value)
-
-    def actions_fn(env):
-        finished.copy_(finished | env.terminated | env.time_out)  # by the last step
-        actions = policy.act(env.get_observations()["policy"])
+    def record(env, obs, actions, live):
         clip = env.task_cfg.action_clip  # the PD target as the env sends it
         target = (env.default_pose + env.task_cfg.action_scale * actions.clamp(-clip, clip))
-        keep("target", target.clamp(env.q_lower, env.q_upper))
-        keep("index", env.waypoints.index)
-        keep("l", env.waypoints.target_dist_norm)
-        keep("phase", env.phase)
-        keep("q", env.q)
-        keep("bars", env.bars_reached)
-        return actions
-    try:
-        run_episodes(env, policy, course, actions_fn=actions_fn)
-    finally:
-        env.close()
+        for key, value in (("target", target.clamp(env.q_lower, env.q_upper)),
+                           ("index", env.waypoints.index), ("l", env.waypoints.target_dist_norm),
+                           ("phase", env.phase), ("q", env.q), ("bars", env.bars_reached)):
+            last[key] = value.clone() if key not in last else torch.where(
+                live.reshape(-1, *[1] * (value.dim() - 1)), value, last[key])
+    watch_trials(policy, robot, course, episodes, seconds, record)
     names = robot.joint_names
     return [{"episode": e, "bars": int(last["bars"][e]),
              "reaching": ("left", "right")[int(last["phase"][e])],
@@ -161,25 +147,15 @@ def end_states(policy, robot, course, episodes: int, seconds: float) -> list[dic
 
 def saturation(policy, robot, course, episodes: int, seconds: float) -> dict:
     """Per joint, how far past its limits the policy's mean PD targets lie in its trials."""
-    env = make_eval_env(policy, robot, course, "mujoco", episodes, seconds, 0, True,
-                        eval_engine_config("mujoco", episodes))
-    cfg = env.task_cfg
-    lo, hi = action_bounds(env.default_pose, env.q_lower, env.q_upper, cfg.action_scale,
-                           cfg.action_clip)
-    std_rad = action_std(policy) * cfg.action_scale  # (J,)
-    finished = torch.zeros(episodes, dtype=torch.bool)
-    past: list[torch.Tensor] = []  # per step, (episodes, J) rad past a limit, 0 inside
+    task = policy.task_config()  # the eval env's, but for the trial settings
+    std_rad = action_std(policy) * task.action_scale  # (J,)
+    lo, hi = robot_action_bounds(robot, task)
+    past: list[torch.Tensor] = []  # per step, (episodes, J) rad past a limit, nan: ended
 
-    def actions_fn(env):
-        finished.copy_(finished | env.terminated | env.time_out)
-        actions = policy.act(env.get_observations()["policy"])
-        over = overshoot(actions.clamp(-cfg.action_clip, cfg.action_clip), lo, hi)
-        past.append(torch.where(finished[:, None], torch.nan, over * cfg.action_scale))
-        return actions
-    try:
-        run_episodes(env, policy, course, actions_fn=actions_fn)
-    finally:
-        env.close()
+    def record(env, obs, actions, live):
+        over = overshoot(actions.clamp(-task.action_clip, task.action_clip), lo, hi)
+        past.append(torch.where(live[:, None], over * task.action_scale, torch.nan))
+    watch_trials(policy, robot, course, episodes, seconds, record)
     steps = torch.stack(past).flatten(0, 1)  # (live and finished steps, J)
     joints = {}
     for j, name in enumerate(robot.joint_names):

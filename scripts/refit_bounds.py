@@ -23,36 +23,20 @@ from pathlib import Path
 import torch
 
 from brachia_cli.course.resolve import resolve_course
-from brachia_cli.evaluate import eval_engine_config, make_eval_env, run_episodes
+from brachia_cli.evaluate import watch_trials
 from brachia_cli.policy import load_checkpoint, load_policy, resolve_checkpoint
 from brachia_cli.robot.model import load_robot
-from brachia_cli.train.bounds import action_bounds, overshoot, refit_output_rows
+from brachia_cli.train.bounds import overshoot, refit_output_rows, robot_action_bounds
 
 REFIT_KEY = "refit_bounds"  # in the saved checkpoint's infos: what was done to it
 
 
-def trial_states(policy, robot, episodes: int, seconds: float, seed: int):
-    """The actor observations of the policy's flat400 trials' live steps, (B, 27), and
-    the env's bounds and action scale."""
-    course = resolve_course("flat400")
-    env = make_eval_env(policy, robot, course, "mujoco", episodes, seconds, seed, True,
-                        eval_engine_config("mujoco", episodes))
-    cfg = env.task_cfg
-    bounds = action_bounds(env.default_pose, env.q_lower, env.q_upper, cfg.action_scale,
-                           cfg.action_clip)
-    finished = torch.zeros(episodes, dtype=torch.bool)
+def trial_states(policy, robot, episodes: int, seconds: float, seed: int) -> torch.Tensor:
+    """The actor observations of the policy's flat400 trials' live steps, (B, 27)."""
     states = []
-
-    def actions_fn(env):
-        finished.copy_(finished | env.terminated | env.time_out)
-        obs = env.get_observations()["policy"]
-        states.append(obs[~finished].clone())
-        return policy.act(obs)
-    try:
-        run_episodes(env, policy, course, actions_fn=actions_fn)
-    finally:
-        env.close()
-    return torch.cat(states), bounds, cfg.action_scale
+    watch_trials(policy, robot, resolve_course("flat400"), episodes, seconds,
+                 lambda env, obs, actions, live: states.append(obs[live].clone()), seed)
+    return torch.cat(states)
 
 
 def main(argv=None) -> int:
@@ -66,8 +50,10 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     robot = load_robot()
     policy = load_policy(args.policy, robot)
-    obs, (lo, hi), scale = trial_states(policy, robot, args.episodes, args.seconds,
-                                        args.seed)
+    obs = trial_states(policy, robot, args.episodes, args.seconds, args.seed)
+    task = policy.task_config()
+    lo, hi = robot_action_bounds(robot, task)
+    scale = task.action_scale
     with torch.no_grad():
         before = policy.actor.mlp(policy.actor.obs_normalizer(obs))
         joints = refit_output_rows(policy.actor, obs, lo, hi)

@@ -36,6 +36,8 @@ def test_the_bounds_are_the_actions_whose_targets_are_the_joint_limits():
     assert torch.allclose(default + task.action_scale * lo, lower.clamp(
         min=default - task.action_scale * task.action_clip))
     assert (lo < hi).all()
+    robot_lo, robot_hi = bounds.robot_action_bounds(robot, task)  # the same, from the robot
+    assert torch.equal(robot_lo, lo) and torch.equal(robot_hi, hi)
 
 
 def test_the_hook_adds_the_bound_losss_gradient_to_the_output_layer_alone():

@@ -42,3 +42,13 @@ def test_runs_from_before_the_limit_share_compare_without_it(tmp_path, capsys):
     assert "roll means past" not in out
     row = next(line for line in out.splitlines() if line.startswith("    0-3"))
     assert len(row.split("|")[2].split()) == 7  # bars, five passes, length
+
+
+def test_the_rolls_and_the_scale_are_read_from_the_runs_config(tmp_path, capsys):
+    compare = load_script("compare_runs")
+    write_run(tmp_path / "a", 4, beyond=0.5)
+    (tmp_path / "a" / "config.yaml").write_text("task: {action_scale: 0.25}\n")
+    compare.main([str(tmp_path / "a"), "--window", "4"])
+    row = next(line for line in capsys.readouterr().out.splitlines()
+               if line.startswith("    0-3"))
+    assert row.split("|")[1].split()[-2:] == ["0.0050", "0.0050"]  # 0.02 actions * 0.25

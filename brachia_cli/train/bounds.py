@@ -41,6 +41,15 @@ def action_bounds(default_pose: torch.Tensor, lower: torch.Tensor, upper: torch.
     return lo, hi
 
 
+def robot_action_bounds(robot, task) -> tuple[torch.Tensor, torch.Tensor]:
+    """:func:`action_bounds` of ``robot``'s default pose and limits under ``task``'s action
+    scale and clip (a TaskConfig)."""
+    def as_tensor(x):
+        return torch.as_tensor(x, dtype=torch.float32)
+    return action_bounds(as_tensor(robot.default_pose), as_tensor(robot.lower),
+                         as_tensor(robot.upper), task.action_scale, task.action_clip)
+
+
 def overshoot(mean: torch.Tensor, lo: torch.Tensor, hi: torch.Tensor) -> torch.Tensor:
     """How far each mean action lies past its bound, 0 inside: (B, J)."""
     return (mean - hi).clamp(min=0) + (lo - mean).clamp(min=0)

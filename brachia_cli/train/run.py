@@ -485,9 +485,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     split_update_threads(runner, thread_plan(cfg))
     from brachia_cli.train import bounds
 
-    bound = bounds.install(runner.alg.actor, *bounds.action_bounds(
-        env.default_pose, env.q_lower, env.q_upper, cfg.task.action_scale,
-        cfg.task.action_clip), cfg.ppo.bound_coef, cfg.ppo.bound_margin)
+    bound = bounds.install(runner.alg.actor, *bounds.robot_action_bounds(env.robot, cfg.task),
+                           cfg.ppo.bound_coef, cfg.ppo.bound_margin)
     state = {"completed": -1, "start": time.time(), "saved": None, "best": None}
 
     def save() -> None:
