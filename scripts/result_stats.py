@@ -3,6 +3,7 @@
 
     python scripts/result_stats.py search SEARCH.jsonl [OTHER.jsonl]
     python scripts/result_stats.py start-eval RUN [--window 6]
+    python scripts/result_stats.py evals EVAL.json [EVAL.json ...]
 
 ``search``: the base's bars per trial, the candidates' mean ± sd and range, the standard
 deviation of one trial's bars (over every trial of the log) and so of a candidate's mean,
@@ -13,6 +14,11 @@ between the two.
 ``start-eval``: a run's ``start_eval`` rows (``brachia train --eval-every``): how many,
 their bars per trial as mean ± sd, the mean of the first and of the last WINDOW, and the
 trials that reached no bar over all of them.
+
+``evals``: ``brachia eval --json`` reports of one policy (one per seed, say): each one's
+seed, bars per trial, trials with no bar and falls, then the mean of their means, the
+trials, the trials with no bar and the falls over all of them, and the standard error of
+that mean from the trials' spread (every trial weighed alike).
 """
 
 from __future__ import annotations
@@ -66,12 +72,45 @@ def start_eval_stats(run: str | Path, window: int = 6) -> dict:
             "no_bar": sum(e["no_bar"] for e in evals), "window": window}
 
 
+def evals_stats(paths: list[str | Path]) -> dict:
+    if not paths:
+        raise SystemExit("evals: name one brachia eval --json report or more")
+    out: dict = {}
+    means, trials, no_bar, falls = [], [], 0, 0
+    for path in paths:
+        try:
+            report = json.loads(Path(path).read_text())
+            bars = [e["bars_reached"] for e in report["per_episode"]]
+            fell = sum(bool(e["fell"]) for e in report["per_episode"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise SystemExit(f"{path}: not a brachia eval --json report ({exc})") from None
+        if not bars:
+            raise SystemExit(f"{path}: no trials")
+        none = sum(b == 0 for b in bars)
+        mean = statistics.mean(bars)
+        out[f"seed {report.get('seed')}"] = (f"{mean:.2f} bars per trial, {none} with no bar, "
+                                            f"{fell} falls, {len(bars)} trials ({path})")
+        means.append(mean)
+        trials += bars
+        no_bar += none
+        falls += fell
+    out["mean"] = statistics.mean(means)
+    out["trials"] = len(trials)
+    out["no_bar"] = no_bar
+    out["falls"] = falls
+    if len(trials) > 1:
+        out["standard_error"] = statistics.stdev(trials) / len(trials) ** 0.5
+    return out
+
+
 def main(argv: list[str]) -> None:
     if len(argv) >= 2 and argv[0] == "search" and len(argv) <= 3:
         result = search_stats(*argv[1:])
     elif len(argv) >= 2 and argv[0] == "start-eval":
         window = int(argv[argv.index("--window") + 1]) if "--window" in argv else 6
         result = start_eval_stats(argv[1], window)
+    elif len(argv) >= 2 and argv[0] == "evals":
+        result = evals_stats(argv[1:])
     else:
         raise SystemExit(__doc__)
     for key, value in result.items():

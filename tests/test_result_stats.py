@@ -43,3 +43,31 @@ def test_start_eval_statistics(tmp_path):
     out = stats.start_eval_stats(run, window=2)
     assert out["evaluations"] == 5 and out["mean"] == pytest.approx(2.0)
     assert (out["first"], out["last"], out["no_bar"]) == (3.5, 0.5, 1)
+
+
+def write_eval(path, seed, bars, fell):
+    episodes = [{"bars_reached": b, "fell": f} for b, f in zip(bars, fell, strict=True)]
+    path.write_text(json.dumps({"seed": seed, "per_episode": episodes}))
+    return path
+
+
+def test_evals_statistics(tmp_path, capsys):
+    stats = load_script("result_stats")
+    a = write_eval(tmp_path / "a.json", 0, [0, 2, 4, 6], [False, True, False, False])
+    b = write_eval(tmp_path / "b.json", 1, [1, 1, 0, 2], [True, True, False, False])
+    out = stats.evals_stats([a, b])
+    assert out["mean"] == pytest.approx((3 + 1) / 2)
+    assert (out["trials"], out["no_bar"], out["falls"]) == (8, 2, 3)
+    sd = (sum((x - 2) ** 2 for x in [0, 2, 4, 6, 1, 1, 0, 2]) / 7) ** 0.5
+    assert out["standard_error"] == pytest.approx(sd / 8 ** 0.5)
+    assert out["seed 0"].startswith("3.00 bars per trial, 1 with no bar, 1 falls")
+    stats.main(["evals", str(a)])
+    assert "falls: 1" in capsys.readouterr().out
+
+
+def test_evals_names_a_bad_report(tmp_path):
+    stats = load_script("result_stats")
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"seed": 0}')
+    with pytest.raises(SystemExit, match="bad.json: not a brachia eval --json report"):
+        stats.evals_stats([bad])
