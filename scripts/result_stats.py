@@ -88,8 +88,8 @@ def evals_stats(paths: list[str | Path]) -> dict:
             raise SystemExit(f"{path}: no trials")
         none = sum(b == 0 for b in bars)
         mean = statistics.mean(bars)
-        out[f"seed {report.get('seed')}"] = (f"{mean:.2f} bars per trial, {none} with no bar, "
-                                            f"{fell} falls, {len(bars)} trials ({path})")
+        out[str(path)] = (f"seed {report.get('seed')}: {mean:.2f} bars per trial, {none} with "
+                          f"no bar, {fell} falls, {len(bars)} trials")
         means.append(mean)
         trials += bars
         no_bar += none

@@ -60,7 +60,10 @@ def test_evals_statistics(tmp_path, capsys):
     assert (out["trials"], out["no_bar"], out["falls"]) == (8, 2, 3)
     sd = (sum((x - 2) ** 2 for x in [0, 2, 4, 6, 1, 1, 0, 2]) / 7) ** 0.5
     assert out["standard_error"] == pytest.approx(sd / 8 ** 0.5)
-    assert out["seed 0"].startswith("3.00 bars per trial, 1 with no bar, 1 falls")
+    assert out[str(a)].startswith("seed 0: 3.00 bars per trial, 1 with no bar, 1 falls")
+    # two reports of one seed (another policy, say) are both listed
+    c = write_eval(tmp_path / "c.json", 0, [5], [False])
+    assert len(stats.evals_stats([a, b, c])) == len(out) + 1
     stats.main(["evals", str(a)])
     assert "falls: 1" in capsys.readouterr().out
 
