@@ -23,11 +23,24 @@ PAPER_SAMPLES = 4096 * 24 * 13_000  # envs x steps per env x iterations (Sec. II
 
 
 def _located(path: Path) -> Path:
-    """``path``, or, where an absolute one saved on another machine (or checkout) does not
-    exist here, the same path under this repository from its ``docs/`` on."""
-    if path.exists() or not path.is_absolute() or "docs" not in path.parts:
+    """``path``, or, where it does not exist here, the same file in this repository: a
+    path saved on another machine (or checkout) from its ``docs/`` on, and a checkpoint
+    of a run under ``runs/`` (not committed) as the run's committed copy,
+    ``docs/results/runs/<run>/<file>``."""
+    if path.exists():
         return path
-    return PROJECT_ROOT.joinpath(*path.parts[path.parts.index("docs"):])
+    parts = path.parts
+    if "docs" in parts:
+        return PROJECT_ROOT.joinpath(*parts[parts.index("docs"):])
+    if not path.is_absolute() and (PROJECT_ROOT / path).exists():
+        return PROJECT_ROOT / path
+    if "runs" in parts[:-1]:
+        at = len(parts) - 1 - parts[::-1].index("runs")
+        if at + 1 < len(parts):
+            committed = PROJECT_ROOT / "docs" / "results" / "runs" / parts[at + 1] / parts[-1]
+            if committed.exists():
+                return committed
+    return path
 
 
 def _shown(path: Path) -> str:

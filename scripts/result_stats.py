@@ -18,7 +18,9 @@ trials that reached no bar over all of them.
 ``evals``: ``brachia eval --json`` reports of one policy (one per seed, say): each one's
 seed, bars per trial, trials with no bar and falls, then the mean of their means, the
 trials, the trials with no bar and the falls over all of them, and the standard error of
-that mean from the trials' spread (every trial weighed alike).
+that mean from the trials' spread (every trial weighed alike); and the trials in which
+a joint passed its motor's speed limit (``overspeed_s``), in all and within their first
+second.
 """
 
 from __future__ import annotations
@@ -76,12 +78,13 @@ def evals_stats(paths: list[str | Path]) -> dict:
     if not paths:
         raise SystemExit("evals: name one brachia eval --json report or more")
     out: dict = {}
-    means, trials, no_bar, falls = [], [], 0, 0
+    means, trials, no_bar, falls, overspeeds, early = [], [], 0, 0, 0, 0
     for path in paths:
         try:
             report = json.loads(Path(path).read_text())
             bars = [e["bars_reached"] for e in report["per_episode"]]
             fell = sum(bool(e["fell"]) for e in report["per_episode"])
+            fast = [e.get("overspeed_s") for e in report["per_episode"]]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise SystemExit(f"{path}: not a brachia eval --json report ({exc})") from None
         if not bars:
@@ -94,10 +97,14 @@ def evals_stats(paths: list[str | Path]) -> dict:
         trials += bars
         no_bar += none
         falls += fell
+        overspeeds += sum(t is not None for t in fast)
+        early += sum(t is not None and t < 1.0 for t in fast)
     out["mean"] = statistics.mean(means)
     out["trials"] = len(trials)
     out["no_bar"] = no_bar
     out["falls"] = falls
+    out["overspeed_trials"] = overspeeds
+    out["overspeed_in_first_s"] = early
     if len(trials) > 1:
         out["standard_error"] = statistics.stdev(trials) / len(trials) ** 0.5
     return out

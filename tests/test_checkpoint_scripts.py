@@ -43,7 +43,8 @@ def test_the_weight_change_is_over_the_layers_only(robot):
 
 
 @pytest.mark.parametrize("task_file, run", [("task_finetune2.yaml", "wgrl9-finetune2-s0"),
-                                            ("task_wgrl11_optim.yaml", "wgrl11-optim-s0")])
+                                            ("task_wgrl11_optim.yaml", "wgrl11-optim-s0"),
+                                            ("task_wgrl11_optim.yaml", "wgrl15-swap-s3")])
 def test_the_recipes_task_files_are_their_runs_tasks(task_file, run):
     config = yaml.safe_load((RESULTS / "runs" / run / "config.yaml").read_text())
     assert load_task_config(RESULTS / "configs" / task_file) == \

@@ -45,4 +45,20 @@ def test_the_shipped_default_goes_back_to_a_run_from_scratch(capsys):
 
     assert lineage.main([str(PROJECT_ROOT / "policies" / "default")]) == 0
     out = capsys.readouterr().out
-    assert "docs/results/runs/wgrl9-finetune2-s0" in out and "of the paper's 1.28 G" in out
+    assert "docs/results/runs/wgrl14-ft-s0" in out and "of the paper's 1.28 G" in out
+    assert "wgrl14-scratch-s0" in out  # under runs/ here, its committed copy on a clone
+
+
+def test_a_checkpoint_under_runs_is_found_in_its_committed_copy(tmp_path, monkeypatch):
+    lineage = load_script("lineage")
+    monkeypatch.setattr(lineage, "PROJECT_ROOT", tmp_path)
+    committed = tmp_path / "docs" / "results" / "runs" / "scratch"
+    committed.mkdir(parents=True)
+    (committed / "config.yaml").write_text(yaml.safe_dump(
+        {"num_envs": 4, "ppo": {"num_steps_per_env": 24}, "init_from": None}))
+    torch.save({"iter": 9}, committed / "model_9.pt")
+    tuned = make_run(tmp_path / "elsewhere" / "tuned", init_from="runs/scratch/checkpoints/model_9.pt")
+    monkeypatch.chdir(tmp_path / "elsewhere")  # no runs/ here: the run was not committed
+    rows = lineage.lineage(tuned)
+    assert [r["iterations"] for r in rows] == [10, 10]
+    assert rows[1]["run"] == "docs/results/runs/scratch"

@@ -46,7 +46,9 @@ def test_start_eval_statistics(tmp_path):
 
 
 def write_eval(path, seed, bars, fell):
-    episodes = [{"bars_reached": b, "fell": f} for b, f in zip(bars, fell, strict=True)]
+    episodes = [{"bars_reached": b, "fell": f, "overspeed_s": 0.5 if f else None}
+                for b, f in zip(bars, fell, strict=True)]
+    episodes[0]["overspeed_s"] = 3.0
     path.write_text(json.dumps({"seed": seed, "per_episode": episodes}))
     return path
 
@@ -58,6 +60,7 @@ def test_evals_statistics(tmp_path, capsys):
     out = stats.evals_stats([a, b])
     assert out["mean"] == pytest.approx((3 + 1) / 2)
     assert (out["trials"], out["no_bar"], out["falls"]) == (8, 2, 3)
+    assert (out["overspeed_trials"], out["overspeed_in_first_s"]) == (4, 2)  # 3.0 s: not early
     sd = (sum((x - 2) ** 2 for x in [0, 2, 4, 6, 1, 1, 0, 2]) / 7) ** 0.5
     assert out["standard_error"] == pytest.approx(sd / 8 ** 0.5)
     assert out[str(a)].startswith("seed 0: 3.00 bars per trial, 1 with no bar, 1 falls")

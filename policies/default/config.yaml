@@ -5,8 +5,8 @@ engine: mujoco
 num_envs: 256
 iterations: 6000
 stage1_iterations: null
-seed: 2
-run_name: wgrl11-optim-s0
+seed: 3
+run_name: wgrl15-swap-s3
 runs_dir: runs
 symmetry: false
 save_interval: 50
@@ -17,8 +17,13 @@ workers: 0
 learn_threads: 0
 envs_per_client: 0
 random_episode_start: true
-init_from: docs/results/runs/wgrl9-finetune2-s0/latest.pt
+init_from: docs/results/runs/wgrl14-ft-s0/model_2649.pt
 init_optimizer: true
+reset_std: false
+eval_every: 100
+eval_course: flat400
+eval_episodes: 10
+eval_seconds: 30.0
 ppo:
   num_steps_per_env: 24
   learning_rate: 0.001
@@ -41,6 +46,8 @@ ppo:
   - 128
   - 64
   init_std: 0.1
+  bound_coef: 0.0
+  bound_margin: 0.0
 task:
   episode_s: 20.0
   action_scale: 0.5
@@ -57,6 +64,7 @@ task:
   phase_timeout_s: 0.0
   overspeed_ratio: 0.0
   lost_support_s: 0.5
+  release_passes_w1: false
   restart_prob: 0.0
   fall_drop: 1.3
   no_contact_steps: 25
@@ -295,3 +303,12 @@ resolved:
     torch_learn: 1
   pybullet_envs_per_client: 1
   world_size: 1
+  versions:
+    mujoco: 4.1.0
+    mujoco-mjx: 4.1.0
+    jax: 0.10.2
+    pybullet: 3.2.7
+    torch: 2.13.0+cpu
+    rsl-rl-lib: 5.5.2
+    numpy: 2.4.6
+  cpu: Intel(R) Xeon(R) Processor
