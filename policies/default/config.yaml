@@ -1,12 +1,12 @@
 reward: wgrl-d
-reward_config: docs/results/configs/wgrl_seat.yaml
+reward_config: docs/results/configs/wgrl_seat_vel5.yaml
 ablation: null
 engine: mujoco
 num_envs: 256
 iterations: 6000
 stage1_iterations: null
-seed: 3
-run_name: wgrl15-swap-s3
+seed: 0
+run_name: wgrl15-vel5lr-s0
 runs_dir: runs
 symmetry: false
 save_interval: 50
@@ -17,16 +17,16 @@ workers: 0
 learn_threads: 0
 envs_per_client: 0
 random_episode_start: true
-init_from: docs/results/runs/wgrl14-ft-s0/model_2649.pt
+init_from: docs/results/runs/wgrl15-swap-s3/model_1699.pt
 init_optimizer: true
 reset_std: false
-eval_every: 100
+eval_every: 0
 eval_course: flat400
 eval_episodes: 10
 eval_seconds: 30.0
 ppo:
   num_steps_per_env: 24
-  learning_rate: 0.001
+  learning_rate: 0.0001
   num_learning_epochs: 5
   num_mini_batches: 4
   clip_param: 0.2
@@ -36,7 +36,7 @@ ppo:
   value_loss_coef: 1.0
   desired_kl: 0.01
   max_grad_norm: 1.0
-  schedule: adaptive
+  schedule: fixed
   actor_hidden:
   - 256
   - 128
@@ -218,8 +218,8 @@ rewards:
       plugin: joint_pos_limit
     joint_vel_limit:
       weight:
-      - -0.01
-      - -0.05
+      - -5.0
+      - -5.0
       plugin: joint_vel_limit
     joint_torque_limit:
       weight:
