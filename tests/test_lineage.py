@@ -57,7 +57,8 @@ def test_a_checkpoint_under_runs_is_found_in_its_committed_copy(tmp_path, monkey
     (committed / "config.yaml").write_text(yaml.safe_dump(
         {"num_envs": 4, "ppo": {"num_steps_per_env": 24}, "init_from": None}))
     torch.save({"iter": 9}, committed / "model_9.pt")
-    tuned = make_run(tmp_path / "elsewhere" / "tuned", init_from="runs/scratch/checkpoints/model_9.pt")
+    tuned = make_run(tmp_path / "elsewhere" / "tuned",
+                     init_from="runs/scratch/checkpoints/model_9.pt")
     monkeypatch.chdir(tmp_path / "elsewhere")  # no runs/ here: the run was not committed
     rows = lineage.lineage(tuned)
     assert [r["iterations"] for r in rows] == [10, 10]
