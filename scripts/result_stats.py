@@ -16,11 +16,11 @@ their bars per trial as mean ± sd, the mean of the first and of the last WINDOW
 trials that reached no bar over all of them.
 
 ``evals``: ``brachia eval --json`` reports of one policy (one per seed, say): each one's
-seed, bars per trial, trials with no bar and falls, then the mean of their means, the
-trials, the trials with no bar and the falls over all of them, and the standard error of
-that mean from the trials' spread (every trial weighed alike); and the trials in which
-a joint passed its motor's speed limit (``overspeed_s``), in all and within their first
-second.
+seed, bars per trial and falls (from its ``total``) and trials with no bar; then the mean
+of their means, the trials, the trials with no bar and the falls over all of them, the
+standard error of that mean from the trials' spread (every trial weighed alike), and the
+trials in which a joint passed its motor's speed limit (``overspeed_s``), in all and
+within their first second.
 """
 
 from __future__ import annotations
@@ -82,23 +82,23 @@ def evals_stats(paths: list[str | Path]) -> dict:
     for path in paths:
         try:
             report = json.loads(Path(path).read_text())
+            total = report["total"]  # brachia eval's own summary of the trials
+            mean, fell, fast = total["bars_reached_mean"], total["falls"], total["overspeeds"]
             bars = [e["bars_reached"] for e in report["per_episode"]]
-            fell = sum(bool(e["fell"]) for e in report["per_episode"])
-            fast = [e.get("overspeed_s") for e in report["per_episode"]]
+            starts = [e.get("overspeed_s") for e in report["per_episode"]]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise SystemExit(f"{path}: not a brachia eval --json report ({exc})") from None
         if not bars:
             raise SystemExit(f"{path}: no trials")
         none = sum(b == 0 for b in bars)
-        mean = statistics.mean(bars)
         out[str(path)] = (f"seed {report.get('seed')}: {mean:.2f} bars per trial, {none} with "
                           f"no bar, {fell} falls, {len(bars)} trials")
         means.append(mean)
         trials += bars
         no_bar += none
         falls += fell
-        overspeeds += sum(t is not None for t in fast)
-        early += sum(t is not None and t < 1.0 for t in fast)
+        overspeeds += fast
+        early += sum(t is not None and t < 1.0 for t in starts)
     out["mean"] = statistics.mean(means)
     out["trials"] = len(trials)
     out["no_bar"] = no_bar

@@ -49,7 +49,9 @@ def write_eval(path, seed, bars, fell):
     episodes = [{"bars_reached": b, "fell": f, "overspeed_s": 0.5 if f else None}
                 for b, f in zip(bars, fell, strict=True)]
     episodes[0]["overspeed_s"] = 3.0
-    path.write_text(json.dumps({"seed": seed, "per_episode": episodes}))
+    total = {"bars_reached_mean": sum(bars) / len(bars), "falls": sum(fell),
+             "overspeeds": sum(e["overspeed_s"] is not None for e in episodes)}
+    path.write_text(json.dumps({"seed": seed, "per_episode": episodes, "total": total}))
     return path
 
 
