@@ -20,6 +20,9 @@ Definitions (per episode):
   which joint, at the policy's 50 Hz (deploy's velocity rule, which checks every 5 ms
   reply, would have stopped the robot there); None if never. The sim does not limit
   joint speed.
+- *overspeed peak*: the same at every physics step (200 Hz), as deploy's rule reads the
+  motors: the end (s) of the first policy period in which a joint passed its limit, and
+  which joint. A kick between two policy steps shows here and not in *overspeed*.
 """
 
 from __future__ import annotations
@@ -60,6 +63,8 @@ class EpisodeMetrics:
     right_reach_success_rate: float | None = None
     overspeed_s: float | None = None
     overspeed_joint: str | None = None
+    overspeed_peak_s: float | None = None
+    overspeed_peak_joint: str | None = None
 
 
 def _rate(successes: int, attempts: int) -> float | None:
@@ -174,6 +179,8 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
     rows = torch.arange(n)
     overspeed_step = torch.full((n,), -1, dtype=torch.long)
     overspeed_joint = torch.full((n,), -1, dtype=torch.long)
+    peak_step = torch.full((n,), -1, dtype=torch.long)
+    peak_joint = torch.full((n,), -1, dtype=torch.long)
     record: list[dict] = []
     obs = env.get_observations()
     for step in range(max_steps):
@@ -208,6 +215,10 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         first = live & (overspeed_step < 0) & (speed > 1.0).any(dim=1)
         overspeed_step = torch.where(first, steps, overspeed_step)
         overspeed_joint = torch.where(first, speed.argmax(dim=1), overspeed_joint)
+        peak = env.qd_peak / env.qd_limit
+        first = live & (peak_step < 0) & (peak > 1.0).any(dim=1)
+        peak_step = torch.where(first, steps, peak_step)
+        peak_joint = torch.where(first, peak.argmax(dim=1), peak_joint)
         steps += live.long()
         final_bar = torch.where(live, env.support_bar, final_bar)
         if traces:
@@ -247,6 +258,8 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
             **per_hand,
             **_overspeed(int(overspeed_step[e]), int(overspeed_joint[e]), dt,
                          env.robot.joint_names),
+            **_overspeed(int(peak_step[e]), int(peak_joint[e]), dt, env.robot.joint_names,
+                         "overspeed_peak"),
         ))
     out = {"episodes": episodes}
     if traces:
@@ -254,10 +267,10 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
     return out
 
 
-def _overspeed(step: int, joint: int, dt: float, names) -> dict:
+def _overspeed(step: int, joint: int, dt: float, names, key: str = "overspeed") -> dict:
     if step < 0:
         return {}
-    return {"overspeed_s": round((step + 1) * dt, 6), "overspeed_joint": names[joint]}
+    return {f"{key}_s": round((step + 1) * dt, 6), f"{key}_joint": names[joint]}
 
 
 def summarize(episodes: list[EpisodeMetrics]) -> dict:
@@ -287,6 +300,7 @@ def summarize(episodes: list[EpisodeMetrics]) -> dict:
         "time_per_bar_s_mean": float(np.mean(tpb)) if tpb else None,
         **per_hand,
         "overspeeds": sum(e.overspeed_s is not None for e in episodes),
+        "overspeeds_peak": sum(e.overspeed_peak_s is not None for e in episodes),
     }
 
 

@@ -19,8 +19,10 @@ trials that reached no bar over all of them.
 seed, bars per trial and falls (from its ``total``) and trials with no bar; then the mean
 of their means, the trials, the trials with no bar and the falls over all of them, the
 standard error of that mean from the trials' spread (every trial weighed alike), and the
-trials in which a joint passed its motor's speed limit (``overspeed_s``), in all and
-within their first second.
+trials in which a joint passed its motor's speed limit (``overspeed_s``, at the policy
+steps), in all and within their first second; and the same at every physics step, as
+deploy's velocity rule reads the motors (``overspeed_peak_s``), where every report has it
+(reports written before it was measured do not).
 """
 
 from __future__ import annotations
@@ -79,6 +81,7 @@ def evals_stats(paths: list[str | Path]) -> dict:
         raise SystemExit("evals: name one brachia eval --json report or more")
     out: dict = {}
     means, trials, no_bar, falls, overspeeds, early = [], [], 0, 0, 0, 0
+    peaks, early_peaks, with_peaks = 0, 0, 0  # at 200 Hz: reports since it was measured
     for path in paths:
         try:
             report = json.loads(Path(path).read_text())
@@ -86,6 +89,8 @@ def evals_stats(paths: list[str | Path]) -> dict:
             mean, fell, fast = total["bars_reached_mean"], total["falls"], total["overspeeds"]
             bars = [e["bars_reached"] for e in report["per_episode"]]
             starts = [e.get("overspeed_s") for e in report["per_episode"]]
+            peak = total.get("overspeeds_peak")
+            peak_starts = [e.get("overspeed_peak_s") for e in report["per_episode"]]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise SystemExit(f"{path}: not a brachia eval --json report ({exc})") from None
         if not bars:
@@ -99,12 +104,19 @@ def evals_stats(paths: list[str | Path]) -> dict:
         falls += fell
         overspeeds += fast
         early += sum(t is not None and t < 1.0 for t in starts)
+        if peak is not None:
+            with_peaks += 1
+            peaks += peak
+            early_peaks += sum(t is not None and t < 1.0 for t in peak_starts)
     out["mean"] = statistics.mean(means)
     out["trials"] = len(trials)
     out["no_bar"] = no_bar
     out["falls"] = falls
     out["overspeed_trials"] = overspeeds
     out["overspeed_in_first_s"] = early
+    if with_peaks == len(paths):  # every report has the 200 Hz counts
+        out["overspeed_peak_trials"] = peaks
+        out["overspeed_peak_in_first_s"] = early_peaks
     if len(trials) > 1:
         out["standard_error"] = statistics.stdev(trials) / len(trials) ** 0.5
     return out

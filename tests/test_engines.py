@@ -60,6 +60,22 @@ def test_torques_are_clipped_to_the_motor_limits(engine, robot):
     assert s.tau[0, 3] == pytest.approx(robot.torque_limit[3])
 
 
+def test_the_period_peak_speed_sees_a_kick_between_two_policy_steps(engine, robot):
+    engine.reset_hanging([0, 1, 2], 0, 0)
+    s = engine.state
+    np.testing.assert_allclose(s.qd_peak, np.abs(s.qd), atol=1e-6)  # a reset: no period
+    target = np.tile(robot.default_pose, (3, 1))
+    target[:, 2] += 1.0  # a shoulder-yaw step: the light yaw whips past and back
+    gaps = []
+    for _ in range(6):
+        s = engine.step(target)
+        assert s.qd_peak.shape == (3, 10)
+        assert np.all(s.qd_peak >= np.abs(s.qd) - 1e-6)  # the reported instant is one
+        gaps.append((s.qd_peak - np.abs(s.qd))[:, 2].max())
+    # the policy step misses speed that a motor reply (every physics step) would see
+    assert max(gaps) > 1.0, gaps
+
+
 def test_pd_law_is_the_shared_clipped_formula(robot):
     q = np.zeros((1, 10))
     tau = pd_torque(robot, q + 0.1, q, np.ones((1, 10)))

@@ -35,6 +35,8 @@ def test_actuator_pd_matches_the_python_pd_on_the_same_trajectory(robot):
         np.testing.assert_allclose(end_en, end_py, rtol=0, atol=1e-9)
         # both report the last PD torque: clipped to the same limits
         np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=1e-6)
+        # and the same peak joint speed over the period's physics steps
+        np.testing.assert_allclose(b.qd_peak, a.qd_peak, rtol=0, atol=1e-6)
     assert np.abs(b.tau).max() > 1.0  # the targets really moved the arms
     for eng in engines.values():
         eng.close()

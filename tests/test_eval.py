@@ -67,9 +67,14 @@ def test_the_first_joint_past_its_motors_speed_limit_is_reported(robot):
     still, whip = results["still"]["episodes"], results["whip"]["episodes"]
     assert all(e.overspeed_s is None and e.overspeed_joint is None for e in still)
     assert summarize(still)["overspeeds"] == 0
+    assert all(e.overspeed_peak_s is None for e in still)
+    assert summarize(still)["overspeeds_peak"] == 0
     for e in whip:  # every target 2.5 rad away: a joint whips past its limit at once
         assert 0 < e.overspeed_s <= 0.2 and e.overspeed_joint in robot.joint_names
-    assert summarize(whip)["overspeeds"] == 2
+        # at the physics steps (deploy's view) no later than at the policy steps
+        assert 0 < e.overspeed_peak_s <= e.overspeed_s
+        assert e.overspeed_peak_joint in robot.joint_names
+    assert summarize(whip)["overspeeds"] == 2 and summarize(whip)["overspeeds_peak"] == 2
 
 
 def test_a_scripted_reach_is_one_attempt_one_success_and_one_bar(robot):

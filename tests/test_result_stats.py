@@ -45,12 +45,16 @@ def test_start_eval_statistics(tmp_path):
     assert (out["first"], out["last"], out["no_bar"]) == (3.5, 0.5, 1)
 
 
-def write_eval(path, seed, bars, fell):
+def write_eval(path, seed, bars, fell, peaks=False):
     episodes = [{"bars_reached": b, "fell": f, "overspeed_s": 0.5 if f else None}
                 for b, f in zip(bars, fell, strict=True)]
     episodes[0]["overspeed_s"] = 3.0
     total = {"bars_reached_mean": sum(bars) / len(bars), "falls": sum(fell),
              "overspeeds": sum(e["overspeed_s"] is not None for e in episodes)}
+    if peaks:  # every trial passes at 200 Hz; the first at 2 s, the rest at 0.1 s
+        for k, e in enumerate(episodes):
+            e["overspeed_peak_s"] = 2.0 if k == 0 else 0.1
+        total["overspeeds_peak"] = len(episodes)
     path.write_text(json.dumps({"seed": seed, "per_episode": episodes, "total": total}))
     return path
 
@@ -71,6 +75,12 @@ def test_evals_statistics(tmp_path, capsys):
     assert len(stats.evals_stats([a, b, c])) == len(out) + 1
     stats.main(["evals", str(a)])
     assert "falls: 1" in capsys.readouterr().out
+    assert "overspeed_peak_trials" not in out  # reports from before the 200 Hz counts
+    d = write_eval(tmp_path / "d.json", 2, [1, 2, 3], [False] * 3, peaks=True)
+    e = write_eval(tmp_path / "e.json", 3, [4, 5], [False] * 2, peaks=True)
+    both = stats.evals_stats([d, e])
+    assert (both["overspeed_peak_trials"], both["overspeed_peak_in_first_s"]) == (5, 3)
+    assert "overspeed_peak_trials" not in stats.evals_stats([a, d])  # not in every one
 
 
 def test_evals_names_a_bad_report(tmp_path):

@@ -349,6 +349,9 @@ def test_joint_vel_limit_counts_excess_over_ninety_percent_clipped_at_one():
     env = make_env(qd=qd)
     assert_close(rewards.joint_vel_limit(env), [0.5, 1.25, 0.0, 10.0])
     assert_close(rewards.joint_vel_limit(env, ratio=1.0)[0], 0.0)
+    # an env with rule_speed (the task's joint_speed): the term reads that speed
+    env.rule_speed = lambda: torch.full((N, J), 9.5)
+    assert_close(rewards.joint_vel_limit(env), [5.0] * N)
 
 
 def test_joint_torque_limit_counts_excess_over_ninety_percent_unclipped():

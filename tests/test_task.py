@@ -207,6 +207,33 @@ def test_a_joint_past_its_speed_limit_is_a_penalised_failure_in_training_only(ro
     env.close()
 
 
+def test_joint_speed_peak_makes_the_velocity_rules_read_the_period_peak(robot, rewards):
+    """joint_speed: "sampled" reads q-dot at the policy step, "peak" the largest |q-dot|
+    at the period's physics steps (what deploy's rule reads); overspeed_ratio follows."""
+    from brachia_cli.task.env import OVERSPEED_SETTLE_S
+
+    whip = torch.full((2, 10), 5.0)
+    for mode in ("sampled", "peak"):
+        cfg = replace(QUIET, overspeed_ratio=1.2, joint_speed=mode)
+        env = make_env(robot, rewards, cfg=cfg)
+        env.auto_reset = False  # read the state the rule saw, not a reset's
+        settle = int(round(OVERSPEED_SETTLE_S / env.dt))
+        seen = 0
+        for k in range(settle + 6):
+            env.step(whip * (-1) ** (k // 3))
+            expect = env.qd_peak if mode == "peak" else env.qd.abs()
+            assert torch.equal(env.rule_speed(), expect)
+            assert torch.all(env.qd_peak >= env.qd.abs() - 1e-5)
+            fast = (expect > 1.2 * env.qd_limit).any(dim=1)
+            if k + 1 > settle:
+                assert torch.equal(env.overspeed, fast), (mode, k)
+                seen += int(fast.sum())
+        assert seen > 0  # the whip really passed the rule's speed
+        env.close()
+    with pytest.raises(BrachiaError, match="joint_speed 'fast' must be one of sampled, peak"):
+        make_env(robot, rewards, cfg=replace(QUIET, joint_speed="fast"))
+
+
 def test_a_reach_restarts_the_phase_deadline(robot, rewards):
     env = make_env(robot, rewards, n=1, cfg=replace(QUIET, phase_timeout_s=10.0))
     env.step(torch.zeros(1, 10))

@@ -111,6 +111,8 @@ def test_a_task_config_file_sets_task_fields_and_bad_ones_are_named(tmp_path):
          "'mid_reach_prob': 1.5 must be at most 1"),
         ("format: brachia-task\nversion: 1\ntask: {phase_timeout_s: -1}\n",
          "'phase_timeout_s': -1 must be a number >= 0"),
+        ("format: brachia-task\nversion: 1\ntask: {joint_speed: fast}\n",
+         "'joint_speed': 'fast' must be one of sampled, peak"),
         ("version: 1\ntask: {}\n", "not a brachia task config"),
         ("format: brachia-task\nversion: 2\n", "'version': 2 is not supported"),
         ("format: brachia-task\nversion: 1\ntask: [1, 2\n", "YAML syntax error"),

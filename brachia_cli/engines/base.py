@@ -86,6 +86,11 @@ class EngineState:
     q: np.ndarray  # (N, 10) SPEC joint order
     qd: np.ndarray  # (N, 10)
     tau: np.ndarray  # (N, 10) torque applied in the last physics step (after clipping)
+    #: (N, 10) the largest |q-dot| of each joint at the physics steps of the last policy
+    #: period, its start and end included; after a reset, |q-dot| of the reset state.
+    #: ``qd`` is one instant a period (50 Hz); deploy's velocity rule reads every motor
+    #: reply (200 Hz), and a kick between two policy steps shows only here.
+    qd_peak: np.ndarray
     hook_pos: np.ndarray  # (N, 2, 3) arc centres, left then right
     hook_quat: np.ndarray  # (N, 2, 4) hand link orientation
     hook_vel: np.ndarray  # (N, 2, 3) linear velocity of the arc centres
@@ -141,6 +146,7 @@ class Engine(ABC):
         self.kp = np.tile(robot.kp, (n, 1))
         self.kd = np.tile(robot.kd, (n, 1))
         self._tau = np.zeros((n, 10))
+        self._qd_peak = np.zeros((n, 10))
         self._time = np.zeros(n)
         from brachia_cli.robot.kinematics import link_frames
 
@@ -229,6 +235,7 @@ class Engine(ABC):
         )
         self.q_target[env_ids] = q
         self._tau[env_ids] = 0.0
+        self._qd_peak[env_ids] = np.abs(qd)
         self._time[env_ids] = 0.0
         self._state = None
 
@@ -273,14 +280,17 @@ class Engine(ABC):
         """One policy period: ``decimation`` physics steps of PD toward ``q_target``."""
         if q_target is not None:
             self.q_target[:] = q_target
+        peak = None
         for _ in range(self.config.decimation):
             with self.timer.section("pd"):
                 q, qd = self._read_joints()
+                peak = np.abs(qd) if peak is None else np.maximum(peak, np.abs(qd))
                 tau = pd_torque(self.robot, self.q_target, q, qd, self.kp, self.kd)
                 self._write_torques(tau)
             with self.timer.section("physics"):
                 self._step_physics()
             self._tau = tau
+        self._qd_peak = np.maximum(peak, np.abs(self._read_joints()[1]))
         self._time += self.config.policy_dt
         self._state = None
         return self.state
@@ -334,6 +344,7 @@ class Engine(ABC):
             q=q,
             qd=qd,
             tau=self._tau.copy(),
+            qd_peak=self._qd_peak.copy(),
             hook_pos=hook_pos,
             hook_quat=hook_quat,
             hook_vel=hook_vel,

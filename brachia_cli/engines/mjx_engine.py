@@ -248,6 +248,7 @@ class MjxEngine(Engine):
         with self.timer.section("read_back"):
             self._readout = self._pull(out)
         self._tau = self._readout["tau"].copy()
+        self._qd_peak = self._readout["qd_peak"].copy()
         self._time += self.config.policy_dt
         self._state = None
         return self.state
@@ -442,10 +443,18 @@ def _compile(jax, mjx, t):
     def period(m, d, target):
         d = d.replace(ctrl=d.ctrl.at[servo].set(target),
                       qacc_warmstart=jnp.zeros_like(d.qacc_warmstart))
-        d = jax.lax.fori_loop(0, decimation - 1, lambda _, x: mjx.step(m, x), d)
+        def substep(_, carry):
+            x, peak = carry
+            x = mjx.step(m, x)
+            return x, jnp.maximum(peak, jnp.abs(x.qvel[vadr]))
+
+        start = jnp.abs(d.qvel[vadr])
+        d, peak = jax.lax.fori_loop(0, decimation - 1, substep, (d, start))
         qpos, qvel = d.qpos, d.qvel
         d = mjx.step(m, d)  # its forward ran at (qpos, qvel): the reported instant
-        return d, readout(m, d, qpos, qvel)
+        out = readout(m, d, qpos, qvel)
+        out["qd_peak"] = jnp.maximum(peak, jnp.abs(d.qvel[vadr]))
+        return d, out
 
     def refresh(m, d, mask):
         fwd = mjx.forward(m, d)

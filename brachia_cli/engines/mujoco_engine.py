@@ -354,6 +354,8 @@ class MujocoEngine(Engine):
         if q_target is not None:
             self.q_target[:] = q_target
         self._control[:, :, self._servo] = self.q_target[:, None, :]
+        qvel = self._qvel0 + self._vadr  # state columns of the joints' velocities
+        start = np.abs(self._physics[:, qvel])
         with self.timer.section("physics"):  # the PD runs inside
             self._roller.rollout(
                 self.models, self._thread_datas, self._physics, self._control,
@@ -367,6 +369,7 @@ class MujocoEngine(Engine):
         else:
             self._reported[:] = self._physics
         self._physics[:] = self._state_out[:, -1]
+        self._qd_peak = np.maximum(start, np.abs(self._state_out[:, :, qvel]).max(axis=1))
         self._sensors[:] = self._sensor_out[:, -1]
         self._tau = self._sensors[:, self._servo_force].copy()
         self._time += self.config.policy_dt

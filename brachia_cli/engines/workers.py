@@ -66,6 +66,7 @@ def _state_layout(num_joints: int) -> dict[str, tuple[tuple[int, ...], type]]:
         "q": ((num_joints,), np.float64),
         "qd": ((num_joints,), np.float64),
         "tau": ((num_joints,), np.float64),
+        "qd_peak": ((num_joints,), np.float64),
         "hook_pos": ((2, 3), np.float64),
         "hook_quat": ((2, 4), np.float64),
         "hook_vel": ((2, 3), np.float64),

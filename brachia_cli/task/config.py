@@ -6,6 +6,8 @@ from dataclasses import asdict, dataclass, field
 
 #: the r_pos variants of the paper's Table II (a to d), as --reward names
 R_POS_VARIANTS = ("wgrl-a", "wgrl-b", "wgrl-c", "wgrl-d")
+#: TaskConfig.joint_speed: which joint speed the velocity rules read
+JOINT_SPEEDS = ("sampled", "peak")
 
 
 @dataclass(frozen=True)
@@ -119,6 +121,14 @@ class TaskConfig:
     #: sim does not limit joint speed, and a policy trained without it whips its wrists
     #: past the AK70-10's 24 rad/s (measured in HIL: docs/deploy.md).
     overspeed_ratio: float = 0.0
+    #: The joint speed the task's velocity rules read (``overspeed_ratio`` and the
+    #: ``joint_vel_limit`` penalty): "sampled", q-dot at the policy step (50 Hz: the
+    #: paper's |q-dot|), or "peak", the largest |q-dot| at the period's physics steps
+    #: (200 Hz), which is what deploy's velocity rule reads from every motor reply. A
+    #: policy trained on "sampled" kicks between its steps: 26 of 30 default-policy
+    #: trials pass 24 rad/s in their first second at 200 Hz, 2 at 50 Hz
+    #: (docs/results/gap.md, section 11).
+    joint_speed: str = "sampled"
     #: When the support hook has been off its bar this long (s) while the reaching hook
     #: holds a bar behind the support's (so not from a hang with both hooks on one bar,
     #: where the phase names the hand that reaches), the hands swap roles: the holding hand is the
@@ -238,6 +248,9 @@ def load_task_config(path) -> TaskConfig:
         value = getattr(cfg, name)
         if not isinstance(value, int | float) or isinstance(value, bool) or value < 0:
             raise BrachiaError(f"{path}: field '{name}': {value!r} must be a number >= 0")
+    if cfg.joint_speed not in JOINT_SPEEDS:
+        raise BrachiaError(f"{path}: field 'joint_speed': {cfg.joint_speed!r} must be one "
+                           f"of {', '.join(JOINT_SPEEDS)}")
     for name in ("mid_reach_prob", "same_bar_start_prob"):
         if getattr(cfg, name) > 1:
             raise BrachiaError(f"{path}: field '{name}': {getattr(cfg, name)!r} must be "

@@ -16,8 +16,9 @@ from tensordict import TensorDict
 
 from brachia_cli.course.model import Course
 from brachia_cli.engines.base import EngineConfig, make_engine, torso_energy
+from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.model import RobotModel
-from brachia_cli.task.config import TaskConfig
+from brachia_cli.task.config import JOINT_SPEEDS, TaskConfig
 from brachia_cli.task.observations import (
     IMU_HISTORY,
     NEAREST_BARS,
@@ -80,6 +81,9 @@ class BrachiationEnv(VecEnv):
         device: str = "cpu",
     ):
         self.task_cfg = cfg = cfg or TaskConfig()
+        if cfg.joint_speed not in JOINT_SPEEDS:
+            raise BrachiaError(f"task config: joint_speed {cfg.joint_speed!r} must be one "
+                               f"of {', '.join(JOINT_SPEEDS)}")
         self.robot = robot
         self.num_envs = num_envs
         self.num_actions = len(robot.joints)
@@ -405,6 +409,7 @@ class BrachiationEnv(VecEnv):
         self.base_pos, self.base_quat = f(s.base_pos), f(s.base_quat)
         self.base_lin_vel, self.base_ang_vel = f(s.base_lin_vel), f(s.base_ang_vel)
         self.q, self.qd, self.tau = f(s.q), f(s.qd), f(s.tau)
+        self.qd_peak = f(s.qd_peak)
         self.hook_pos, self.hook_vel = f(s.hook_pos), f(s.hook_vel)
         self.hook_quat, self.hook_force = f(s.hook_quat), f(s.hook_force)
         self.hook_touch = torch.as_tensor(s.hook_touch)
@@ -545,13 +550,18 @@ class BrachiationEnv(VecEnv):
             # policy: scripts/overspeed_resets.py), which deploy, starting still after a
             # soft start, never has
             settled = self.episode_length_buf >= int(round(OVERSPEED_SETTLE_S / self.dt))
-            fast = (self.qd.abs() > ratio * self.qd_limit).any(dim=1)
+            fast = (self.rule_speed() > ratio * self.qd_limit).any(dim=1)
             self.overspeed = ~fallen & ~self.stalled & settled & fast
         else:
             self.overspeed = torch.zeros_like(fallen)
         self.terminated = fallen | self.stalled | self.overspeed
         self.time_out = ~self.terminated & ((self.episode_length_buf >= self.max_episode_length)
                                    | course_done)
+
+    def rule_speed(self) -> torch.Tensor:
+        """(N, J) |q-dot| as the velocity rules read it (``TaskConfig.joint_speed``): at
+        the policy step, or the peak over the period's physics steps (deploy's view)."""
+        return self.qd_peak if self.task_cfg.joint_speed == "peak" else self.qd.abs()
 
     # ---------------------------------------------------------------- critic
     def _push_histories(self) -> None:

@@ -295,10 +295,12 @@ def _joint_columns(env, joints, term: str) -> list[int]:
 def joint_vel_limit(env, ratio: float = 0.9) -> torch.Tensor:
     """Joint Vel. Limits: ``Σ_j clip(|q̇| − 0.9 q̇_max, 0, 1)``. Table III row 16.
 
-    ``env.qd`` (N, J), ``env.qd_limit`` (J,) rad/s; the per-joint excess saturates at 1.
+    |q̇| is ``env.rule_speed()`` (N, J) where the env has it (the task's
+    ``joint_speed``: at the policy step, or the peak over its physics steps), else
+    ``env.qd``; ``env.qd_limit`` (J,) rad/s; the per-joint excess saturates at 1.
     """
-    qd = env.qd
-    excess = qd.abs() - ratio * _limit_like(env.qd_limit, qd)
+    speed = env.rule_speed() if hasattr(env, "rule_speed") else env.qd.abs()
+    excess = speed - ratio * _limit_like(env.qd_limit, speed)
     return _as_float(excess.clamp(min=0.0, max=1.0).sum(dim=1))
 
 
