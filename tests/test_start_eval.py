@@ -76,6 +76,8 @@ def test_the_evaluation_is_brachia_evals(tmp_path):
     theirs = json.loads(report.read_text())
     assert ours["bars_reached"] == [e["bars_reached"] for e in theirs["per_episode"]]
     assert ours["falls"] == theirs["total"]["falls"]
+    for key in ("overspeeds", "overspeeds_peak"):
+        assert ours[key] == theirs["total"][key]
     assert ours["bars_reached_mean"] == pytest.approx(theirs["total"]["bars_reached_mean"])
 
 

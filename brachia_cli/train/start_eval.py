@@ -66,7 +66,10 @@ def evaluate_policy(policy, robot, course, engine: str, episodes: int, seconds: 
     return {"engine": engine, "episodes": episodes, "seconds": seconds, "seed": seed,
             "bars_reached_mean": total["bars_reached_mean"],
             "bars_reached": bars, "no_bar": sum(b == 0 for b in bars),
-            "falls": total["falls"]}
+            "falls": total["falls"],
+            # trials in which a joint passed its motor's limit: at the policy steps, and at
+            # the physics steps (deploy's velocity rule)
+            "overspeeds": total["overspeeds"], "overspeeds_peak": total["overspeeds_peak"]}
 
 
 def score(result: dict) -> tuple:
