@@ -125,9 +125,9 @@ class TaskConfig:
     #: ``joint_vel_limit`` penalty): "sampled", q-dot at the policy step (50 Hz: the
     #: paper's |q-dot|), or "peak", the largest |q-dot| at the period's physics steps
     #: (200 Hz), which is what deploy's velocity rule reads from every motor reply. A
-    #: policy trained on "sampled" kicks between its steps: 26 of 30 default-policy
-    #: trials pass 24 rad/s in their first second at 200 Hz, 2 at 50 Hz
-    #: (docs/results/gap.md, section 11).
+    #: policy trained on "sampled" kicks between its steps: in the first second of 120
+    #: flat400 trials, a joint of the default shipped 2026-12-21 passes its limit in 107
+    #: at 200 Hz and in 3 at 50 Hz (docs/results/gap.md, section 11).
     joint_speed: str = "sampled"
     #: When the support hook has been off its bar this long (s) while the reaching hook
     #: holds a bar behind the support's (so not from a hang with both hooks on one bar,
