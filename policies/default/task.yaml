@@ -16,6 +16,7 @@ task:
   reach_hold_steps: 10
   phase_timeout_s: 0.0
   overspeed_ratio: 0.0
+  joint_speed: sampled
   lost_support_s: 0.5
   release_passes_w1: false
   restart_prob: 0.0
