@@ -8,6 +8,10 @@ and how actions become joint targets, as in ``BrachiationEnv.step``::
 
     q_target = clip(default_pose + action_scale * clip(actions, ±action_clip), lower, upper)
 
+and, when ``target_speed_ratio`` > 0, each joint's ``q_target`` moved from the one before
+by at most ``target_speed_ratio * joint_velocity_limit * policy_dt``
+(:func:`brachia_cli.task.targets.bound_target_step`).
+
 The network is not rebuilt here: rsl-rl's ``MLPModel.as_jit()`` / ``as_onnx()`` give the
 export-ready modules, saved as rsl-rl's ``OnPolicyRunner.export_policy_to_jit/onnx`` save them,
 with two differences for ONNX: the batch axis is dynamic (rsl-rl traces a fixed batch of 1) and
@@ -100,9 +104,12 @@ def _sidecar(policy: Policy, robot, out: Path, fmt: str) -> dict:
         "joint_names": list(robot.joint_names),
         "action_scale": policy.action_scale,
         "action_clip": float(task.get("action_clip", TaskConfig.action_clip)),
+        # the bound on each target's step per policy step: ratio x joint speed limit x dt
+        "target_speed_ratio": float(task.get("target_speed_ratio", 0.0)),
         "default_pose": [float(q) for q in robot.default_pose],
         "joint_lower": [float(q) for q in robot.lower],
         "joint_upper": [float(q) for q in robot.upper],
+        "joint_velocity_limit": [float(v) for v in robot.velocity_limit],
         # training always steps the policy at the engine's default rate (not in the checkpoint)
         "policy_dt": EngineConfig().policy_dt,
         "source": {"checkpoint": str(policy.path.resolve()), "iteration": policy.iteration},

@@ -43,6 +43,12 @@ class Policy:
     def act(self, obs: torch.Tensor) -> torch.Tensor:
         return self.actor(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
 
+    @property
+    def target_speed_ratio(self) -> float:
+        """Its training's bound on each joint target's step (``TaskConfig.
+        target_speed_ratio``, 0 = none): deploy applies the same."""
+        return float(self.train_config.get("task", {}).get("target_speed_ratio", 0.0))
+
     def task_config(self) -> TaskConfig:
         """The task the policy runs in: its training's, with its rules applied."""
         return replace(TaskConfig.from_dict(self.train_config.get("task", {})),
@@ -175,6 +181,7 @@ class ExportedPolicy:
         self.sidecar = sidecar
         self.action_scale = float(sidecar["action_scale"])
         self.action_clip = float(sidecar.get("action_clip", TaskConfig.action_clip))
+        self.target_speed_ratio = float(sidecar.get("target_speed_ratio", 0.0))
         self.iteration = int(sidecar.get("source", {}).get("iteration", -1))
         self.train_config = {"task": {"action_scale": self.action_scale}}
         self._run = run

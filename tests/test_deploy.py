@@ -11,6 +11,7 @@ from dataclasses import replace
 import can
 import numpy as np
 import pytest
+import torch
 from click.testing import CliRunner
 
 from brachia_cli.cli import cli
@@ -228,6 +229,29 @@ def test_actions_past_the_tasks_clip_are_clipped_as_in_training(robot, hil, tmp_
     expected = robot.default_pose[1] + loop.action_scale * 5.0
     assert expected < robot.upper[1]
     assert targets[:, 1] == pytest.approx(expected)
+
+
+def test_deploy_bounds_each_targets_step_as_the_policy_trained(robot, hil, tmp_path):
+    """A policy trained with TaskConfig.target_speed_ratio deploys with the same bound:
+    from the soft start's last target, each policy step moves a joint's target by at most
+    ratio x its speed limit x the policy period."""
+    from types import SimpleNamespace
+
+    action = np.zeros((1, 10))
+    action[0, 7] = -2.0  # r_shoulder_yaw: 1 rad from the default pose in one step
+    policy = SimpleNamespace(action_scale=0.5, action_clip=5.0, target_speed_ratio=0.5,
+                             act=lambda obs: torch.as_tensor(action))
+    code, loop, records = deploy(robot, hil, tmp_path, policy=policy,
+                                 hooks={"policy": lambda obs: action})
+    assert code == 0, loop.fault
+    step = 0.5 * robot.velocity_limit[7] * FAST.decimation / FAST.motor_hz  # 0.24 rad
+    last_soft = cycles(records, "soft start")[-1]["q_target"][7]
+    targets = [last_soft] + [r["q_target"][7] for r in cycles(records, "policy")]
+    moves = np.abs(np.diff(targets))
+    assert moves.max() == pytest.approx(step)  # the bound, not the 1 rad jump
+    assert np.all(moves <= step + 1e-9)
+    goal = max(robot.default_pose[7] - 1.0, robot.lower[7])
+    assert targets[-1] == pytest.approx(goal)  # and there in steps
 
 
 def test_a_motor_clipped_at_its_limit_is_not_a_torque_fault(robot):

@@ -113,6 +113,8 @@ def test_sidecar_says_what_a_deployer_needs(exported, policy, robot, fmt):
     np.testing.assert_allclose(sidecar["default_pose"], robot.default_pose)
     np.testing.assert_allclose(sidecar["joint_lower"], robot.lower)
     np.testing.assert_allclose(sidecar["joint_upper"], robot.upper)
+    np.testing.assert_allclose(sidecar["joint_velocity_limit"], robot.velocity_limit)
+    assert sidecar["target_speed_ratio"] == policy.target_speed_ratio == 0.0  # trained without
     assert sidecar["source"] == {
         "checkpoint": str(policy.path.resolve()),
         "iteration": policy.iteration,

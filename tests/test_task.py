@@ -234,6 +234,30 @@ def test_joint_speed_peak_makes_the_velocity_rules_read_the_period_peak(robot, r
         make_env(robot, rewards, cfg=replace(QUIET, joint_speed="fast"))
 
 
+def test_target_speed_ratio_bounds_each_targets_step(robot, rewards):
+    """TaskConfig.target_speed_ratio: a joint's target moves at most ratio x its speed
+    limit x dt per policy step from the one before, and reaches a far target in steps."""
+    far = torch.full((2, 10), 5.0)  # 2.5 rad from the default pose, clipped to the limits
+    free = make_env(robot, rewards, cfg=QUIET)
+    free.step(far)
+    jump = free.q_target.clone()
+    free.close()
+    env = make_env(robot, rewards, cfg=replace(QUIET, target_speed_ratio=0.5))
+    step = 0.5 * env.qd_limit * env.dt  # 0.24 rad for a 24 rad/s motor
+    before = env.q_target.clone()
+    for k in range(40):
+        env.step(far)
+        moved = (env.q_target - before).abs()
+        assert torch.all(moved <= step + 1e-6), k
+        if k == 0:
+            assert torch.allclose(moved, torch.min(step.expand_as(moved),
+                                                   (jump - before).abs()), atol=1e-6)
+        before = env.q_target.clone()
+    assert torch.allclose(env.q_target, jump, atol=1e-6)  # there in the end
+    assert torch.all(env.q_target <= env.q_upper) and torch.all(env.q_target >= env.q_lower)
+    env.close()
+
+
 def test_a_reach_restarts_the_phase_deadline(robot, rewards):
     env = make_env(robot, rewards, n=1, cfg=replace(QUIET, phase_timeout_s=10.0))
     env.step(torch.zeros(1, 10))

@@ -111,6 +111,8 @@ def test_a_task_config_file_sets_task_fields_and_bad_ones_are_named(tmp_path):
          "'mid_reach_prob': 1.5 must be at most 1"),
         ("format: brachia-task\nversion: 1\ntask: {phase_timeout_s: -1}\n",
          "'phase_timeout_s': -1 must be a number >= 0"),
+        ("format: brachia-task\nversion: 1\ntask: {target_speed_ratio: -0.5}\n",
+         "'target_speed_ratio': -0.5 must be a number >= 0"),
         ("format: brachia-task\nversion: 1\ntask: {joint_speed: fast}\n",
          "'joint_speed': 'fast' must be one of sampled, peak"),
         ("version: 1\ntask: {}\n", "not a brachia task config"),

@@ -39,6 +39,7 @@ from brachia_cli.deploy.safety import (
 )
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import actor_observation
+from brachia_cli.task.targets import bound_target_step, max_target_step
 
 __all__ = ["DeployConfig", "DeployLoop", "KeySource", "SafetyFault", "OperatorStop"]
 
@@ -125,6 +126,10 @@ class DeployLoop:
         self.q_target = robot.default_pose.copy()
         self.action_scale = policy.action_scale if policy is not None else 0.5
         self.action_clip = policy.action_clip if policy is not None else TaskConfig.action_clip
+        # the task's bound on each target's step, as the policy trained with it
+        self.max_target_step = max_target_step(
+            float(getattr(policy, "target_speed_ratio", 0.0)) if policy is not None else 0.0,
+            robot.velocity_limit, self.cfg.decimation / self.cfg.motor_hz)
         self.period = 1.0 / self.cfg.motor_hz
         self.gain_scale = 0.0
         self.kp_cmd = np.zeros(len(robot.joints))
@@ -251,7 +256,10 @@ class DeployLoop:
         action = np.clip(action, -self.action_clip, self.action_clip)
         target = self.robot.default_pose + self.action_scale * action
         # per-cycle clamp to the joint limits
-        return np.clip(target, self.robot.lower, self.robot.upper)
+        target = np.clip(target, self.robot.lower, self.robot.upper)
+        if self.max_target_step is not None:  # from the target before, as in training
+            target = bound_target_step(target, self.q_target, self.max_target_step)
+        return target
 
     def _read_imu(self):
         self._doing = "the IMU"

@@ -129,6 +129,13 @@ class TaskConfig:
     #: flat400 trials, a joint of the default shipped 2026-12-21 passes its limit in 107
     #: at 200 Hz and in 3 at 50 Hz (docs/results/gap.md, section 11).
     joint_speed: str = "sampled"
+    #: Each joint's target moves at most this fraction of its motor's speed limit per
+    #: second (per policy step: ratio x limit x dt) from the target before it; 0 = off.
+    #: The env and deploy apply the same bound (:func:`brachia_cli.task.targets.
+    #: bound_target_step`), so a policy trained with it deploys with it. A policy's
+    #: target jump from a still hang whips a light joint past its motor's limit within
+    #: 10 ms (docs/results/hil_hw4_default.md); a bounded step asks the PD for less.
+    target_speed_ratio: float = 0.0
     #: When the support hook has been off its bar this long (s) while the reaching hook
     #: holds a bar behind the support's (so not from a hang with both hooks on one bar,
     #: where the phase names the hand that reaches), the hands swap roles: the holding hand is the
@@ -244,7 +251,7 @@ def load_task_config(path) -> TaskConfig:
     except (TypeError, ValueError) as exc:
         raise BrachiaError(f"{path}: {exc}") from exc
     for name in ("episode_s", "phase_timeout_s", "overspeed_ratio", "mid_reach_prob",
-                 "same_bar_start_prob"):
+                 "same_bar_start_prob", "target_speed_ratio"):
         value = getattr(cfg, name)
         if not isinstance(value, int | float) or isinstance(value, bool) or value < 0:
             raise BrachiaError(f"{path}: field '{name}': {value!r} must be a number >= 0")

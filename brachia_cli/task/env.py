@@ -28,6 +28,7 @@ from brachia_cli.task.observations import (
     quat_to_rot,
 )
 from brachia_cli.task.rewards import RewardConfig, RewardManager
+from brachia_cli.task.targets import bound_target_step, max_target_step
 from brachia_cli.task.waypoints import (
     NUM_WAYPOINTS,
     WaypointTracker,
@@ -114,6 +115,8 @@ class BrachiationEnv(VecEnv):
                                             - h.arc_centre for h in robot.hooks]))
         self.q_lower, self.q_upper = t(robot.lower), t(robot.upper)
         self.qd_limit, self.tau_limit = t(robot.velocity_limit), t(robot.torque_limit)
+        self.max_target_step = max_target_step(cfg.target_speed_ratio, robot.velocity_limit,
+                                               self.dt)
         # padded per-env course tables (N, B, ...); padded bars are marked invalid
         e = self.engine
         self.bar_centre = t(e.bar_centre)
@@ -202,7 +205,10 @@ class BrachiationEnv(VecEnv):
         self.last_actions = self.actions
         self.actions = actions
         target = self.default_pose + cfg.action_scale * actions
-        self.q_target = torch.max(torch.min(target, self.q_upper), self.q_lower)
+        target = torch.max(torch.min(target, self.q_upper), self.q_lower)
+        if self.max_target_step is not None:  # TaskConfig.target_speed_ratio
+            target = bound_target_step(target, self.q_target, self.max_target_step)
+        self.q_target = target
         state = self.engine.step(self.q_target.numpy().astype(np.float64))
         timer = self.timer
         with timer.section("observations"):
