@@ -6,7 +6,7 @@ num_envs: 256
 iterations: 6000
 stage1_iterations: null
 seed: 0
-run_name: wgrl15-vel5lr-s0
+run_name: wgrl16-bound05-s0
 runs_dir: runs
 symmetry: false
 save_interval: 50
@@ -17,10 +17,10 @@ workers: 0
 learn_threads: 0
 envs_per_client: 0
 random_episode_start: true
-init_from: docs/results/runs/wgrl15-swap-s3/model_1699.pt
+init_from: docs/results/runs/wgrl15-vel5lr-s0/model_2499.pt
 init_optimizer: true
 reset_std: false
-eval_every: 0
+eval_every: 100
 eval_course: flat400
 eval_episodes: 10
 eval_seconds: 30.0
@@ -63,6 +63,8 @@ task:
   reach_hold_steps: 10
   phase_timeout_s: 0.0
   overspeed_ratio: 0.0
+  joint_speed: sampled
+  target_speed_ratio: 0.5
   lost_support_s: 0.5
   release_passes_w1: false
   restart_prob: 0.0

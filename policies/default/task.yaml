@@ -17,6 +17,7 @@ task:
   phase_timeout_s: 0.0
   overspeed_ratio: 0.0
   joint_speed: sampled
+  target_speed_ratio: 0.5
   lost_support_s: 0.5
   release_passes_w1: false
   restart_prob: 0.0
