@@ -1,6 +1,6 @@
 # Issue 14, ninth session: wgrl_seat_vel5.yaml with the joint speed penalty at -50 (both
 # stages), ten times -5, for fine-tunes with joint_speed: peak (task_wgrl16_peak.yaml). At
-# -5 on the peak, the term cost about 1.9 per second of episode and did not fall over
+# -5 on the peak, the term cost about 1.9 per second of episode and did not shrink over
 # 1 000 iterations (wgrl16-peak-s0, tensorboard's Episode_Reward/joint_vel_limit), and HIL
 # still stopped on the first kick. Each joint's excess over 0.9 of its limit counts up to
 # 1 rad/s, times dt.
