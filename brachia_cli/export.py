@@ -105,7 +105,7 @@ def _sidecar(policy: Policy, robot, out: Path, fmt: str) -> dict:
         "action_scale": policy.action_scale,
         "action_clip": float(task.get("action_clip", TaskConfig.action_clip)),
         # the bound on each target's step per policy step: ratio x joint speed limit x dt
-        "target_speed_ratio": float(task.get("target_speed_ratio", 0.0)),
+        "target_speed_ratio": policy.target_speed_ratio,
         "default_pose": [float(q) for q in robot.default_pose],
         "joint_lower": [float(q) for q in robot.lower],
         "joint_upper": [float(q) for q in robot.upper],

@@ -47,7 +47,7 @@ class Policy:
     def target_speed_ratio(self) -> float:
         """Its training's bound on each joint target's step (``TaskConfig.
         target_speed_ratio``, 0 = none): deploy applies the same."""
-        return float(self.train_config.get("task", {}).get("target_speed_ratio", 0.0))
+        return self.task_config().target_speed_ratio
 
     def task_config(self) -> TaskConfig:
         """The task the policy runs in: its training's, with its rules applied."""

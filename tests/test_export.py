@@ -242,3 +242,19 @@ def test_a_checkpoint_with_pickled_code_is_refused_without_running_it(tmp_path):
     # the payload is live: unpickled without weights_only it does run
     torch.load(path, weights_only=False)
     assert marker.exists()
+
+
+@pytest.mark.parametrize("fmt", ["torchscript", "onnx"])
+def test_a_trained_target_bound_reaches_the_exported_policy(policy, robot, tmp_path, fmt):
+    """target_speed_ratio goes from the training config to the Policy, the sidecar and
+    the exported policy deploy loads (deploy applies it: tests/test_deploy.py)."""
+    from dataclasses import replace
+
+    from brachia_cli.policy import load_exported_policy
+
+    task = dict(policy.train_config["task"], target_speed_ratio=0.5)
+    bounded = replace(policy, train_config=dict(policy.train_config, task=task))
+    assert bounded.target_speed_ratio == 0.5
+    model = export_policy(bounded, tmp_path / f"policy.{fmt}", fmt, robot)
+    assert json.loads(sidecar_path(model).read_text())["target_speed_ratio"] == 0.5
+    assert load_exported_policy(model, robot).target_speed_ratio == 0.5

@@ -127,9 +127,9 @@ class DeployLoop:
         self.action_scale = policy.action_scale if policy is not None else 0.5
         self.action_clip = policy.action_clip if policy is not None else TaskConfig.action_clip
         # the task's bound on each target's step, as the policy trained with it
-        self.max_target_step = max_target_step(
-            float(getattr(policy, "target_speed_ratio", 0.0)) if policy is not None else 0.0,
-            robot.velocity_limit, self.cfg.decimation / self.cfg.motor_hz)
+        self.max_target_step = max_target_step(getattr(policy, "target_speed_ratio", 0.0),
+                                               robot.velocity_limit,
+                                               self.cfg.decimation / self.cfg.motor_hz)
         self.period = 1.0 / self.cfg.motor_hz
         self.gain_scale = 0.0
         self.kp_cmd = np.zeros(len(robot.joints))

@@ -10,6 +10,14 @@ R_POS_VARIANTS = ("wgrl-a", "wgrl-b", "wgrl-c", "wgrl-d")
 JOINT_SPEEDS = ("sampled", "peak")
 
 
+def check_joint_speed(value, where: str) -> None:
+    """A one-line error naming ``where`` unless ``value`` is one of JOINT_SPEEDS."""
+    if value not in JOINT_SPEEDS:
+        from brachia_cli.errors import BrachiaError
+
+        raise BrachiaError(f"{where} {value!r} must be one of {', '.join(JOINT_SPEEDS)}")
+
+
 @dataclass(frozen=True)
 class WaypointConfig:
     """Waypoints of one reaching phase, in the sagittal plane (along-travel, up) in m,
@@ -255,9 +263,7 @@ def load_task_config(path) -> TaskConfig:
         value = getattr(cfg, name)
         if not isinstance(value, int | float) or isinstance(value, bool) or value < 0:
             raise BrachiaError(f"{path}: field '{name}': {value!r} must be a number >= 0")
-    if cfg.joint_speed not in JOINT_SPEEDS:
-        raise BrachiaError(f"{path}: field 'joint_speed': {cfg.joint_speed!r} must be one "
-                           f"of {', '.join(JOINT_SPEEDS)}")
+    check_joint_speed(cfg.joint_speed, f"{path}: field 'joint_speed':")
     for name in ("mid_reach_prob", "same_bar_start_prob"):
         if getattr(cfg, name) > 1:
             raise BrachiaError(f"{path}: field '{name}': {getattr(cfg, name)!r} must be "

@@ -16,9 +16,8 @@ from tensordict import TensorDict
 
 from brachia_cli.course.model import Course
 from brachia_cli.engines.base import EngineConfig, make_engine, torso_energy
-from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.model import RobotModel
-from brachia_cli.task.config import JOINT_SPEEDS, TaskConfig
+from brachia_cli.task.config import TaskConfig, check_joint_speed
 from brachia_cli.task.observations import (
     IMU_HISTORY,
     NEAREST_BARS,
@@ -82,9 +81,7 @@ class BrachiationEnv(VecEnv):
         device: str = "cpu",
     ):
         self.task_cfg = cfg = cfg or TaskConfig()
-        if cfg.joint_speed not in JOINT_SPEEDS:
-            raise BrachiaError(f"task config: joint_speed {cfg.joint_speed!r} must be one "
-                               f"of {', '.join(JOINT_SPEEDS)}")
+        check_joint_speed(cfg.joint_speed, "task config: joint_speed")
         self.robot = robot
         self.num_envs = num_envs
         self.num_actions = len(robot.joints)
@@ -115,8 +112,8 @@ class BrachiationEnv(VecEnv):
                                             - h.arc_centre for h in robot.hooks]))
         self.q_lower, self.q_upper = t(robot.lower), t(robot.upper)
         self.qd_limit, self.tau_limit = t(robot.velocity_limit), t(robot.torque_limit)
-        self.max_target_step = max_target_step(cfg.target_speed_ratio, robot.velocity_limit,
-                                               self.dt)
+        step = max_target_step(cfg.target_speed_ratio, robot.velocity_limit, self.dt)
+        self.max_target_step = None if step is None else t(step)  # (J,) rad, or off
         # padded per-env course tables (N, B, ...); padded bars are marked invalid
         e = self.engine
         self.bar_centre = t(e.bar_centre)

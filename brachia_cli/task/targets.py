@@ -20,6 +20,5 @@ def bound_target_step(target, previous, max_step):
     tensors or numpy arrays, as given). With both inside the joint limits, so is the
     result."""
     if isinstance(target, torch.Tensor):
-        step = torch.as_tensor(max_step, dtype=target.dtype)
-        return torch.max(torch.min(target, previous + step), previous - step)
+        return torch.max(torch.min(target, previous + max_step), previous - max_step)
     return np.maximum(np.minimum(target, previous + max_step), previous - max_step)
