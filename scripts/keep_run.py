@@ -1,0 +1,131 @@
+"""Keep a training run's record in the repository: what a later session needs to read it,
+evaluate it, or resume it, without the run's tensorboard files or its every checkpoint.
+
+    python scripts/keep_run.py runs/NAME --actor 1999 --actor 2999 --full 2999 --latest
+
+Writes `docs/results/runs/NAME/` (or `--out DIR/NAME`):
+
+- `config.yaml`, `metrics.jsonl`, `git/` (the commit and diff the run started from), and
+  `best.json` (the hardware-start record, where the run has one), copied as they are;
+- `episode_stats.txt`: `scripts/episode_stats.py`'s window means (`--window`, 250 unless
+  told);
+- `actor/model_N.pt` for each `--actor N`: the checkpoint's actor only (format, iteration,
+  actor weights, and the observation layout, joint names and train config that
+  `brachia eval --policy` needs), about a tenth of the full file;
+- `model_N.pt` for each `--full N`, and `latest.pt` with `--latest`: the full checkpoint
+  (critic and optimizer too), for `--init-optimizer` and `brachia train --resume`.
+
+Checkpoint copies are written atomically (a temporary file, then a rename), so an
+interrupted copy leaves no truncated checkpoint behind. A missing iteration is a one-line
+error naming the file, and nothing is written for it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import os
+import shutil
+import sys
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import episode_stats  # noqa: E402  (a sibling script, not a package)
+
+#: the checkpoint keys an actor-only copy keeps (brachia_cli.policy loads these)
+ACTOR_KEYS = ("format", "iter", "actor_state_dict")
+ACTOR_INFOS = ("obs_layout", "joint_names", "train_config")
+RECORD_FILES = ("config.yaml", "metrics.jsonl")
+
+
+def actor_only(checkpoint: dict) -> dict:
+    """The part of a full checkpoint that running the policy needs."""
+    kept = {key: checkpoint[key] for key in ACTOR_KEYS}
+    infos = checkpoint.get("infos", {})
+    kept["infos"] = {key: infos[key] for key in ACTOR_INFOS if key in infos}
+    return kept
+
+
+def _save(obj, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def _copy(src: Path, dst: Path) -> None:
+    tmp = dst.with_name(dst.name + ".tmp")
+    shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+
+
+def episode_stats_text(run: Path, window: int) -> str:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        episode_stats.main([str(run), "--window", str(window)])
+    return out.getvalue()
+
+
+def keep(run: Path, out: Path, actors=(), fulls=(), latest=False, window=250) -> list[Path]:
+    """Copy the run's record into `out` (created); returns the files written."""
+    ckpts = run / "checkpoints"
+    wanted = [ckpts / f"model_{n}.pt" for n in (*actors, *fulls)]
+    if latest:
+        wanted.append(ckpts / "latest.pt")
+    for path in [run / name for name in RECORD_FILES] + wanted:
+        if not path.is_file():
+            raise SystemExit(f"{path}: no such file")
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in RECORD_FILES:
+        _copy(run / name, out / name)
+        written.append(out / name)
+    if (run / "git").is_dir():
+        shutil.copytree(run / "git", out / "git", dirs_exist_ok=True)
+        written.append(out / "git")
+    if (ckpts / "best.json").is_file():
+        _copy(ckpts / "best.json", out / "best.json")
+        written.append(out / "best.json")
+    (out / "episode_stats.txt").write_text(episode_stats_text(run, window))
+    written.append(out / "episode_stats.txt")
+    for n in actors:
+        (out / "actor").mkdir(exist_ok=True)
+        full = torch.load(ckpts / f"model_{n}.pt", map_location="cpu", weights_only=False)
+        _save(actor_only(full), out / "actor" / f"model_{n}.pt")
+        written.append(out / "actor" / f"model_{n}.pt")
+    for n in fulls:
+        _copy(ckpts / f"model_{n}.pt", out / f"model_{n}.pt")
+        written.append(out / f"model_{n}.pt")
+    if latest:
+        _copy(ckpts / "latest.pt", out / "latest.pt")
+        written.append(out / "latest.pt")
+    return written
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", type=Path, help="the run's directory (runs/NAME)")
+    parser.add_argument("--out", type=Path, default=Path("docs/results/runs"),
+                        help="where the record goes, as OUT/NAME")
+    parser.add_argument("--actor", type=int, action="append", default=[],
+                        help="an iteration to keep as an actor-only copy (repeatable)")
+    parser.add_argument("--full", type=int, action="append", default=[],
+                        help="an iteration to keep whole (repeatable)")
+    parser.add_argument("--latest", action="store_true",
+                        help="keep latest.pt whole, for --resume")
+    parser.add_argument("--window", type=int, default=250,
+                        help="iterations per window in episode_stats.txt")
+    args = parser.parse_args(argv)
+    if not (args.run / "config.yaml").is_file():
+        raise SystemExit(f"{args.run}: not a run directory (no config.yaml)")
+    written = keep(args.run, args.out / args.run.name, args.actor, args.full,
+                   args.latest, args.window)
+    for path in written:
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
