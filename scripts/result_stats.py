@@ -3,7 +3,7 @@
 
     python scripts/result_stats.py search SEARCH.jsonl [OTHER.jsonl]
     python scripts/result_stats.py start-eval RUN [--window 6]
-    python scripts/result_stats.py evals EVAL.json [EVAL.json ...]
+    python scripts/result_stats.py evals EVAL.json [EVAL.json ...] [--within 7.5]
 
 ``search``: the base's bars per trial, the candidates' mean ± sd and range, the standard
 deviation of one trial's bars (over every trial of the log) and so of a candidate's mean,
@@ -22,7 +22,11 @@ standard error of that mean from the trials' spread (every trial weighed alike),
 trials in which a joint passed its motor's speed limit (``overspeed_s``, at the policy
 steps), in all and within their first second; and the same at every physics step, as
 deploy's velocity rule reads the motors (``overspeed_peak_s``), where every report has it
-(reports written before it was measured do not).
+(reports written before it was measured do not), in all, within their first second, and
+within their first ``--within`` seconds (7.5 unless told: the paper table's HIL run, which
+deploy's velocity rule ends at a 200 Hz overspeed).
+
+    python scripts/result_stats.py evals EVAL.json [EVAL.json ...] [--within 7.5]
 """
 
 from __future__ import annotations
@@ -76,12 +80,17 @@ def start_eval_stats(run: str | Path, window: int = 6) -> dict:
             "no_bar": sum(e["no_bar"] for e in evals), "window": window}
 
 
-def evals_stats(paths: list[str | Path]) -> dict:
+#: seconds of the paper table's HIL run (scripts/paper_table.py: --duration 7.5)
+HIL_S = 7.5
+
+
+def evals_stats(paths: list[str | Path], within: float = HIL_S) -> dict:
     if not paths:
         raise SystemExit("evals: name one brachia eval --json report or more")
     out: dict = {}
     means, trials, no_bar, falls, overspeeds, early = [], [], 0, 0, 0, 0
     peaks, early_peaks, with_peaks = 0, 0, 0  # at 200 Hz: reports since it was measured
+    hil_peaks = 0
     for path in paths:
         try:
             report = json.loads(Path(path).read_text())
@@ -108,6 +117,7 @@ def evals_stats(paths: list[str | Path]) -> dict:
             with_peaks += 1
             peaks += peak
             early_peaks += sum(t is not None and t < 1.0 for t in peak_starts)
+            hil_peaks += sum(t is not None and t < within for t in peak_starts)
     out["mean"] = statistics.mean(means)
     out["trials"] = len(trials)
     out["no_bar"] = no_bar
@@ -117,6 +127,7 @@ def evals_stats(paths: list[str | Path]) -> dict:
     if with_peaks == len(paths):  # every report has the 200 Hz counts
         out["overspeed_peak_trials"] = peaks
         out["overspeed_peak_in_first_s"] = early_peaks
+        out[f"overspeed_peak_within_{within:g}_s"] = hil_peaks
     if len(trials) > 1:
         out["standard_error"] = statistics.stdev(trials) / len(trials) ** 0.5
     return out
@@ -129,7 +140,15 @@ def main(argv: list[str]) -> None:
         window = int(argv[argv.index("--window") + 1]) if "--window" in argv else 6
         result = start_eval_stats(argv[1], window)
     elif len(argv) >= 2 and argv[0] == "evals":
-        result = evals_stats(argv[1:])
+        files, within = list(argv[1:]), HIL_S
+        if "--within" in files:
+            at = files.index("--within")
+            try:
+                within = float(files[at + 1])
+            except (IndexError, ValueError):
+                raise SystemExit("evals: --within takes a number of seconds") from None
+            del files[at:at + 2]
+        result = evals_stats(files, within)
     else:
         raise SystemExit(__doc__)
     for key, value in result.items():

@@ -80,6 +80,12 @@ def test_evals_statistics(tmp_path, capsys):
     e = write_eval(tmp_path / "e.json", 3, [4, 5], [False] * 2, peaks=True)
     both = stats.evals_stats([d, e])
     assert (both["overspeed_peak_trials"], both["overspeed_peak_in_first_s"]) == (5, 3)
+    assert both["overspeed_peak_within_7.5_s"] == 5  # 2.0 s and 0.1 s: both within
+    assert stats.evals_stats([d, e], within=1.5)["overspeed_peak_within_1.5_s"] == 3
+    stats.main(["evals", str(d), "--within", "0.05", str(e)])
+    assert "overspeed_peak_within_0.05_s: 0" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="--within takes a number"):
+        stats.main(["evals", str(d), "--within"])
     assert "overspeed_peak_trials" not in stats.evals_stats([a, d])  # not in every one
 
 
