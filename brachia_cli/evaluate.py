@@ -23,6 +23,9 @@ Definitions (per episode):
 - *overspeed peak*: the same at every physics step (200 Hz), as deploy's rule reads the
   motors: the end (s) of the first policy period in which a joint passed its limit, and
   which joint. A kick between two policy steps shows here and not in *overspeed*.
+- *tilt*: the torso's largest tilt from upright over the trial (degrees, at the policy
+  steps), and the first time (s) it passed deploy's limit (``DeployConfig.max_tilt_deg``,
+  75 degrees), where deploy's IMU rule would have stopped the robot; None if never.
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ from brachia_cli.task.config import TaskConfig
 
 ATTEMPT_RADIUS = 0.08  # m
 ATTEMPT_EXIT = 0.12  # m
+#: deploy's tilt rule (brachia_cli/deploy/loop.py, DeployConfig.max_tilt_deg), degrees
+DEPLOY_MAX_TILT_DEG = 75.0
 START = (0, 0, 1)  # left bar, right bar, phase (1: the right hand reaches first)
 HANDS = ("left", "right")  # hand index = the phase in which that hand reaches
 
@@ -65,6 +70,8 @@ class EpisodeMetrics:
     overspeed_joint: str | None = None
     overspeed_peak_s: float | None = None
     overspeed_peak_joint: str | None = None
+    tilt_max_deg: float | None = None
+    tilt_s: float | None = None
 
 
 def _rate(successes: int, attempts: int) -> float | None:
@@ -155,11 +162,13 @@ def watch_trials(policy, robot, course: Course, episodes: int, seconds: float, r
 
 
 def run_episodes(env, policy, course: Course, max_steps: int | None = None,
-                 traces: bool = False, actions_fn=None, on_step=None) -> dict:
+                 traces: bool = False, actions_fn=None, on_step=None,
+                 max_tilt_deg: float = DEPLOY_MAX_TILT_DEG) -> dict:
     """Step every env until its episode ends; returns per-episode metrics (and traces).
 
     ``on_step(step, max_steps, episodes_done, bars_so_far)``, if given, is called after
-    every step (for progress)."""
+    every step (for progress). ``max_tilt_deg``: the torso tilt from upright past which a
+    trial's ``tilt_s`` is recorded (deploy's rule, unless told)."""
     n = env.num_envs
     max_steps = max_steps or env.max_episode_length
     distances = torch.as_tensor(_course_distances(course), dtype=torch.float32)
@@ -181,6 +190,8 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
     overspeed_joint = torch.full((n,), -1, dtype=torch.long)
     peak_step = torch.full((n,), -1, dtype=torch.long)
     peak_joint = torch.full((n,), -1, dtype=torch.long)
+    tilt_max = torch.zeros(n)
+    tilt_step = torch.full((n,), -1, dtype=torch.long)
     record: list[dict] = []
     obs = env.get_observations()
     for step in range(max_steps):
@@ -219,6 +230,11 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         first = live & (peak_step < 0) & (peak > 1.0).any(dim=1)
         peak_step = torch.where(first, steps, peak_step)
         peak_joint = torch.where(first, peak.argmax(dim=1), peak_joint)
+        # the torso's tilt from upright, as deploy reads it from the IMU (its z axis)
+        tilt = torch.rad2deg(torch.acos(env.base_rot[:, 2, 2].clamp(-1.0, 1.0)))
+        tilt_max = torch.where(live, torch.maximum(tilt_max, tilt), tilt_max)
+        first = live & (tilt_step < 0) & (tilt > max_tilt_deg)
+        tilt_step = torch.where(first, steps, tilt_step)
         steps += live.long()
         final_bar = torch.where(live, env.support_bar, final_bar)
         if traces:
@@ -260,6 +276,8 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
                          env.robot.joint_names),
             **_overspeed(int(peak_step[e]), int(peak_joint[e]), dt, env.robot.joint_names,
                          "overspeed_peak"),
+            tilt_max_deg=round(float(tilt_max[e]), 2),
+            tilt_s=round((int(tilt_step[e]) + 1) * dt, 6) if tilt_step[e] >= 0 else None,
         ))
     out = {"episodes": episodes}
     if traces:
@@ -301,6 +319,7 @@ def summarize(episodes: list[EpisodeMetrics]) -> dict:
         **per_hand,
         "overspeeds": sum(e.overspeed_s is not None for e in episodes),
         "overspeeds_peak": sum(e.overspeed_peak_s is not None for e in episodes),
+        "tilts": sum(e.tilt_s is not None for e in episodes),
     }
 
 

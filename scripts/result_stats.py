@@ -24,7 +24,10 @@ steps), in all and within their first second; and the same at every physics step
 deploy's velocity rule reads the motors (``overspeed_peak_s``), where every report has it
 (reports written before it was measured do not), in all, within their first second, and
 within their first ``--within`` seconds (7.5 unless told: the paper table's HIL run, which
-deploy's velocity rule ends at a 200 Hz overspeed).
+deploy's velocity rule ends at a 200 Hz overspeed); and, where every report has the
+torso's tilt (``tilt_s``), the trials whose torso passed deploy's tilt limit, and those in
+which either deploy rule (the 200 Hz speed or the tilt) would have stopped the robot
+within the first ``--within`` seconds.
 
     python scripts/result_stats.py evals EVAL.json [EVAL.json ...] [--within 7.5]
 """
@@ -91,6 +94,7 @@ def evals_stats(paths: list[str | Path], within: float = HIL_S) -> dict:
     means, trials, no_bar, falls, overspeeds, early = [], [], 0, 0, 0, 0
     peaks, early_peaks, with_peaks = 0, 0, 0  # at 200 Hz: reports since it was measured
     hil_peaks = 0
+    tilts, hil_stops, with_tilts = 0, 0, 0  # reports since the tilt was measured
     for path in paths:
         try:
             report = json.loads(Path(path).read_text())
@@ -100,6 +104,8 @@ def evals_stats(paths: list[str | Path], within: float = HIL_S) -> dict:
             starts = [e.get("overspeed_s") for e in report["per_episode"]]
             peak = total.get("overspeeds_peak")
             peak_starts = [e.get("overspeed_peak_s") for e in report["per_episode"]]
+            tilt_starts = [e.get("tilt_s") for e in report["per_episode"]]
+            has_tilt = all("tilt_max_deg" in e for e in report["per_episode"])
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise SystemExit(f"{path}: not a brachia eval --json report ({exc})") from None
         if not bars:
@@ -118,6 +124,11 @@ def evals_stats(paths: list[str | Path], within: float = HIL_S) -> dict:
             peaks += peak
             early_peaks += sum(t is not None and t < 1.0 for t in peak_starts)
             hil_peaks += sum(t is not None and t < within for t in peak_starts)
+        if peak is not None and has_tilt:
+            with_tilts += 1
+            tilts += sum(t is not None for t in tilt_starts)
+            hil_stops += sum(any(t is not None and t < within for t in pair)
+                             for pair in zip(peak_starts, tilt_starts, strict=True))
     out["mean"] = statistics.mean(means)
     out["trials"] = len(trials)
     out["no_bar"] = no_bar
@@ -128,6 +139,9 @@ def evals_stats(paths: list[str | Path], within: float = HIL_S) -> dict:
         out["overspeed_peak_trials"] = peaks
         out["overspeed_peak_in_first_s"] = early_peaks
         out[f"overspeed_peak_within_{within:g}_s"] = hil_peaks
+    if with_tilts == len(paths):  # every report has the tilt too
+        out["tilt_trials"] = tilts
+        out[f"deploy_stop_within_{within:g}_s"] = hil_stops
     if len(trials) > 1:
         out["standard_error"] = statistics.stdev(trials) / len(trials) ** 0.5
     return out

@@ -304,3 +304,34 @@ def test_eval_can_set_the_swap_on_a_lost_support(robot):
     env = make_eval_env(None, robot, course, "mujoco", 1, 1.0, 0, False, lost_support_s=0.0)
     assert env.task_cfg.lost_support_s == 0.0
     env.close()
+
+
+def test_the_torsos_tilt_is_reported_as_deploys_imu_rule_reads_it(robot):
+    """Its largest tilt from upright over the trial, and when it passed the limit."""
+    from brachia_cli.deploy.loop import DeployConfig
+    from brachia_cli.evaluate import DEPLOY_MAX_TILT_DEG
+    from brachia_cli.task.observations import quat_to_rot
+
+    assert DEPLOY_MAX_TILT_DEG == DeployConfig().max_tilt_deg
+    course = resolve_course("hw4")
+    env = make_eval_env(None, robot, course, "mujoco", 2, 1.0, 0, False)
+    out = run_episodes(env, None, course, max_steps=20, traces=True,
+                       actions_fn=lambda env: torch.full((2, 10), 1.0))
+    env.close()
+    rot = quat_to_rot(torch.stack([r["base_quat"] for r in out["traces"]]).reshape(-1, 4))
+    tilt = torch.rad2deg(torch.acos(rot[:, 2, 2].clamp(-1, 1))).reshape(20, 2)
+    for e, metrics in enumerate(out["episodes"]):
+        assert metrics.tilt_max_deg == pytest.approx(float(tilt[:, e].max()), abs=0.01)
+        assert metrics.tilt_s is None  # a hang: far from the limit
+        assert 0 < metrics.tilt_max_deg < DEPLOY_MAX_TILT_DEG
+    assert summarize(out["episodes"])["tilts"] == 0
+    # a limit below the trial's largest tilt is passed, at the first step above it
+    env = make_eval_env(None, robot, course, "mujoco", 2, 1.0, 0, False)
+    low = float(tilt.max(dim=0).values.min()) - 0.5
+    again = run_episodes(env, None, course, max_steps=20, max_tilt_deg=low,
+                         actions_fn=lambda env: torch.full((2, 10), 1.0))
+    env.close()
+    for e, metrics in enumerate(again["episodes"]):
+        first = int(torch.nonzero(tilt[:, e] > low)[0])
+        assert metrics.tilt_s == pytest.approx((first + 1) * env.dt)
+    assert summarize(again["episodes"])["tilts"] == 2

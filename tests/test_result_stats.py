@@ -86,6 +86,17 @@ def test_evals_statistics(tmp_path, capsys):
     assert "overspeed_peak_within_0.05_s: 0" in capsys.readouterr().out
     with pytest.raises(SystemExit, match="--within takes a number"):
         stats.main(["evals", str(d), "--within"])
+    assert "tilt_trials" not in both  # reports from before the tilt was measured
+    for path, tilts in ((d, [None, 3.0, 9.0]), (e, [0.5, None])):
+        report = json.loads(path.read_text())
+        for episode, t in zip(report["per_episode"], tilts, strict=True):
+            episode.update(tilt_s=t, tilt_max_deg=80.0 if t else 20.0)
+            episode["overspeed_peak_s"] = 8.0  # each trial's 200 Hz overspeed: after 7.5 s
+        path.write_text(json.dumps(report))
+    tilted = stats.evals_stats([d, e])
+    assert tilted["tilt_trials"] == 3
+    assert tilted["deploy_stop_within_7.5_s"] == 2  # tilted at 3.0 and 0.5 s
+    assert stats.evals_stats([d, e], within=10)["deploy_stop_within_10_s"] == 5
     assert "overspeed_peak_trials" not in stats.evals_stats([a, d])  # not in every one
 
 
