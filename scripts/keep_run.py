@@ -15,6 +15,10 @@ Writes `docs/results/runs/NAME/` (or `--out DIR/NAME`):
 - `model_N.pt` for each `--full N`, and `latest.pt` with `--latest`: the full checkpoint
   (critic and optimizer too), for `--init-optimizer` and `brachia train --resume`.
 
+A `latest.pt` that another kept run started from (its `config.yaml`'s `init_from`) is
+not replaced: the record of that run would then name another checkpoint. Keep the new
+one with `--full` under its iteration instead.
+
 Checkpoint copies are written atomically (a temporary file, then a rename), so an
 interrupted copy leaves no truncated checkpoint behind. A missing iteration is a one-line
 error naming the file, and nothing is written for it.
@@ -31,6 +35,7 @@ import sys
 from pathlib import Path
 
 import torch
+import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import episode_stats  # noqa: E402  (a sibling script, not a package)
@@ -68,9 +73,23 @@ def episode_stats_text(run: Path, window: int) -> str:
     return out.getvalue()
 
 
+def started_from(latest: Path) -> list[str]:
+    """The kept runs beside `latest`'s run whose `init_from` names that file."""
+    tail = f"{latest.parent.name}/{latest.name}"
+    named = []
+    for config in sorted(latest.parent.parent.glob("*/config.yaml")):
+        init = str((yaml.safe_load(config.read_text()) or {}).get("init_from") or "")
+        if init.endswith(tail):
+            named.append(config.parent.name)
+    return named
+
+
 def keep(run: Path, out: Path, actors=(), fulls=(), latest=False, window=250) -> list[Path]:
     """Copy the run's record into `out` (created); returns the files written."""
     ckpts = run / "checkpoints"
+    if latest and (out / "latest.pt").is_file() and (users := started_from(out / "latest.pt")):
+        raise SystemExit(f"{out / 'latest.pt'}: the start of {', '.join(users)} "
+                         "(their init_from); not replaced (keep the new one with --full)")
     wanted = [ckpts / f"model_{n}.pt" for n in (*actors, *fulls)]
     if latest:
         wanted.append(ckpts / "latest.pt")

@@ -60,3 +60,18 @@ def test_a_missing_iteration_is_named_and_nothing_is_written(run, tmp_path):
     assert not out.exists()
     with pytest.raises(SystemExit, match="not a run directory"):
         keep.main([str(tmp_path), "--out", str(out)])
+
+
+def test_a_latest_that_another_run_started_from_is_not_replaced(run, tmp_path):
+    keep = load_script("keep_run")
+    out = tmp_path / "kept"
+    keep.main([str(run), "--out", str(out), "--latest"])
+    child = out / "child-s1"
+    child.mkdir()
+    (child / "config.yaml").write_text(f"init_from: docs/results/runs/{run.name}/latest.pt\n")
+    before = (out / run.name / "latest.pt").read_bytes()
+    with pytest.raises(SystemExit, match=r"latest\.pt: the start of child-s1"):
+        keep.main([str(run), "--out", str(out), "--latest"])
+    assert (out / run.name / "latest.pt").read_bytes() == before
+    keep.main([str(run), "--out", str(out), "--full", "999"])  # under its iteration: kept
+    assert (out / run.name / "model_999.pt").is_file()
