@@ -5,8 +5,8 @@ engine: mujoco
 num_envs: 256
 iterations: 6000
 stage1_iterations: null
-seed: 0
-run_name: wgrl16-bound05-s0
+seed: 3
+run_name: wgrl17-stop-s3
 runs_dir: runs
 symmetry: false
 save_interval: 50
@@ -17,7 +17,7 @@ workers: 0
 learn_threads: 0
 envs_per_client: 0
 random_episode_start: true
-init_from: docs/results/runs/wgrl15-vel5lr-s0/model_2499.pt
+init_from: runs/wgrl17-lr2e4-s1/checkpoints/model_999.pt
 init_optimizer: true
 reset_std: false
 eval_every: 100
@@ -26,7 +26,7 @@ eval_episodes: 10
 eval_seconds: 30.0
 ppo:
   num_steps_per_env: 24
-  learning_rate: 0.0001
+  learning_rate: 0.0002
   num_learning_epochs: 5
   num_mini_batches: 4
   clip_param: 0.2
@@ -62,8 +62,8 @@ task:
   - 0.6
   reach_hold_steps: 10
   phase_timeout_s: 0.0
-  overspeed_ratio: 0.0
-  joint_speed: sampled
+  overspeed_ratio: 1.0
+  joint_speed: peak
   target_speed_ratio: 0.5
   lost_support_s: 0.5
   release_passes_w1: false

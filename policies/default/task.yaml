@@ -15,8 +15,8 @@ task:
   - 0.6
   reach_hold_steps: 10
   phase_timeout_s: 0.0
-  overspeed_ratio: 0.0
-  joint_speed: sampled
+  overspeed_ratio: 1.0
+  joint_speed: peak
   target_speed_ratio: 0.5
   lost_support_s: 0.5
   release_passes_w1: false
