@@ -60,6 +60,15 @@ DEFAULT_POLICY = "default"
 # --------------------------------------------------------------------------- writing
 
 
+def write_atomically(path: Path, write) -> None:
+    """``write(tmp)`` to a temporary file beside ``path``, then rename it over ``path``:
+    an interrupted write leaves the old file (or none), never a truncated one."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
 def default_runs_dir(runs_dir: str | Path | None = None) -> Path:
     """Where new runs (and results of read-only runs) go: ``runs_dir`` if given, else the
     first entry of ``$BRACHIA_RUNS``, else ``./runs``."""

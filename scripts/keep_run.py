@@ -29,13 +29,14 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
-import os
 import shutil
 import sys
 from pathlib import Path
 
 import torch
 import yaml
+
+from brachia_cli.runs import write_atomically
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import episode_stats  # noqa: E402  (a sibling script, not a package)
@@ -55,15 +56,11 @@ def actor_only(checkpoint: dict) -> dict:
 
 
 def _save(obj, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    write_atomically(path, lambda tmp: torch.save(obj, tmp))
 
 
 def _copy(src: Path, dst: Path) -> None:
-    tmp = dst.with_name(dst.name + ".tmp")
-    shutil.copyfile(src, tmp)
-    os.replace(tmp, dst)
+    write_atomically(dst, lambda tmp: shutil.copyfile(src, tmp))
 
 
 def episode_stats_text(run: Path, window: int) -> str:

@@ -149,15 +149,11 @@ def run_dir(cfg: TrainConfig) -> Path:
 
 
 def _atomic_torch_save(obj, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    runs.write_atomically(path, lambda tmp: torch.save(obj, tmp))
 
 
 def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    runs.write_atomically(path, lambda tmp: tmp.write_text(text))
 
 
 #: the command that --distributed needs, shown when it is run without torchrun
