@@ -24,8 +24,9 @@ Definitions (per episode):
   motors: the end (s) of the first policy period in which a joint passed its limit, and
   which joint. A kick between two policy steps shows here and not in *overspeed*.
 - *tilt*: the torso's largest tilt from upright over the trial (degrees, at the policy
-  steps), and the first time (s) it passed deploy's limit (``DeployConfig.max_tilt_deg``,
-  75 degrees), where deploy's IMU rule would have stopped the robot; None if never.
+  steps), and the first time (s) it passed deploy's limit (75 degrees,
+  ``deploy.safety.MAX_TILT_DEG``), where deploy's IMU rule would have stopped the robot;
+  None if never.
 """
 
 from __future__ import annotations
@@ -37,12 +38,11 @@ import numpy as np
 import torch
 
 from brachia_cli.course.model import Course
+from brachia_cli.deploy.safety import MAX_TILT_DEG as DEPLOY_MAX_TILT_DEG
 from brachia_cli.task.config import TaskConfig
 
 ATTEMPT_RADIUS = 0.08  # m
 ATTEMPT_EXIT = 0.12  # m
-#: deploy's tilt rule (brachia_cli/deploy/loop.py, DeployConfig.max_tilt_deg), degrees
-DEPLOY_MAX_TILT_DEG = 75.0
 START = (0, 0, 1)  # left bar, right bar, phase (1: the right hand reaches first)
 HANDS = ("left", "right")  # hand index = the phase in which that hand reaches
 

@@ -312,7 +312,7 @@ def test_the_torsos_tilt_is_reported_as_deploys_imu_rule_reads_it(robot):
     from brachia_cli.evaluate import DEPLOY_MAX_TILT_DEG
     from brachia_cli.task.observations import quat_to_rot
 
-    assert DEPLOY_MAX_TILT_DEG == DeployConfig().max_tilt_deg
+    assert DEPLOY_MAX_TILT_DEG == DeployConfig().max_tilt_deg == 75.0
     course = resolve_course("hw4")
     env = make_eval_env(None, robot, course, "mujoco", 2, 1.0, 0, False)
     out = run_episodes(env, None, course, max_steps=20, traces=True,

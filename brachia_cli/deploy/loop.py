@@ -30,6 +30,7 @@ import torch
 from brachia_cli.deploy.clock import RealClock
 from brachia_cli.deploy.safety import (
     EXIT_NOT_DISABLED,
+    MAX_TILT_DEG,
     OUTCOME_EXIT,
     FrameWatch,
     OperatorStop,
@@ -65,7 +66,7 @@ class DeployConfig:
     torque_ratio: float = 1.0  # fault above ratio * motor torque limit (measured)
     torque_clip_margin: float = 5.0  # N m: a saturated reading the command asked for
     imu_timeout_s: float = 0.1
-    max_tilt_deg: float = 75.0
+    max_tilt_deg: float = MAX_TILT_DEG
     max_missing_replies: int = 3  # consecutive cycles without a reply from one motor
     max_bus_errors: int = 3  # in one cycle
     max_bad_frames: int = 3  # wrong-id, duplicate, malformed or foreign frames (each kind)

@@ -34,6 +34,10 @@ EXIT_NOT_DISABLED = 5  # the stop ran, but a motor never confirmed its disable: 
 OUTCOME_EXIT = {"finished": EXIT_OK, "safety stop": EXIT_SAFETY_STOP,
                 "operator stop": EXIT_OPERATOR_STOP, "internal error": EXIT_INTERNAL_ERROR}
 
+#: the IMU rule's limit: the torso's tilt from upright, degrees (``DeployConfig.max_tilt_deg``;
+#: ``brachia eval`` records when a trial passes it)
+MAX_TILT_DEG = 75.0
+
 FRAME_RULES = {"wrong_id": "wrong-id reply", "duplicate": "duplicate replies",
                "malformed": "malformed frames", "foreign": "foreign frames"}
 
