@@ -69,6 +69,21 @@ def write_atomically(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
+def committed_copy(path: str | Path, committed_runs: Path = COMMITTED_RUNS) -> Path:
+    """A checkpoint of a run under a runs dir (``runs/<name>/checkpoints/<file>``, say) as
+    the run's committed copy, ``docs/results/runs/<name>/<file>`` (under
+    ``committed_runs``), where there is one: what a fresh clone has (``runs/`` is not
+    committed). Else ``path`` as it is."""
+    path = Path(path)
+    parts = path.parts
+    if "runs" in parts[:-2]:
+        at = len(parts) - 1 - parts[::-1].index("runs")
+        committed = Path(committed_runs) / parts[at + 1] / parts[-1]
+        if at + 2 < len(parts) and committed.is_file():
+            return committed
+    return path
+
+
 def default_runs_dir(runs_dir: str | Path | None = None) -> Path:
     """Where new runs (and results of read-only runs) go: ``runs_dir`` if given, else the
     first entry of ``$BRACHIA_RUNS``, else ``./runs``."""

@@ -261,7 +261,7 @@ def train_command(config: dict, iterations: int, task_file: str | None = None) -
     if config.get("symmetry"):
         args.append("--symmetry")
     if config.get("init_from"):
-        args += ["--init-from", _shown(Path(config["init_from"]))]
+        args += ["--init-from", _shown(runs.committed_copy(config["init_from"]))]
         for key in ("init_optimizer", "reset_std"):
             if config.get(key):
                 args.append("--" + key.replace("_", "-"))

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import yaml
 
-from brachia_cli.runs import PROJECT_ROOT
+from brachia_cli.runs import PROJECT_ROOT, committed_copy
 
 PAPER_SAMPLES = 4096 * 24 * 13_000  # envs x steps per env x iterations (Sec. III-E)
 
@@ -34,13 +34,7 @@ def _located(path: Path) -> Path:
         return PROJECT_ROOT.joinpath(*parts[parts.index("docs"):])
     if not path.is_absolute() and (PROJECT_ROOT / path).exists():
         return PROJECT_ROOT / path
-    if "runs" in parts[:-1]:
-        at = len(parts) - 1 - parts[::-1].index("runs")
-        if at + 1 < len(parts):
-            committed = PROJECT_ROOT / "docs" / "results" / "runs" / parts[at + 1] / parts[-1]
-            if committed.exists():
-                return committed
-    return path
+    return committed_copy(path, PROJECT_ROOT / "docs" / "results" / "runs")
 
 
 def _shown(path: Path) -> str:

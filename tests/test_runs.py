@@ -3,6 +3,7 @@ file, a run directory in either layout, a run name along the search path, a ship
 policy by name; outputs about a committed run never go into the repository."""
 
 import shutil
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -114,3 +115,20 @@ def test_the_readme_commands_without_a_policy_have_a_shipped_default(monkeypatch
     assert ckpt.is_relative_to(runs.POLICIES_DIR / runs.DEFAULT_POLICY)
     assert runs.is_read_only(ckpt)
     assert load_policy(None, load_robot()).path == ckpt
+
+
+def test_a_runs_checkpoint_is_shown_as_its_committed_copy():
+    """A fresh clone has no runs/: ship's reproduce command names the committed copy."""
+    from brachia_cli.ship import train_command
+
+    committed = runs.COMMITTED_RUNS / "wgrl17-lr2e4-s1" / "model_999.pt"
+    assert committed.is_file()
+    for local in ("runs/wgrl17-lr2e4-s1/checkpoints/model_999.pt",
+                  "/elsewhere/runs/wgrl17-lr2e4-s1/model_999.pt"):
+        assert runs.committed_copy(local) == committed
+    for other in ("runs/wgrl17-lr2e4-s1/checkpoints/model_12345.pt", "model_999.pt",
+                  "runs/model_999.pt"):
+        assert runs.committed_copy(other) == Path(other)  # no committed copy: as it is
+    command = train_command({"init_from": "runs/wgrl17-lr2e4-s1/checkpoints/model_999.pt",
+                             "init_optimizer": True}, 10)
+    assert "--init-from docs/results/runs/wgrl17-lr2e4-s1/model_999.pt --init-optimizer" in command
