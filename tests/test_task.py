@@ -207,6 +207,34 @@ def test_a_joint_past_its_speed_limit_is_a_penalised_failure_in_training_only(ro
     env.close()
 
 
+def test_a_torso_past_its_tilt_limit_is_a_penalised_failure_in_training_only(robot, rewards):
+    """tilt_limit_deg: the torso tilted past the limit ends the episode as deploy's IMU
+    rule would stop the robot: a failure with the termination penalty, logged as a tilt,
+    not a fall; not while a reset settles, nor in evaluation."""
+    from brachia_cli.task.env import OVERSPEED_SETTLE_S
+
+    swing = torch.full((2, 10), 1.0)
+    cfg = replace(QUIET, tilt_limit_deg=1e-3)  # any tilt at all
+    env = make_env(robot, rewards, cfg=cfg)
+    settle = int(round(OVERSPEED_SETTLE_S / env.dt))
+    for _ in range(settle - 1):  # a reset settling: not counted
+        _, rew, done, extras = env.step(swing)
+        assert not done.any()
+    tilt = torch.rad2deg(torch.acos(env.base_rot[:, 2, 2].clamp(-1, 1)))
+    assert (tilt > 1e-3).all()
+    _, rew, done, extras = env.step(swing)
+    assert done.all() and not extras["time_outs"].any()
+    assert (rew < -70 * 0.9).all()  # the termination penalty
+    assert extras["log"]["Episode/tilts"] == 1.0 and extras["log"]["Episode/falls"] == 0.0
+    env.close()
+    env = make_env(robot, rewards, cfg=cfg)
+    env.training = False
+    for _ in range(settle + 2):
+        _, _, done, _ = env.step(swing)
+        assert not done.any()  # as tilted, and it runs on
+    env.close()
+
+
 def test_joint_speed_peak_makes_the_velocity_rules_read_the_period_peak(robot, rewards):
     """joint_speed: "sampled" reads q-dot at the policy step, "peak" the largest |q-dot|
     at the period's physics steps (what deploy's rule reads); overspeed_ratio follows."""

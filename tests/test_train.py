@@ -113,6 +113,8 @@ def test_a_task_config_file_sets_task_fields_and_bad_ones_are_named(tmp_path):
          "'phase_timeout_s': -1 must be a number >= 0"),
         ("format: brachia-task\nversion: 1\ntask: {target_speed_ratio: -0.5}\n",
          "'target_speed_ratio': -0.5 must be a number >= 0"),
+        ("format: brachia-task\nversion: 1\ntask: {tilt_limit_deg: -75}\n",
+         "'tilt_limit_deg': -75 must be a number >= 0"),
         ("format: brachia-task\nversion: 1\ntask: {joint_speed: fast}\n",
          "'joint_speed': 'fast' must be one of sampled, peak"),
         ("version: 1\ntask: {}\n", "not a brachia task config"),

@@ -129,6 +129,11 @@ class TaskConfig:
     #: sim does not limit joint speed, and a policy trained without it whips its wrists
     #: past the AK70-10's 24 rad/s (measured in HIL: docs/deploy.md).
     overspeed_ratio: float = 0.0
+    #: The torso tilted from upright more than this many degrees ends the episode as a
+    #: failure with the termination penalty (training only; logged as ``Episode/tilts``),
+    #: as deploy's IMU rule stops the robot (its limit: 75, ``deploy.safety.MAX_TILT_DEG``).
+    #: Not while a reset settles, as ``overspeed_ratio``. 0 = off.
+    tilt_limit_deg: float = 0.0
     #: The joint speed the task's velocity rules read (``overspeed_ratio`` and the
     #: ``joint_vel_limit`` penalty): "sampled", q-dot at the policy step (50 Hz: the
     #: paper's |q-dot|), or "peak", the largest |q-dot| at the period's physics steps
@@ -258,8 +263,8 @@ def load_task_config(path) -> TaskConfig:
         cfg = TaskConfig.from_dict(merged)
     except (TypeError, ValueError) as exc:
         raise BrachiaError(f"{path}: {exc}") from exc
-    for name in ("episode_s", "phase_timeout_s", "overspeed_ratio", "mid_reach_prob",
-                 "same_bar_start_prob", "target_speed_ratio"):
+    for name in ("episode_s", "phase_timeout_s", "overspeed_ratio", "tilt_limit_deg",
+                 "mid_reach_prob", "same_bar_start_prob", "target_speed_ratio"):
         value = getattr(cfg, name)
         if not isinstance(value, int | float) or isinstance(value, bool) or value < 0:
             raise BrachiaError(f"{path}: field '{name}': {value!r} must be a number >= 0")

@@ -141,6 +141,7 @@ class BrachiationEnv(VecEnv):
         self.phase_steps = torch.zeros(n, dtype=torch.long)  # steps since the phase began
         self.stalled = torch.zeros(n, dtype=torch.bool)
         self.overspeed = torch.zeros(n, dtype=torch.bool)
+        self.tilted = torch.zeros(n, dtype=torch.bool)
         self.bars_reached = torch.zeros(n)
         self.terminated = torch.zeros(n, dtype=torch.bool)
         self.time_out = torch.zeros(n, dtype=torch.bool)
@@ -557,7 +558,14 @@ class BrachiationEnv(VecEnv):
             self.overspeed = ~fallen & ~self.stalled & settled & fast
         else:
             self.overspeed = torch.zeros_like(fallen)
-        self.terminated = fallen | self.stalled | self.overspeed
+        limit = self.task_cfg.tilt_limit_deg
+        if limit > 0 and self.training:  # deploy's IMU rule (training only), after settling
+            settled = self.episode_length_buf >= int(round(OVERSPEED_SETTLE_S / self.dt))
+            tilt = torch.rad2deg(torch.acos(self.base_rot[:, 2, 2].clamp(-1.0, 1.0)))
+            self.tilted = ~fallen & ~self.stalled & ~self.overspeed & settled & (tilt > limit)
+        else:
+            self.tilted = torch.zeros_like(fallen)
+        self.terminated = fallen | self.stalled | self.overspeed | self.tilted
         self.time_out = ~self.terminated & ((self.episode_length_buf >= self.max_episode_length)
                                    | course_done)
 
@@ -619,12 +627,14 @@ class BrachiationEnv(VecEnv):
     def _episode_log(self, ids) -> dict:
         log = self.reward_manager.reset(ids)
         log["Episode/bars_reached"] = float(self.bars_reached[ids].mean())
-        fell = self.terminated & ~self.stalled & ~self.overspeed
+        fell = self.terminated & ~self.stalled & ~self.overspeed & ~self.tilted
         log["Episode/falls"] = float(fell[ids].float().mean())
         if self.task_cfg.phase_timeout_s > 0:
             log["Episode/stalls"] = float(self.stalled[ids].float().mean())
         if self.task_cfg.overspeed_ratio > 0:
             log["Episode/overspeeds"] = float(self.overspeed[ids].float().mean())
+        if self.task_cfg.tilt_limit_deg > 0:
+            log["Episode/tilts"] = float(self.tilted[ids].float().mean())
         if self.task_cfg.restart_prob > 0:  # the ended episodes that began at a reach
             log["Episode/restarts"] = float(self.restarted[ids].float().mean())
         log["Episode/length_s"] = float(self.episode_length_buf[ids].float().mean() * self.dt)
