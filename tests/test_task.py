@@ -171,6 +171,14 @@ def test_a_stalled_phase_is_a_penalised_failure_in_training_only(robot, rewards)
     env.close()
 
 
+def _assert_a_penalised_failure(rew, done, extras, logged: str) -> None:
+    """Every episode ended as a failure (not a time-out), with the termination penalty,
+    counted under ``logged`` and not as a fall."""
+    assert done.all() and not extras["time_outs"].any()
+    assert (rew < -70 * 0.9).all()  # the termination penalty
+    assert extras["log"][logged] == 1.0 and extras["log"]["Episode/falls"] == 0.0
+
+
 def test_a_joint_past_its_speed_limit_is_a_penalised_failure_in_training_only(robot, rewards):
     """overspeed_ratio: a joint faster than ratio x its motor's speed limit ends the
     episode as deploy's velocity rule would stop the robot: a failure with the
@@ -192,9 +200,7 @@ def test_a_joint_past_its_speed_limit_is_a_penalised_failure_in_training_only(ro
         _, rew, done, extras = env.step(whip * (-1) ** (k + 1))
         if done.all():
             break
-    assert done.all() and not extras["time_outs"].any()
-    assert (rew < -70 * 0.9).all()  # the termination penalty
-    assert extras["log"]["Episode/overspeeds"] == 1.0 and extras["log"]["Episode/falls"] == 0.0
+    _assert_a_penalised_failure(rew, done, extras, "Episode/overspeeds")
     env.close()
     env = make_env(robot, rewards, cfg=cfg)
     env.training = False
@@ -223,9 +229,7 @@ def test_a_torso_past_its_tilt_limit_is_a_penalised_failure_in_training_only(rob
     tilt = torch.rad2deg(torch.acos(env.base_rot[:, 2, 2].clamp(-1, 1)))
     assert (tilt > 1e-3).all()
     _, rew, done, extras = env.step(swing)
-    assert done.all() and not extras["time_outs"].any()
-    assert (rew < -70 * 0.9).all()  # the termination penalty
-    assert extras["log"]["Episode/tilts"] == 1.0 and extras["log"]["Episode/falls"] == 0.0
+    _assert_a_penalised_failure(rew, done, extras, "Episode/tilts")
     env.close()
     env = make_env(robot, rewards, cfg=cfg)
     env.training = False
