@@ -35,7 +35,7 @@ def main(argv=None) -> int:
                         help="count from an episode's first step (no 0.2 s grace)")
     args = parser.parse_args(argv)
     if args.no_settle:
-        task_env.OVERSPEED_SETTLE_S = 0.0
+        task_env.RULE_SETTLE_S = 0.0
     robot = load_robot()
     policy = load_policy(args.run, robot)
     cfg = policy.train_config
@@ -55,7 +55,7 @@ def main(argv=None) -> int:
     env.close()
     steps = np.asarray(at_step)
     print(f"{len(steps)} overspeed terminations in {ENVS * STEPS} env-steps "
-          f"({'no grace' if args.no_settle else f'from {task_env.OVERSPEED_SETTLE_S} s'})")
+          f"({'no grace' if args.no_settle else f'from {task_env.RULE_SETTLE_S} s'})")
     if len(steps):
         print(f"at an episode's step 0-4: {(steps < 5).sum()}; median step "
               f"{np.median(steps):.0f}")

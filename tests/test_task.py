@@ -184,12 +184,12 @@ def test_a_joint_past_its_speed_limit_is_a_penalised_failure_in_training_only(ro
     episode as deploy's velocity rule would stop the robot: a failure with the
     termination penalty, logged as an overspeed, not a fall; not while a reset settles,
     nor in evaluation."""
-    from brachia_cli.task.env import OVERSPEED_SETTLE_S
+    from brachia_cli.task.env import RULE_SETTLE_S
 
     whip = torch.full((2, 10), 5.0)  # every target 2.5 rad from the default pose
     cfg = replace(QUIET, overspeed_ratio=1.0)
     env = make_env(robot, rewards, cfg=cfg)
-    settle = int(round(OVERSPEED_SETTLE_S / env.dt))
+    settle = int(round(RULE_SETTLE_S / env.dt))
     fastest = 0.0
     for _ in range(settle - 1):  # a reset settling: not counted, however fast
         _, rew, done, extras = env.step(whip)
@@ -217,12 +217,12 @@ def test_a_torso_past_its_tilt_limit_is_a_penalised_failure_in_training_only(rob
     """tilt_limit_deg: the torso tilted past the limit ends the episode as deploy's IMU
     rule would stop the robot: a failure with the termination penalty, logged as a tilt,
     not a fall; not while a reset settles, nor in evaluation."""
-    from brachia_cli.task.env import OVERSPEED_SETTLE_S
+    from brachia_cli.task.env import RULE_SETTLE_S
 
     swing = torch.full((2, 10), 1.0)
     cfg = replace(QUIET, tilt_limit_deg=1e-3)  # any tilt at all
     env = make_env(robot, rewards, cfg=cfg)
-    settle = int(round(OVERSPEED_SETTLE_S / env.dt))
+    settle = int(round(RULE_SETTLE_S / env.dt))
     for _ in range(settle - 1):  # a reset settling: not counted
         _, rew, done, extras = env.step(swing)
         assert not done.any()
@@ -242,14 +242,14 @@ def test_a_torso_past_its_tilt_limit_is_a_penalised_failure_in_training_only(rob
 def test_joint_speed_peak_makes_the_velocity_rules_read_the_period_peak(robot, rewards):
     """joint_speed: "sampled" reads q-dot at the policy step, "peak" the largest |q-dot|
     at the period's physics steps (what deploy's rule reads); overspeed_ratio follows."""
-    from brachia_cli.task.env import OVERSPEED_SETTLE_S
+    from brachia_cli.task.env import RULE_SETTLE_S
 
     whip = torch.full((2, 10), 5.0)
     for mode in ("sampled", "peak"):
         cfg = replace(QUIET, overspeed_ratio=1.2, joint_speed=mode)
         env = make_env(robot, rewards, cfg=cfg)
         env.auto_reset = False  # read the state the rule saw, not a reset's
-        settle = int(round(OVERSPEED_SETTLE_S / env.dt))
+        settle = int(round(RULE_SETTLE_S / env.dt))
         seen = 0
         for k in range(settle + 6):
             env.step(whip * (-1) ** (k // 3))

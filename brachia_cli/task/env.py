@@ -36,8 +36,9 @@ from brachia_cli.task.waypoints import (
 )
 from brachia_cli.timing import OFF
 
-#: TaskConfig.overspeed_ratio counts from this long after a reset (s)
-OVERSPEED_SETTLE_S = 0.2
+#: deploy's rules in training (TaskConfig.overspeed_ratio, tilt_limit_deg) count from this
+#: long after a reset (s)
+RULE_SETTLE_S = 0.2
 
 try:  # rsl-rl's abstract base; the task works without it for evaluation
     from rsl_rl.env import VecEnv
@@ -547,22 +548,21 @@ class BrachiationEnv(VecEnv):
             self.stalled = ~fallen & (self.phase_steps >= int(round(timeout / self.dt)))
         else:
             self.stalled = torch.zeros_like(fallen)
+        # deploy's rules (training only), not while a reset settles: a reset pose kicks a
+        # joint past its limit in the first steps (90 of 145 overspeeds at an episode's
+        # step 0-4 with the shipped policy: scripts/overspeed_resets.py), which deploy,
+        # starting still after a soft start, never has
+        settled = self.episode_length_buf >= int(round(RULE_SETTLE_S / self.dt))
         ratio = self.task_cfg.overspeed_ratio
-        if ratio > 0 and self.training:  # deploy's velocity rule (training only)
-            # not while a reset settles: a reset pose kicks a joint past its limit in the
-            # first steps (90 of 145 overspeeds at an episode's step 0-4 with the shipped
-            # policy: scripts/overspeed_resets.py), which deploy, starting still after a
-            # soft start, never has
-            settled = self.episode_length_buf >= int(round(OVERSPEED_SETTLE_S / self.dt))
+        if ratio > 0 and self.training:  # the velocity rule
             fast = (self.rule_speed() > ratio * self.qd_limit).any(dim=1)
             self.overspeed = ~fallen & ~self.stalled & settled & fast
         else:
             self.overspeed = torch.zeros_like(fallen)
         limit = self.task_cfg.tilt_limit_deg
-        if limit > 0 and self.training:  # deploy's IMU rule (training only), after settling
-            settled = self.episode_length_buf >= int(round(OVERSPEED_SETTLE_S / self.dt))
-            tilt = torch.rad2deg(torch.acos(self.base_rot[:, 2, 2].clamp(-1.0, 1.0)))
-            self.tilted = ~fallen & ~self.stalled & ~self.overspeed & settled & (tilt > limit)
+        if limit > 0 and self.training:  # the IMU's tilt rule
+            tilted = self.torso_tilt_deg() > limit
+            self.tilted = ~fallen & ~self.stalled & ~self.overspeed & settled & tilted
         else:
             self.tilted = torch.zeros_like(fallen)
         self.terminated = fallen | self.stalled | self.overspeed | self.tilted
@@ -573,6 +573,11 @@ class BrachiationEnv(VecEnv):
         """(N, J) |q-dot| as the velocity rules read it (``TaskConfig.joint_speed``): at
         the policy step, or the peak over the period's physics steps (deploy's view)."""
         return self.qd_peak if self.task_cfg.joint_speed == "peak" else self.qd.abs()
+
+    def torso_tilt_deg(self) -> torch.Tensor:
+        """(N,) the torso's tilt from upright in degrees: the angle of its z axis from the
+        world's, as deploy's IMU rule reads it (brachia_cli/deploy/safety.py)."""
+        return torch.rad2deg(torch.acos(self.base_rot[:, 2, 2].clamp(-1.0, 1.0)))
 
     # ---------------------------------------------------------------- critic
     def _push_histories(self) -> None:
