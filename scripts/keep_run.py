@@ -36,12 +36,12 @@ from pathlib import Path
 import torch
 import yaml
 
-from brachia_cli.runs import write_atomically
+from brachia_cli.policy.runs import write_atomically
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import episode_stats  # noqa: E402  (a sibling script, not a package)
 
-#: the checkpoint keys an actor-only copy keeps (brachia_cli.policy loads these)
+#: the checkpoint keys an actor-only copy keeps (brachia_cli.policy.load loads these)
 ACTOR_KEYS = ("format", "iter", "actor_state_dict")
 ACTOR_INFOS = ("obs_layout", "joint_names", "train_config")
 RECORD_FILES = ("config.yaml", "metrics.jsonl")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import yaml
 
-from brachia_cli.runs import PROJECT_ROOT, committed_copy
+from brachia_cli.policy.runs import PROJECT_ROOT, committed_copy
 
 PAPER_SAMPLES = 4096 * 24 * 13_000  # envs x steps per env x iterations (Sec. III-E)
 

@@ -19,7 +19,7 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from brachia_cli.policy import load_policy
+from brachia_cli.policy.load import load_policy
 from brachia_cli.robot.model import load_robot
 from brachia_cli.task import env as task_env
 from brachia_cli.task.config import TaskConfig

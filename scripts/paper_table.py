@@ -143,10 +143,10 @@ def hil_phases(log_path: Path, course_name: str, phases: int) -> dict:
 
     from brachia_cli.analysis.deploy_log import read_log
     from brachia_cli.course.resolve import resolve_course
-    from brachia_cli.engines.base import quat_to_rot
-    from brachia_cli.evaluate import ATTEMPT_RADIUS
+    from brachia_cli.evaluation.evaluate import ATTEMPT_RADIUS
     from brachia_cli.robot.kinematics import link_frames
     from brachia_cli.robot.model import load_robot
+    from brachia_cli.robot.rotations import quat_to_rot
 
     robot = load_robot()
     bars = resolve_course(course_name).bars
@@ -581,7 +581,7 @@ def build_table(reports: dict, hil: dict | None, quick: bool, meta: dict,
         "",
         "A reach attempt is the reaching hook coming within 8 cm of the target bar's axis; "
         "it succeeds when the reach counts (the hook holds the bar 0.2 s) "
-        "(brachia_cli/evaluate.py). A HIL phase counts as completed when its reaching hook "
+        "(brachia_cli/evaluation/evaluate.py). A HIL phase counts as completed when its reaching hook "
         "ends it within 8 cm of the next bar's axis, estimated from the deploy log "
         "(scripts/paper_table.py).",
         "",

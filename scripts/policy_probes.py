@@ -49,12 +49,12 @@ from pathlib import Path
 import torch
 
 from brachia_cli.course.resolve import resolve_course
-from brachia_cli.evaluate import eval_engine_config, evaluate, watch_trials
-from brachia_cli.policy import load_policy
+from brachia_cli.evaluation.evaluate import eval_engine_config, evaluate, watch_trials
+from brachia_cli.policy.load import load_policy
 from brachia_cli.robot.model import load_robot
-from brachia_cli.search import perturbed
 from brachia_cli.task.observations import ACTOR_LAYOUT
 from brachia_cli.train.bounds import overshoot, robot_action_bounds
+from brachia_cli.train.search import perturbed
 from brachia_cli.train.symmetry import mirror_actor, mirror_joints
 
 PROBES = ("plain", "sampled", "obs-noise", "mirror-left", "mirror-right", "normaliser-of",
@@ -232,7 +232,7 @@ def main(argv=None) -> int:
         print(f"{args.policy} {args.probe}: bars {bars}, mean {record['bars_mean']}, "
               f"{record['no_bar']} reach none, {record['falls']} fall")
     if args.json:
-        from brachia_cli.bench import machine, versions
+        from brachia_cli.provenance import machine, versions
 
         record.update(cpu=machine()["cpu"], versions=versions())  # outcomes depend on both
         args.json.write_text(json.dumps(record, indent=1) + "\n")

@@ -23,8 +23,8 @@ from pathlib import Path
 import torch
 
 from brachia_cli.course.resolve import resolve_course
-from brachia_cli.evaluate import watch_trials
-from brachia_cli.policy import load_checkpoint, load_policy, resolve_checkpoint
+from brachia_cli.evaluation.evaluate import watch_trials
+from brachia_cli.policy.load import load_checkpoint, load_policy, resolve_checkpoint
 from brachia_cli.robot.model import load_robot
 from brachia_cli.train.bounds import overshoot, refit_output_rows, robot_action_bounds
 
@@ -90,7 +90,7 @@ def main(argv=None) -> int:
     print(f"saved {args.out} ({len(obs)} states; refitted "
           f"{', '.join(infos[REFIT_KEY]['refitted']) or 'nothing'})")
     if args.json:
-        from brachia_cli.bench import machine, versions
+        from brachia_cli.provenance import machine, versions
 
         record.update(cpu=machine()["cpu"], versions=versions())
         args.json.write_text(json.dumps(record, indent=1) + "\n")

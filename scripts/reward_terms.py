@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import torch
 
-from brachia_cli.policy import load_policy
+from brachia_cli.policy.load import load_policy
 from brachia_cli.robot.model import load_robot
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.env import BrachiationEnv

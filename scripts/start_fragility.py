@@ -18,10 +18,10 @@ import sys
 
 import torch
 
-from brachia_cli.follower import run_policy
-from brachia_cli.policy import load_policy
+from brachia_cli.evaluation.follower import run_policy
+from brachia_cli.policy.load import load_policy
 from brachia_cli.robot.model import load_robot
-from brachia_cli.search import perturbed
+from brachia_cli.train.search import perturbed
 
 
 def layers(policy) -> dict[str, torch.Tensor]:

@@ -12,7 +12,7 @@
 
 A checkpoint's updates since BASE are its iteration + 1 (a fine-tune started from BASE
 counts from 0). Its run is the run name in its training config, else the folder it
-belongs to (brachia_cli/runs.py).
+belongs to (brachia_cli/policy/runs.py).
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from brachia_cli.policy import load_checkpoint
-from brachia_cli.runs import resolve_checkpoint, run_of_checkpoint
+from brachia_cli.policy.load import load_checkpoint
+from brachia_cli.policy.runs import resolve_checkpoint, run_of_checkpoint
 
 
 def layer_vector(path: Path) -> tuple[torch.Tensor, int, str]:

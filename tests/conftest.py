@@ -19,7 +19,7 @@ def start_scripted_reach(env, robot):
     import numpy as np
     import torch
 
-    from brachia_cli.physics_checks import bent_hang
+    from brachia_cli.evaluation.physics_checks import bent_hang
     from brachia_cli.robot.kinematics import arm_ik
 
     eng = env.engine

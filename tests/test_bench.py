@@ -96,7 +96,7 @@ def test_many_pybullet_envs_share_clients_by_default():
     ("mujoco:64:0:2", ("mujoco", 64, 0, 2)),
 ])
 def test_case_specs_parse(spec, expected):
-    from brachia_cli.bench import parse_case
+    from brachia_cli.release.bench import parse_case
 
     c = parse_case(spec, threads=0, steps=10, iterations=1)
     assert (c.engine, c.num_envs, c.workers, c.learn_threads) == expected
@@ -114,7 +114,7 @@ def test_a_case_with_an_unknown_engine_is_refused():
 
 
 def test_bench_device_reaches_every_case_and_its_training_config(monkeypatch):
-    from brachia_cli import bench as lib
+    from brachia_cli.release import bench as lib
     from brachia_cli.train import run
 
     cases = []

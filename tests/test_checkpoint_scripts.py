@@ -9,8 +9,8 @@ import torch
 import yaml
 from conftest import load_script
 
-from brachia_cli import runs
-from brachia_cli.policy import load_policy
+from brachia_cli.policy import runs
+from brachia_cli.policy.load import load_policy
 from brachia_cli.task.config import TaskConfig, load_task_config
 
 RESULTS = runs.PROJECT_ROOT / "docs" / "results"

@@ -12,13 +12,13 @@ from pathlib import Path
 import click
 import pytest
 import yaml
-from brachia_builtin import courses as gen
 from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import brachia_cli
 from brachia_cli import COURSES_DIR, plugins
+from brachia_cli.builtin import courses as gen
 from brachia_cli.course.io import (
     dump_course_text,
     load_course,

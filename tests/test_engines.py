@@ -5,8 +5,9 @@ import pytest
 
 from brachia_cli.course.resolve import resolve_course
 from brachia_cli.engines import EngineConfig, make_engine
-from brachia_cli.engines.base import pd_torque, quat_to_rot, torso_energy
+from brachia_cli.engines.base import pd_torque, torso_energy
 from brachia_cli.errors import BrachiaError
+from brachia_cli.robot.rotations import quat_to_rot
 
 ENGINES = ["pybullet", "mujoco", "mjx"]
 

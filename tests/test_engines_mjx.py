@@ -9,11 +9,11 @@ most 4 worlds on courses of at most 4 bars: one compiled program (docs/gpu.md).
 import numpy as np
 import pytest
 
-from brachia_cli import physics_checks as pc
 from brachia_cli.course.resolve import resolve_course
 from brachia_cli.engines import EngineConfig, make_engine
 from brachia_cli.engines.mjx_engine import _PROGRAMS, MAX_CPU_WORLDS, MIN_WORLDS
 from brachia_cli.errors import BrachiaError
+from brachia_cli.evaluation import physics_checks as pc
 
 #: float32 against float64 on the same model: the scripted 2 s swing, torso (m)
 TRAJECTORY_BOUND = pc.MJX_BOUND

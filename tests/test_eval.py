@@ -13,10 +13,10 @@ from brachia_cli.course.model import Bar, Course
 from brachia_cli.course.resolve import resolve_course
 from brachia_cli.engines.base import EngineConfig
 from brachia_cli.errors import BrachiaError
-from brachia_cli.evaluate import EpisodeMetrics, make_eval_env, run_episodes, summarize
-from brachia_cli.policy import load_policy
+from brachia_cli.evaluation.evaluate import EpisodeMetrics, make_eval_env, run_episodes, summarize
+from brachia_cli.evaluation.sim2sim import sim2sim
+from brachia_cli.policy.load import load_policy
 from brachia_cli.robot.kinematics import arm_ik
-from brachia_cli.sim2sim import sim2sim
 
 
 def run(*args):
@@ -255,7 +255,7 @@ def test_experiment_on_a_committed_run_leaves_the_repository_untouched(checkpoin
                                                                        monkeypatch):
     import shutil
 
-    from brachia_cli import runs
+    from brachia_cli.policy import runs
 
     committed = tmp_path / "committed"
     shutil.copytree(checkpoint, committed / "old")  # the committed layout: latest.pt at root
@@ -309,7 +309,7 @@ def test_eval_can_set_the_swap_on_a_lost_support(robot):
 def test_the_torsos_tilt_is_reported_as_deploys_imu_rule_reads_it(robot):
     """Its largest tilt from upright over the trial, and when it passed the limit."""
     from brachia_cli.deploy.loop import DeployConfig
-    from brachia_cli.evaluate import DEPLOY_MAX_TILT_DEG
+    from brachia_cli.evaluation.evaluate import DEPLOY_MAX_TILT_DEG
     from brachia_cli.task.observations import quat_to_rot
 
     assert DEPLOY_MAX_TILT_DEG == DeployConfig().max_tilt_deg == 75.0

@@ -12,8 +12,8 @@ from click.testing import CliRunner
 
 from brachia_cli.cli import cli
 from brachia_cli.errors import BrachiaError
-from brachia_cli.export import export_policy, sidecar_path
-from brachia_cli.policy import load_policy
+from brachia_cli.policy.export import export_policy, sidecar_path
+from brachia_cli.policy.load import load_policy
 from brachia_cli.task.observations import ACTOR_DIM, ACTOR_LAYOUT
 
 ort = pytest.importorskip("onnxruntime")
@@ -250,7 +250,7 @@ def test_a_trained_target_bound_reaches_the_exported_policy(policy, robot, tmp_p
     the exported policy deploy loads (deploy applies it: tests/test_deploy.py)."""
     from dataclasses import replace
 
-    from brachia_cli.policy import load_exported_policy
+    from brachia_cli.policy.load import load_exported_policy
 
     task = dict(policy.train_config["task"], target_speed_ratio=0.5)
     bounded = replace(policy, train_config=dict(policy.train_config, task=task))

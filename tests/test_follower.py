@@ -7,7 +7,7 @@ import torch
 from click.testing import CliRunner
 
 from brachia_cli.cli import cli
-from brachia_cli.follower import FollowerConfig, follower_curriculum, run_follower
+from brachia_cli.evaluation.follower import FollowerConfig, follower_curriculum, run_follower
 
 # Measured with `brachia follower` (docs/results/follower.md); the bounds leave margin
 # for 8 envs instead of 16.

@@ -8,8 +8,8 @@ import pytest
 import torch
 from conftest import load_script
 
-from brachia_cli import runs
-from brachia_cli.policy import ACTOR_DIM, load_policy
+from brachia_cli.policy import runs
+from brachia_cli.policy.load import ACTOR_DIM, load_policy
 
 RUN = runs.PROJECT_ROOT / "docs" / "results" / "runs" / "wgrl16-bound05-s0"
 

@@ -41,7 +41,7 @@ def test_a_folder_that_is_not_a_run_or_a_loop_is_named(tmp_path):
 
 def test_the_shipped_default_goes_back_to_a_run_from_scratch(capsys):
     lineage = load_script("lineage")
-    from brachia_cli.runs import PROJECT_ROOT
+    from brachia_cli.policy.runs import PROJECT_ROOT
 
     assert lineage.main([str(PROJECT_ROOT / "policies" / "default")]) == 0
     out = capsys.readouterr().out

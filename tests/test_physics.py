@@ -2,7 +2,7 @@
 
 import pytest
 
-from brachia_cli import physics_checks as pc
+from brachia_cli.evaluation import physics_checks as pc
 
 ENGINES = ["pybullet", "mujoco", "mjx"]
 

@@ -9,9 +9,9 @@ import pytest
 import torch
 from conftest import load_script
 
-from brachia_cli import runs
 from brachia_cli.course.resolve import resolve_course
-from brachia_cli.policy import load_policy
+from brachia_cli.policy import runs
+from brachia_cli.policy.load import load_policy
 from brachia_cli.task.config import NoiseConfig
 from brachia_cli.train.symmetry import mirror_actor, mirror_joints
 

@@ -7,10 +7,10 @@ from types import SimpleNamespace
 
 import pytest
 import torch
-from brachia_builtin import rewards
 from hypothesis import given
 from hypothesis import strategies as st
 
+from brachia_cli.builtin import rewards
 from brachia_cli.errors import BrachiaError
 
 N = 4  # envs

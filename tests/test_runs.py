@@ -1,4 +1,4 @@
-"""Policies and runs resolve predictably, in one place (brachia_cli/runs.py): a checkpoint
+"""Policies and runs resolve predictably, in one place (brachia_cli/policy/runs.py): a checkpoint
 file, a run directory in either layout, a run name along the search path, a shipped
 policy by name; outputs about a committed run never go into the repository."""
 
@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from brachia_cli import runs
 from brachia_cli.cli import cli
 from brachia_cli.errors import BrachiaError
+from brachia_cli.policy import runs
 
 
 def _run(root, name, layout="new"):
@@ -107,7 +107,7 @@ def test_the_readme_policy_names_a_committed_run_with_a_checkpoint():
 
 def test_the_readme_commands_without_a_policy_have_a_shipped_default(monkeypatch):
     """README's 'Then' commands give no --policy: the repository ships policies/default/."""
-    from brachia_cli.policy import load_policy
+    from brachia_cli.policy.load import load_policy
     from brachia_cli.robot.model import load_robot
 
     monkeypatch.delenv(runs.POLICIES_ENV, raising=False)
@@ -119,7 +119,7 @@ def test_the_readme_commands_without_a_policy_have_a_shipped_default(monkeypatch
 
 def test_a_runs_checkpoint_is_shown_as_its_committed_copy():
     """A fresh clone has no runs/: ship's reproduce command names the committed copy."""
-    from brachia_cli.ship import train_command
+    from brachia_cli.release.ship import train_command
 
     committed = runs.COMMITTED_RUNS / "wgrl17-lr2e4-s1" / "model_999.pt"
     assert committed.is_file()

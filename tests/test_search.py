@@ -10,11 +10,11 @@ import torch
 import yaml
 from click.testing import CliRunner
 
-from brachia_cli import runs
 from brachia_cli.cli import cli
-from brachia_cli.policy import load_policy
-from brachia_cli.search import SearchConfig, perturbed
-from brachia_cli.search import search as run_search
+from brachia_cli.policy import runs
+from brachia_cli.policy.load import load_policy
+from brachia_cli.train.search import SearchConfig, perturbed
+from brachia_cli.train.search import search as run_search
 from brachia_cli.train.start_eval import score
 
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
@@ -90,7 +90,7 @@ def test_perturbed_copies_differ_by_seed_and_leave_the_base_alone(robot):
 
 
 def test_an_interrupted_search_keeps_what_it_evaluated(tmp_path, monkeypatch):
-    import brachia_cli.search as search_module
+    import brachia_cli.train.search as search_module
 
     calls = []
 
@@ -138,7 +138,7 @@ def test_sigterm_stops_a_search_with_what_it_evaluated_kept(tmp_path, monkeypatc
     import os
     import signal
 
-    import brachia_cli.search as search_module
+    import brachia_cli.train.search as search_module
 
     calls = []
 
@@ -159,7 +159,7 @@ def test_sigterm_stops_a_search_with_what_it_evaluated_kept(tmp_path, monkeypatc
 
 
 def test_a_line_cut_by_a_crash_is_dropped_and_the_search_goes_on(tmp_path, monkeypatch):
-    import brachia_cli.search as search_module
+    import brachia_cli.train.search as search_module
 
     def evaluate(policy, robot, cfg, course):
         return {"bars_reached_mean": 1.0, "no_bar": 0, "falls": 0, "per_seed": []}

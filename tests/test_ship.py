@@ -13,9 +13,9 @@ import pytest
 import torch
 from click.testing import CliRunner
 
-from brachia_cli import runs
 from brachia_cli.cli import cli
-from brachia_cli.policy import load_exported_policy, load_policy
+from brachia_cli.policy import runs
+from brachia_cli.policy.load import load_exported_policy, load_policy
 from brachia_cli.task.observations import ACTOR_DIM
 
 # torch deprecates TorchScript, but a TorchScript file is what brachia exports
@@ -129,7 +129,7 @@ def test_the_shipped_task_file_is_the_runs_task_and_notes_go_into_the_readme(shi
 
 
 def test_a_fine_tuned_run_on_its_own_task_is_reproduced_by_the_command(tmp_path):
-    from brachia_cli.ship import train_command, unreproduced
+    from brachia_cli.release.ship import train_command, unreproduced
     from brachia_cli.train.run import TrainConfig
 
     config = TrainConfig(engine="mujoco", num_envs=256, init_from=str(tmp_path / "base.pt"),
@@ -230,7 +230,7 @@ def test_a_task_field_added_after_the_run_is_written_as_the_run_had_it(tmp_path)
     the shipped task.yaml names every field, as loading the run's config gives it."""
     import yaml
 
-    from brachia_cli.ship import write_task_file
+    from brachia_cli.release.ship import write_task_file
     from brachia_cli.task.config import TaskConfig, load_task_config
 
     saved = json.loads(json.dumps(TaskConfig().to_dict()))

@@ -69,7 +69,7 @@ def test_the_evaluation_is_brachia_evals(tmp_path):
     result = run("eval", "--policy", "default", "--course", "flat400", "--episodes", "2",
                  "--seconds", "6", "--json", str(report))
     assert result.exit_code == 0, result.output
-    from brachia_cli.runs import resolve_checkpoint
+    from brachia_cli.policy.runs import resolve_checkpoint
 
     ours = start_eval.evaluate_checkpoint(resolve_checkpoint("default"), "mujoco",
                                           "flat400", episodes=2, seconds=6)

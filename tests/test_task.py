@@ -10,7 +10,7 @@ from conftest import start_scripted_reach
 
 from brachia_cli.course.resolve import resolve_course
 from brachia_cli.errors import BrachiaError
-from brachia_cli.physics_checks import ScriptedArms
+from brachia_cli.evaluation.physics_checks import ScriptedArms
 from brachia_cli.robot.kinematics import arm_ik
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.env import BrachiationEnv
@@ -481,8 +481,8 @@ def test_a_scripted_reach_counts_a_bar_and_flips_the_phase(robot, rewards):
 
 
 def test_the_waypoint_point_is_the_hook_tip_by_default(robot, rewards):
-    from brachia_cli.engines.base import quat_to_rot as np_quat_to_rot
     from brachia_cli.robot.kinematics import link_frames
+    from brachia_cli.robot.rotations import quat_to_rot as np_quat_to_rot
 
     def frames(env):
         base = np.eye(4)

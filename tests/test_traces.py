@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 from PIL import Image
 
-from brachia_cli import render
+from brachia_cli.analysis import render
 from brachia_cli.analysis.trace_io import (
     TRACE_KEYS,
     base_pitch,
@@ -158,11 +158,11 @@ def test_plot_trace_command(trace, tmp_path):
 
 
 def test_backend_is_chosen_at_mujoco_import():
-    """MUJOCO_GL counts only when mujoco is first imported: brachia_cli.render sets it
+    """MUJOCO_GL counts only when mujoco is first imported: brachia_cli.analysis.render sets it
     first where it can, and asks for a subprocess where mujoco came first."""
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     probe = (
-        "import json, brachia_cli.render as r; print(json.dumps([r.gl_backend(), "
+        "import json, brachia_cli.analysis.render as r; print(json.dumps([r.gl_backend(), "
         "r.needs_subprocess()]))"
     )
     answers = []
@@ -216,7 +216,7 @@ def test_render_video_falls_back_to_gif_without_an_encoder(trace, tmp_path, gl):
     """Runs in a fresh interpreter, so the encoder can be taken away there only."""
     path = save_trace(tmp_path / "t.npz", **_head(trace, 10))
     code = (
-        "import brachia_cli.render as r; r._ffmpeg_writer = lambda: None; "
+        "import brachia_cli.analysis.render as r; r._ffmpeg_writer = lambda: None; "
         f"v = r.render_video({str(path)!r}, {str(tmp_path / 'clip.mp4')!r}, fps=50, "
         "size=(160, 120), isolate=False); print(v.path, v.format, v.encoder)"
     )

@@ -31,7 +31,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg  # no global backend
 from matplotlib.figure import Figure
 
 from brachia_cli.errors import BrachiaError
-from brachia_cli.runs import CONFIG_FILE, METRICS_FILE, resolve_run  # noqa: F401 - re-exported
+from brachia_cli.policy.runs import CONFIG_FILE, METRICS_FILE, resolve_run  # noqa: F401 - re-exported
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 

@@ -47,8 +47,8 @@ def read_log(path: str | Path) -> tuple[dict, list[dict], list[dict]]:
 
 def estimate_torso(robot, cycles: list[dict], cutoff_hz: float = 5.0) -> dict:
     """Torso position (forward, up), pitch and mechanical energy from IMU + joints."""
-    from brachia_cli.engines.base import quat_to_rot
     from brachia_cli.robot.kinematics import link_frames
+    from brachia_cli.robot.rotations import quat_to_rot
 
     t = np.array([c["t"] for c in cycles])
     pos = np.zeros((len(cycles), 3))

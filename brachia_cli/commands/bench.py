@@ -54,8 +54,8 @@ def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iter
     """Measure, per engine and env count: the bare engine's ceiling, the task's
     env-steps/s with random actions, training samples/s with PPO updates, their ratios,
     peak memory and where the time goes. Each case runs in a fresh process."""
-    from brachia_cli import bench as lib
-    from brachia_cli.commands.physics import _commit
+    from brachia_cli.provenance import commit, machine, versions
+    from brachia_cli.release import bench as lib
 
     if device.startswith("cuda"):
         import torch
@@ -77,10 +77,10 @@ def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iter
     report = {
         "command": "brachia bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1
         else "brachia bench",
-        "commit": _commit(),
+        "commit": commit(),
         "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "machine": lib.machine(device),
-        "versions": lib.versions(),
+        "machine": machine(device),
+        "versions": versions(),
         "results": [],
     }
     table = Table(title="brachia bench (env-steps/s; train: samples/s)")

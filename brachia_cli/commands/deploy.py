@@ -94,7 +94,7 @@ def deploy(ports, policy, imu_name, imu_port, hil, realtime, course, phase_mode,
 
 
 def _default_log(runs_dir: str | None, hil: bool) -> Path:
-    from brachia_cli.runs import default_runs_dir
+    from brachia_cli.policy.runs import default_runs_dir
 
     return default_runs_dir(runs_dir) / "deploy" / f"{'hil' if hil else 'robot'}-" \
         f"{time.strftime('%Y%m%d-%H%M%S')}.jsonl"
@@ -105,7 +105,7 @@ def _deploy(ports, policy, imu_name, imu_port, hil, realtime, course, phase_mode
     from brachia_cli.deploy.bus import MotorBus
     from brachia_cli.deploy.loop import DeployConfig, DeployLoop, KeySource
     from brachia_cli.deploy.safety import EXIT_OPERATOR_STOP
-    from brachia_cli.policy import load_deploy_policy
+    from brachia_cli.policy.load import load_deploy_policy
     from brachia_cli.robot.model import load_robot
 
     robot = load_robot()

@@ -2,7 +2,7 @@
 
 Each writes its report as JSON under the policy's run (``<run>/results/``), or into
 ``--out DIR``, or to ``--json FILE``; a committed run or shipped policy is never written
-to (brachia_cli/runs.py says where its results go instead)."""
+to (brachia_cli/policy/runs.py says where its results go instead)."""
 
 from __future__ import annotations
 
@@ -50,12 +50,11 @@ def _safe(name: str) -> str:
 
 
 def _write_json(path: Path, report: dict) -> None:
-    from brachia_cli.bench import machine, versions
-    from brachia_cli.commands.physics import _commit
+    from brachia_cli.provenance import commit, machine, versions
 
     # the CPU and the releases: a 60 s trial is chaotic, and another CPU's floating point
     # (or another MuJoCo) takes the same policy to other outcomes (docs/results/gap.md)
-    report = {"command": "brachia " + " ".join(sys.argv[1:]), "commit": _commit(),
+    report = {"command": "brachia " + " ".join(sys.argv[1:]), "commit": commit(),
               "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
               "machine": f"{platform.node()} {platform.machine()}",
               "cpu": machine()["cpu"], "versions": versions(), **report}
@@ -69,7 +68,7 @@ def _write_json(path: Path, report: dict) -> None:
 
 def _report_path(pol, json_path: str | None, out: str | None, runs_dir: str | None,
                  name: str) -> Path:
-    from brachia_cli.runs import results_dir
+    from brachia_cli.policy.runs import results_dir
 
     if json_path:
         return Path(json_path)
@@ -97,7 +96,7 @@ def _total_table(totals: dict[str, dict], title: str) -> Table:
 
 def _load(policy: str | None, course: str, runs_dir: str | None):
     from brachia_cli.course.resolve import resolve_course
-    from brachia_cli.policy import load_policy
+    from brachia_cli.policy.load import load_policy
     from brachia_cli.robot.model import load_robot
 
     robot = load_robot()
@@ -109,7 +108,7 @@ def _load(policy: str | None, course: str, runs_dir: str | None):
 
 def _engine_config(engine: str, episodes: int, threads: int):
     """Threads for evaluation: the physics gets the cores, torch one thread."""
-    from brachia_cli.evaluate import eval_engine_config
+    from brachia_cli.evaluation.evaluate import eval_engine_config
 
     return eval_engine_config(engine, episodes, threads)
 
@@ -152,7 +151,7 @@ def eval_(policy, course, episodes, seconds, seed, engine, no_randomize, out_dir
     re-grasps after a miss, falls, distance travelled, time per bar.
 
     Episodes run side by side; the report goes to <run>/results/eval_COURSE_ENGINE.json."""
-    from brachia_cli.evaluate import evaluate
+    from brachia_cli.evaluation.evaluate import evaluate
     from brachia_cli.progress import report_progress
 
     robot, pol, crs = _load(policy, course, runs_dir)
@@ -187,8 +186,8 @@ def sim2sim(policy, course, episodes, seconds, seed, out_dir, json_path, threads
     """Run the policy in its training engine and in the other one, side by side; refuse
     if they disagree on joint order, units, quaternions, timing or gains. Ends with one
     PASS or FAIL line; exit 1 when a measured gap exceeds its bound (docs/sim2sim.md)."""
+    from brachia_cli.evaluation.sim2sim import sim2sim as run
     from brachia_cli.progress import report_progress
-    from brachia_cli.sim2sim import sim2sim as run
 
     robot, pol, crs = _load(policy, course, runs_dir)
     path = _report_path(pol, json_path, out_dir, runs_dir, f"sim2sim_{crs.name}")
@@ -271,7 +270,7 @@ def experiment(name, policy, engine, seed, episodes, seconds, out_dir, json_path
     The report goes to <run>/results/experiment_NAME.json (never into docs/ unless
     --json says so); `as_paper` in it is false where --episodes or --seconds changed
     the paper's trials."""
-    from brachia_cli.evaluate import evaluate
+    from brachia_cli.evaluation.evaluate import evaluate
     from brachia_cli.progress import report_progress
 
     as_paper = episodes is None and seconds is None

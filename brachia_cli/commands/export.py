@@ -8,7 +8,7 @@ import click
 from rich.console import Console
 
 from brachia_cli.commands.options import policy_option, runs_dir_option
-from brachia_cli.export import FORMATS, default_export_path, export_policy, sidecar_path
+from brachia_cli.policy.export import FORMATS, default_export_path, export_policy, sidecar_path
 
 console = Console()
 
@@ -32,8 +32,8 @@ def export(policy_name: str | None, fmt: str, output: Path | None, runs_dir: str
     The observation normaliser is inside the model. A sidecar <model>.json next to it holds
     joint order, observation layout, action scale, default pose and the source checkpoint.
     """
-    from brachia_cli import runs
-    from brachia_cli.policy import load_policy
+    from brachia_cli.policy import runs
+    from brachia_cli.policy.load import load_policy
     from brachia_cli.robot.model import load_robot
 
     robot = load_robot()

@@ -47,7 +47,7 @@ def follower(engines, starts, num_envs, seconds, thresholds, pumps, pump_release
     import math
     from dataclasses import replace
 
-    from brachia_cli.follower import FollowerConfig, run_follower, run_policy
+    from brachia_cli.evaluation.follower import FollowerConfig, run_follower, run_policy
 
     base = FollowerConfig()
     if pump_swing is not None:
@@ -62,7 +62,7 @@ def follower(engines, starts, num_envs, seconds, thresholds, pumps, pump_release
 
     actor = None
     if policy is not None:
-        from brachia_cli.policy import load_policy
+        from brachia_cli.policy.load import load_policy
         from brachia_cli.robot.model import load_robot
 
         actor = load_policy(policy, load_robot())
@@ -101,9 +101,9 @@ def follower(engines, starts, num_envs, seconds, thresholds, pumps, pump_release
         import sys
         from datetime import datetime, timezone
 
-        from brachia_cli.commands.physics import _commit
+        from brachia_cli.provenance import commit
 
-        record = {"command": "brachia " + " ".join(sys.argv[1:]), "commit": _commit(),
+        record = {"command": "brachia " + " ".join(sys.argv[1:]), "commit": commit(),
                   "machine": f"{platform.node()} {platform.processor() or platform.machine()}",
                   "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                   "results": rows}

@@ -29,7 +29,7 @@ def runs_dir_option():
 
 def policy_option(dest: str = "policy", what: str = "checkpoint file, run directory, run name "
                   "or shipped policy name", **kwargs):
-    """``--policy``, optional: without it the shipped default policy (brachia_cli/runs.py's
+    """``--policy``, optional: without it the shipped default policy (brachia_cli/policy/runs.py's
     ``default_policy``) runs."""
     return click.option("--policy", dest, default=None,
                         help=f"{what}; default: the shipped default policy, policies/default/ "

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import platform
-import subprocess
 import sys
 from datetime import datetime, timezone
 from pathlib import Path
@@ -13,22 +12,11 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from brachia_cli import PROJECT_ROOT
 from brachia_cli.commands.options import engine_option
 from brachia_cli.errors import BrachiaError
+from brachia_cli.provenance import commit
 
 console = Console()
-
-
-def _commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=PROJECT_ROOT,
-                             capture_output=True, text=True, check=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=PROJECT_ROOT, capture_output=True, text=True).stdout.strip()
-        return out.stdout.strip() + ("-dirty" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def _fmt(value) -> str:
@@ -52,7 +40,7 @@ def physics(engines, names, no_sim2sim, json_path) -> None:
 
     Exit code 0 when every check passes, 1 when one fails.
     """
-    from brachia_cli import physics_checks
+    from brachia_cli.evaluation import physics_checks
 
     for name in names:
         if name not in physics_checks.CHECKS:
@@ -75,7 +63,7 @@ def physics(engines, names, no_sim2sim, json_path) -> None:
     if json_path:
         record = {
             "command": "brachia " + " ".join(sys.argv[1:]) if sys.argv else "brachia physics",
-            "commit": _commit(),
+            "commit": commit(),
             "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "machine": f"{platform.node()} {platform.machine()} {platform.processor()}".strip(),
             "python": platform.python_version(),

@@ -65,7 +65,7 @@ def curves(
     if no_bars and bars_at is not None:
         raise click.UsageError("--at picks the right panel's iteration; drop it or --no-bars")
     from brachia_cli.analysis.curves import plot_learning_curves
-    from brachia_cli.runs import resolve_run
+    from brachia_cli.policy.runs import resolve_run
 
     result = plot_learning_curves(
         [resolve_run(run) for run in runs],
@@ -98,7 +98,7 @@ def curriculum(run: str, output: Path) -> None:
     """Waypoint pass rates and thresholds vs iteration for one run (the WGRL curriculum),
     and a summary of the run's figures."""
     from brachia_cli.analysis.curves import plot_curriculum, summarize_run
-    from brachia_cli.runs import resolve_run
+    from brachia_cli.policy.runs import resolve_run
 
     run_dir = resolve_run(run)
     path = plot_curriculum(run_dir, output)
@@ -126,7 +126,7 @@ def start_eval(runs: tuple[str, ...], output: Path, smooth: int) -> None:
       brachia plot start-eval runs/wgrl13-cont-s0 runs/wgrl13-rollsoft-s0 -o start.png
     """
     from brachia_cli.analysis.curves import plot_start_eval
-    from brachia_cli.runs import resolve_run
+    from brachia_cli.policy.runs import resolve_run
 
     path, series = plot_start_eval([resolve_run(run) for run in runs], output, smooth)
     table = Table(title=f"from the hardware start ({series[0].setting})",

@@ -73,7 +73,7 @@ def render(
 
     data = load_trace(trace)
     try:
-        from brachia_cli.render import render_strip, render_video
+        from brachia_cli.analysis.render import render_strip, render_video
     except Exception as exc:  # e.g. MUJOCO_GL=osmesa without libOSMesa breaks `import mujoco`
         backend = os.environ.get("MUJOCO_GL", "")
         raise BrachiaError(

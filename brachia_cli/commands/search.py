@@ -1,4 +1,4 @@
-"""``brachia search``: random search in a policy's weight neighbourhood (brachia_cli/search.py)."""
+"""``brachia search``: random search in a policy's weight neighbourhood (train/search.py)."""
 
 from __future__ import annotations
 
@@ -69,9 +69,9 @@ def search(policy, sigma, candidates, course, episodes, seconds, seeds, confirm_
     """
     from pathlib import Path
 
-    from brachia_cli import runs
-    from brachia_cli.search import SearchConfig
-    from brachia_cli.search import search as run_search
+    from brachia_cli.policy import runs
+    from brachia_cli.train.search import SearchConfig
+    from brachia_cli.train.search import search as run_search
 
     runs_dir = str(runs.default_runs_dir(runs_dir))
     if resume:

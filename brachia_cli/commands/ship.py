@@ -5,8 +5,8 @@ from __future__ import annotations
 import click
 from rich.console import Console
 
-from brachia_cli import runs
 from brachia_cli.commands.options import runs_dir_option
+from brachia_cli.policy import runs
 
 console = Console()
 
@@ -30,11 +30,11 @@ def ship(run: str, name: str, force: bool, notes: str | None, lost_support_s: fl
     sidecars, the training figures, and a README with the commands that reproduce and
     evaluate it. $BRACHIA_POLICIES names another folder than the repository's policies/.
     """
-    from brachia_cli.commands.physics import _commit
-    from brachia_cli.ship import check_name, ship_policy
+    from brachia_cli.provenance import commit
+    from brachia_cli.release.ship import check_name, ship_policy
 
     check_name(name)  # before loading torch and the checkpoint
-    shipped = ship_policy(run, name, force=force, runs_dir=runs_dir, commit=_commit(),
+    shipped = ship_policy(run, name, force=force, runs_dir=runs_dir, commit=commit(),
                           notes=notes, lost_support_s=lost_support_s)
     for note in shipped.skipped:
         console.print(f"[yellow]not drawn:[/] {note}", highlight=False, soft_wrap=True)

@@ -59,7 +59,7 @@ def _resolve_init_from(init_from: str | None, runs_dir: str, init_optimizer: boo
     for flag, given in (("--init-optimizer", init_optimizer), ("--reset-std", reset_std)):
         if given and not init_from:
             raise BrachiaError(f"{flag} applies to a fine-tune: give --init-from RUN")
-    from brachia_cli import runs
+    from brachia_cli.policy import runs
 
     if not init_from:
         return None
@@ -227,8 +227,8 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
 
     The cores are shared between the physics and the PPO update by brachia itself
     (`--threads`, `--workers`; no OMP_NUM_THREADS needed). A run is written to
-    RUNS_DIR/RUN_NAME (see brachia_cli/runs.py for the layout)."""
-    from brachia_cli import runs
+    RUNS_DIR/RUN_NAME (see brachia_cli/policy/runs.py for the layout)."""
+    from brachia_cli.policy import runs
     from brachia_cli.train.run import PPOConfig, TrainConfig
     from brachia_cli.train.run import train as run_training
 
@@ -313,7 +313,7 @@ def ablate(study, seeds, iterations, num_envs, engine, runs_dir, reward_config, 
     `prog-succ` (WGRL-d whole, without r_prog, without r_succ). Every run gets the same
     reward and task files and, with --init-from, the same starting networks. Then draw
     them with `brachia plot curves`."""
-    from brachia_cli import runs
+    from brachia_cli.policy import runs
     from brachia_cli.train.run import PPOConfig, TrainConfig
     from brachia_cli.train.run import train as run_training
 

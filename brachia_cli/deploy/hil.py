@@ -56,7 +56,8 @@ class HilRobot:
     def __init__(self, robot, course, ports=None, faults: HilFaults | None = None,
                  engine: str = "mujoco", start_bars=(0, 0), clock=None,
                  realtime: bool = False):
-        from brachia_cli.engines.base import EngineConfig, make_engine
+        from brachia_cli.engines.base import EngineConfig
+        from brachia_cli.engines.registry import make_engine
 
         self.robot = robot
         self.clock = clock or (RealClock() if realtime else SimClock())
@@ -196,7 +197,7 @@ class HilRobot:
     # -------------------------------------------------------------------- IMU
     def _sample_imu(self, now: float) -> None:
         from brachia_cli.deploy.imu import ImuReading
-        from brachia_cli.engines.base import quat_to_rot
+        from brachia_cli.robot.rotations import quat_to_rot
 
         b = self.engine._read_bodies()  # torso only matters: no contact pass
         R = quat_to_rot(b["base_quat"][0])

@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from brachia_cli import plugins
 from brachia_cli.course.model import Course
 from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.kinematics import HangingPose, solve_hanging
 from brachia_cli.robot.model import RobotModel
+from brachia_cli.robot.rotations import quat_from_rot_batch
 from brachia_cli.timing import OFF
 
 
@@ -331,7 +331,7 @@ class Engine(ABC):
         offset = np.einsum("nkij,kj->nki", hand_rot, arc)
         hook_pos = bodies["hand_pos"] + offset
         hook_vel = bodies["hand_lin_vel"] + np.cross(bodies["hand_ang_vel"], offset)
-        hook_quat = _quat_from_rot_batch(hand_rot.reshape(-1, 3, 3)).reshape(n, 2, 4)
+        hook_quat = quat_from_rot_batch(hand_rot.reshape(-1, 3, 3)).reshape(n, 2, 4)
 
         touch, force, normal, forearm = self._contact_tables()
         engaged, bar = self._classify(hook_pos, hand_rot, normal)
@@ -410,35 +410,6 @@ def _bar_point(bar) -> np.ndarray:
     return np.asarray(bar.center, dtype=np.float64)
 
 
-def _quat_from_rot_batch(R: np.ndarray) -> np.ndarray:
-    """(M, 3, 3) -> (M, 4) w x y z (Shepperd's method, vectorised)."""
-    m = R.shape[0]
-    q = np.empty((m, 4))
-    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
-    w = np.sqrt(np.maximum(0.0, 1.0 + tr)) / 2
-    x = np.sqrt(np.maximum(0.0, 1.0 + R[:, 0, 0] - R[:, 1, 1] - R[:, 2, 2])) / 2
-    y = np.sqrt(np.maximum(0.0, 1.0 - R[:, 0, 0] + R[:, 1, 1] - R[:, 2, 2])) / 2
-    z = np.sqrt(np.maximum(0.0, 1.0 - R[:, 0, 0] - R[:, 1, 1] + R[:, 2, 2])) / 2
-    q[:, 0] = w
-    q[:, 1] = np.copysign(x, R[:, 2, 1] - R[:, 1, 2])
-    q[:, 2] = np.copysign(y, R[:, 0, 2] - R[:, 2, 0])
-    q[:, 3] = np.copysign(z, R[:, 1, 0] - R[:, 0, 1])
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
-
-
-def quat_to_rot(q: np.ndarray) -> np.ndarray:
-    """(..., 4) w x y z -> (..., 3, 3)."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
-
-
 def torso_energy(robot: RobotModel, state: EngineState, bar_height) -> np.ndarray:
     """(N,) torso mechanical energy: kinetic (linear) plus potential relative to the bar.
 
@@ -451,17 +422,5 @@ def torso_energy(robot: RobotModel, state: EngineState, bar_height) -> np.ndarra
     return ke + pe
 
 
-def make_engine(name: str, robot: RobotModel, courses, num_envs: int = 1,
-                config: EngineConfig | None = None) -> Engine:
-    """Build an engine by its plugin name (``brachia.engines`` entry points); with
-    ``config.workers > 1`` its envs are split over that many worker processes."""
-    cls = plugins.load("engines", name)
-    if config is not None and config.workers > 1:
-        from brachia_cli.engines.workers import WorkerEngine
-
-        return WorkerEngine(cls, robot, courses, num_envs=num_envs, config=config)
-    return cls(robot, courses, num_envs=num_envs, config=config)
-
-
 __all__ = ["Engine", "EngineConfig", "EngineState", "ContactConfig", "Contact", "pd_torque",
-           "torso_energy", "make_engine", "quat_to_rot"]
+           "torso_energy"]

@@ -37,8 +37,9 @@ import os
 
 import numpy as np
 
-from brachia_cli.engines.base import Engine, quat_to_rot
+from brachia_cli.engines.base import Engine
 from brachia_cli.errors import BrachiaError
+from brachia_cli.robot.rotations import quat_to_rot
 
 #: model fields that may differ between worlds (each world's bars, friction, inertials
 #: and the quantities MuJoCo derives from them, PD gains); every other field is shared

@@ -29,10 +29,11 @@ import numpy as np
 from mujoco import rollout
 
 from brachia_cli.course.model import Course
-from brachia_cli.engines.base import Contact, Engine, EngineConfig, quat_to_rot
+from brachia_cli.engines.base import Contact, Engine, EngineConfig
 from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.kinematics import quat_from_matrix
 from brachia_cli.robot.model import RobotModel
+from brachia_cli.robot.rotations import quat_to_rot
 
 ROBOT_GROUP, WORLD_GROUP = 1, 2  # contype/conaffinity bits: robot collides with world only
 

@@ -15,7 +15,8 @@ import torch
 from tensordict import TensorDict
 
 from brachia_cli.course.model import Course
-from brachia_cli.engines.base import EngineConfig, make_engine, torso_energy
+from brachia_cli.engines.base import EngineConfig, torso_energy
+from brachia_cli.engines.registry import make_engine
 from brachia_cli.robot.model import RobotModel
 from brachia_cli.task.config import TaskConfig, check_joint_speed
 from brachia_cli.task.observations import (
@@ -375,8 +376,8 @@ class BrachiationEnv(VecEnv):
         at w2, w3 or w4 (the hand upright in the torso frame), and the torso gets a
         forward speed; returns (waypoint index (k,), q, torso linear velocities (k, 3)).
         Both hooks start on one bar (the support bar)."""
-        from brachia_cli.engines.base import quat_to_rot as np_quat_to_rot
         from brachia_cli.robot.kinematics import arm_ik, hook_points
+        from brachia_cli.robot.rotations import quat_to_rot as np_quat_to_rot
 
         cfg = self.task_cfg
         k = len(ids)

@@ -2,7 +2,7 @@
 
 ``train(cfg)`` builds the task on an engine, runs stage 1 (WGRL-dominated weights) then
 stage 2 (success and energy), with asymmetric actor-critic (the critic also sees the
-privileged group). A run lives in ``runs/<name>/`` (the layout is brachia_cli/runs.py's):
+privileged group). A run lives in ``runs/<name>/`` (the layout is brachia_cli/policy/runs.py's):
 ``config.yaml`` (everything needed to reproduce it), ``metrics.jsonl`` (one line per
 iteration), ``checkpoints/`` (atomically written; ``latest.pt`` is always the newest) and
 tensorboard event files. Ctrl-C or SIGTERM saves and exits; ``--resume`` continues the
@@ -29,8 +29,8 @@ import torch
 import yaml
 from rich.console import Console
 
-from brachia_cli import runs
 from brachia_cli.errors import BrachiaError
+from brachia_cli.policy import runs
 from brachia_cli.progress import report_progress
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import ACTOR_DIM, critic_dim
@@ -140,7 +140,7 @@ class TrainConfig:
             data["random_episode_start"] = False  # configs saved before the field existed
         task = TaskConfig.from_dict(data.pop("task", {}))
         data.pop("rewards", None)
-        data.pop("search", None)  # a search's record (brachia_cli/search.py), not training's
+        data.pop("search", None)  # a search's record (brachia_cli/train/search.py), not training's
         return cls(ppo=PPOConfig(**ppo), task=task, **data)
 
 
@@ -411,8 +411,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     iterations (and the first and last). With ``cfg.distributed`` every rank trains and
     only rank 0 writes (config, metrics, checkpoints, tensorboard) and shows progress.
     """
-    from brachia_cli.bench import machine as bench_machine
-    from brachia_cli.bench import versions as bench_versions
+    from brachia_cli.provenance import machine as bench_machine
+    from brachia_cli.provenance import versions as bench_versions
     from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
 
     ranks = distributed_ranks(cfg)

@@ -27,7 +27,7 @@ BEST_RECORD = "best.json"
 def check_course(name: str) -> None:
     """Fail before training if ``name`` is not a course the robot can start on."""
     from brachia_cli.course.resolve import resolve_course
-    from brachia_cli.evaluate import check_start
+    from brachia_cli.evaluation.evaluate import check_start
     from brachia_cli.robot.model import load_robot
 
     check_start(load_robot(), resolve_course(name))
@@ -38,7 +38,7 @@ def evaluate_checkpoint(path: Path, engine: str, course: str, episodes: int,
     """``episodes`` trials of ``seconds`` of checkpoint ``path`` on ``course`` from the
     hardware start, as ``brachia eval --policy PATH`` runs them; a short summary."""
     from brachia_cli.course.resolve import resolve_course
-    from brachia_cli.policy import load_policy
+    from brachia_cli.policy.load import load_policy
     from brachia_cli.robot.model import load_robot
 
     robot = load_robot()
@@ -54,7 +54,7 @@ def evaluate_policy(policy, robot, course, engine: str, episodes: int, seconds: 
     with ``brachia eval``'s thread plan; torch's thread count is put back afterwards."""
     import torch
 
-    from brachia_cli.evaluate import eval_engine_config, evaluate
+    from brachia_cli.evaluation.evaluate import eval_engine_config, evaluate
     from brachia_cli.threads import torch_threads
 
     with torch_threads(torch.get_num_threads()):  # the caller's count back afterwards

@@ -437,7 +437,7 @@ def measure_phases(env, act, seconds: float, start: str) -> dict:
     """Step ``env`` with ``act()`` for ``seconds``; one reaching phase per env counts
     (until its first reach). Returns release, waypoint, reach and fall rates and the
     shaping along the way; closes the env."""
-    from brachia_builtin.rewards import r_pos_additive  # wgrl-d, the paper's r_pos
+    from brachia_cli.builtin.rewards import r_pos_additive  # wgrl-d, the paper's r_pos
 
     num_envs = env.num_envs
     n = torch.arange(num_envs)

@@ -38,8 +38,8 @@ from pathlib import Path
 import torch
 import yaml
 
-from brachia_cli import runs
 from brachia_cli.errors import BrachiaError
+from brachia_cli.policy import runs
 
 SEARCH_FILE = "search.jsonl"
 CONFIRM_FILE = "confirm.json"
@@ -160,8 +160,8 @@ def search(cfg: SearchConfig | None, run_name: str, runs_dir: str | Path,
     its new count); returns {"run_dir", "best", "config", "evaluated", "interrupted"}.
     ``on_result(record, best)`` is called after each candidate."""
     from brachia_cli.course.resolve import resolve_course
-    from brachia_cli.evaluate import check_start
-    from brachia_cli.policy import load_checkpoint, load_policy
+    from brachia_cli.evaluation.evaluate import check_start
+    from brachia_cli.policy.load import load_checkpoint, load_policy
     from brachia_cli.robot.model import load_robot
     from brachia_cli.train.start_eval import score
 
@@ -199,7 +199,7 @@ def search(cfg: SearchConfig | None, run_name: str, runs_dir: str | Path,
     (out / runs.CHECKPOINT_DIR).mkdir(parents=True, exist_ok=True)
     tmp = out / (runs.CONFIG_FILE + ".tmp")  # on resume: the new candidate count
     tmp.write_text("# brachia search: the base's training config, this search's run_name "
-                   "and the search (brachia_cli/search.py)\n"
+                   "and the search (brachia_cli/train/search.py)\n"
                    + yaml.safe_dump(config, sort_keys=False))
     os.replace(tmp, out / runs.CONFIG_FILE)
     if not resume:

@@ -432,7 +432,8 @@ def _subprocess_env() -> dict[str, str]:
 
 def _run_worker(request: dict) -> dict:
     """Run :func:`_worker_main` in a fresh interpreter; its JSON answer or a BrachiaError."""
-    code = "import sys; from brachia_cli.render import _worker_main; sys.exit(_worker_main())"
+    code = ("import sys; from brachia_cli.analysis.render import _worker_main; "
+            "sys.exit(_worker_main())")
     try:
         proc = subprocess.run(
             [sys.executable, "-c", code, json.dumps(request)],

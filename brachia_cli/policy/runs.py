@@ -11,7 +11,7 @@ A run directory, as ``brachia train`` writes it (``runs/<name>/``)::
 The runs committed under ``docs/results/runs/`` use the older layout, ``latest.pt`` at the
 run's root; both are read. A shipped policy is a run directory under ``policies/<name>/``
 (its checkpoint inside, either layout), written by ``brachia ship RUN --name NAME``
-(brachia_cli/ship.py says what else it holds); ``policies/default/`` is the default one,
+(brachia_cli/release/ship.py says what else it holds); ``policies/default/`` is the default one,
 used when a command is given no ``--policy``. ``$BRACHIA_POLICIES`` names another folder
 of shipped policies instead of the repository's ``policies/`` (the tests ship into a
 temporary one).
@@ -45,7 +45,7 @@ POLICIES_ENV = "BRACHIA_POLICIES"
 CONFIG_FILE = "config.yaml"
 METRICS_FILE = "metrics.jsonl"
 #: the task rules a shipped policy runs under where they differ from its training's
-#: (``brachia ship --lost-support-s``; brachia_cli/policy.py reads it)
+#: (``brachia ship --lost-support-s``; brachia_cli/policy/load.py reads it)
 RULES_FILE = "rules.yaml"
 CHECKPOINT_DIR = "checkpoints"
 LATEST = "latest.pt"

@@ -19,7 +19,6 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import platform
 import subprocess
 import sys
 import time
@@ -227,7 +226,7 @@ def run_case(case: BenchCase) -> dict:
 
 def run_isolated(case: BenchCase, timeout: float | None = None) -> dict:
     """``run_case`` in a fresh Python process (own peak memory, own thread pools)."""
-    cmd = [sys.executable, "-m", "brachia_cli.bench", json.dumps(asdict(case))]
+    cmd = [sys.executable, "-m", "brachia_cli.release.bench", json.dumps(asdict(case))]
     try:
         out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired as exc:
@@ -239,52 +238,6 @@ def run_isolated(case: BenchCase, timeout: float | None = None) -> dict:
         if line.startswith("{"):
             return json.loads(line)
     raise BrachiaError(f"bench case {case.label}: printed no result")
-
-
-def machine(device: str = "cpu") -> dict:
-    """The CPU, cores, memory, Python and load; with a CUDA ``device``, the GPU's name."""
-    from brachia_cli.threads import available_cores
-
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:  # pragma: no cover
-        pass
-    mem_gb = float("nan")
-    try:
-        with open("/proc/meminfo") as f:
-            mem_gb = int(f.readline().split()[1]) / 1024**2
-    except (OSError, ValueError, IndexError):  # pragma: no cover
-        pass
-    try:
-        load = list(__import__("os").getloadavg())
-    except OSError:  # pragma: no cover
-        load = []
-    out = {"cpu": cpu, "cores": available_cores(), "memory_gb": round(mem_gb, 1),
-           "python": platform.python_version(), "platform": platform.platform(),
-           "load_average_at_start": load}
-    if device.startswith("cuda"):
-        import torch
-
-        out["gpu"] = (torch.cuda.get_device_name(device) if torch.cuda.is_available()
-                      else None)
-    return out
-
-
-def versions() -> dict:
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {}
-    for pkg in ("mujoco", "mujoco-mjx", "jax", "pybullet", "torch", "rsl-rl-lib", "numpy"):
-        try:
-            out[pkg] = version(pkg)
-        except PackageNotFoundError:
-            out[pkg] = None
-    return out
 
 
 def markdown(report: dict) -> str:

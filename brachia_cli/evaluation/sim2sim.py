@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from brachia_cli.errors import BrachiaError
-from brachia_cli.evaluate import make_eval_env, run_episodes, summarize
+from brachia_cli.evaluation.evaluate import make_eval_env, run_episodes, summarize
 
 #: pass/fail bounds (docs/sim2sim.md)
 BOUNDS = {

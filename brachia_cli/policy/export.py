@@ -37,7 +37,7 @@ from brachia_cli.task.config import TaskConfig
 if TYPE_CHECKING:  # torch and the engines load inside the functions (a light `brachia`)
     import torch
 
-    from brachia_cli.policy import Policy
+    from brachia_cli.policy.load import Policy
 
 #: export format -> file suffix of its model
 FORMATS = {"torchscript": ".pt", "onnx": ".onnx"}

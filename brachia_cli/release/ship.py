@@ -2,19 +2,19 @@
 to know where it came from.
 
 :func:`ship_policy` turns whatever ``--policy`` resolves (a run directory, a run name, a
-checkpoint; brachia_cli/runs.py) into a run directory under :func:`runs.policies_dir`::
+checkpoint; brachia_cli/policy/runs.py) into a run directory under :func:`runs.policies_dir`::
 
     checkpoints/latest.pt    the checkpoint --policy resolved (the layout runs.py reads first)
     config.yaml              the run's training config (from the checkpoint if the run has none)
     metrics.jsonl            one line per training iteration, if the run has it
     git/                     the code state rsl-rl recorded when training started, if present
-    policy.pt, policy.onnx   the actor as brachia_cli/export.py exports it, each with its
+    policy.pt, policy.onnx   the actor as brachia_cli/policy/export.py exports it, each with its
                              <model>.json sidecar
     curves_<metric>.png      learning curves, as ``brachia plot curves RUN`` draws them
     curriculum.png           the waypoint curriculum, as ``brachia plot curriculum RUN``
     task.yaml                the run's task, every field as trained
     rules.yaml               task rules it runs under instead of its training's, if shipped
-                             with any (``lost_support_s``; brachia_cli/policy.py reads it)
+                             with any (``lost_support_s``; brachia_cli/policy/load.py reads it)
     README.md                source, iteration, date, commit, the commands that reproduce the
                              policy and those that evaluate it
 
@@ -35,8 +35,9 @@ from pathlib import Path
 
 import yaml
 
-from brachia_cli import PROJECT_ROOT, runs
+from brachia_cli import PROJECT_ROOT
 from brachia_cli.errors import BrachiaError
+from brachia_cli.policy import runs
 
 #: learning-curve figures drawn for a shipped policy (metrics.jsonl keys)
 CURVE_METRICS = ("bars_reached", "mean_reward")
@@ -85,7 +86,7 @@ def ship_policy(policy: str | Path, name: str = runs.DEFAULT_POLICY, force: bool
     policy), so that shipping again with --force keeps it; ``lost_support_s``: the swap
     on a lost support (TaskConfig.lost_support_s) the policy runs under, whatever it was
     trained with (a shipped policy shipped again keeps its rules unless given)."""
-    from brachia_cli.policy import load_policy
+    from brachia_cli.policy.load import load_policy
 
     check_name(name)
     notes_text = None
@@ -139,7 +140,7 @@ def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
           commit: str, notes: str | None = None, rules: dict | None = None) -> list[str]:
     """Write everything into ``folder`` (renamed to ``dest`` afterwards); returns the
     figures left out, each with why."""
-    from brachia_cli.export import FORMATS, export_policy
+    from brachia_cli.policy.export import FORMATS, export_policy
 
     _copy_atomic(checkpoint, runs.latest_checkpoint(folder))
     config_file = run / runs.CONFIG_FILE
@@ -160,7 +161,7 @@ def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
     config = yaml.safe_load((folder / runs.CONFIG_FILE).read_text()) or {}
     write_task_file(folder / TASK_FILE, config.get("task", {}))
     if rules:
-        from brachia_cli.policy import write_task_rules
+        from brachia_cli.policy.load import write_task_rules
 
         write_task_rules(folder / runs.RULES_FILE, rules)
     (folder / README).write_text(_readme(dest, run, checkpoint, policy, config, commit,
@@ -366,7 +367,7 @@ def _code_states(run: Path) -> list[str]:
 def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commit: str,
             models: list[Path], figures: list[str], skipped: list[str],
             notes: str | None = None, rules: dict | None = None) -> str:
-    from brachia_cli.export import sidecar_path
+    from brachia_cli.policy.export import sidecar_path
     from brachia_cli.task.config import TaskConfig
 
     name, where = dest.name, _shown(dest)
@@ -395,7 +396,7 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
     ]
     searched = config.get("search")
     if searched:
-        from brachia_cli.policy import load_checkpoint
+        from brachia_cli.policy.load import load_checkpoint
 
         info = (load_checkpoint(checkpoint).get("infos") or {}).get("search") or {}
         lines.append(f"| searched | {search_summary(searched, info)} |")

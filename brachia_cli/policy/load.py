@@ -18,7 +18,7 @@ import torch
 from tensordict import TensorDict
 
 from brachia_cli.errors import BrachiaError
-from brachia_cli.runs import RULES_FILE, resolve_checkpoint, run_of_checkpoint
+from brachia_cli.policy.runs import RULES_FILE, resolve_checkpoint, run_of_checkpoint
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import ACTOR_DIM
 

@@ -17,12 +17,12 @@ from brachia_cli.course.model import Bar, Course
 from brachia_cli.engines.base import (
     Engine,
     EngineConfig,
-    make_engine,
-    quat_to_rot,
     torso_energy,
 )
+from brachia_cli.engines.registry import make_engine
 from brachia_cli.robot.kinematics import arm_ik
 from brachia_cli.robot.model import RobotModel
+from brachia_cli.robot.rotations import quat_to_rot
 
 ENERGY_TOLERANCE = 5.0  # J, SPEC: e_ref reproduced within +-5 J
 SIM2SIM_TARGET = 0.05  # m, SPEC target for the torso-position difference
