@@ -1,6 +1,8 @@
-"""Read a deploy cycle log (`brachia deploy --log FILE`): the phases completed (as the
-paper table counts them), each joint's fastest reply, and optionally one joint's last
-policy cycles with the torque its command asked for at the reply's state.
+"""Read a deploy cycle log (`brachia deploy --log FILE`): its summary as JSON (the phases
+completed, as the paper table counts them; brachia_cli.deploy.summary), each joint's
+fastest reply, and optionally one joint's last policy cycles with the torque its command
+asked for at the reply's state. `brachia deploy --hil --policy ...` prints the same
+summary at its end; this reads a log again, later.
 
     brachia deploy --hil --course hw4 --policy default --yes --log /tmp/hil.jsonl
     python scripts/hil_log.py /tmp/hil.jsonl
@@ -10,41 +12,34 @@ policy cycles with the torque its command asked for at the reply's state.
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from paper_table import hil_phases  # noqa: E402 - the table's own reading
-
-
-def read_log(path: Path) -> list[dict]:
-    opener = gzip.open if path.suffix == ".gz" else open
-    with opener(path, "rt") as f:
-        return [json.loads(line) for line in f if line.strip()]
-
-
-def policy_cycles(records: list[dict]) -> list[dict]:
-    return [r for r in records if r.get("stage") == "policy" and "qd" in r]
+from brachia_cli.course.resolve import resolve_course
+from brachia_cli.deploy.summary import control_cycles, read_records, summarize
+from brachia_cli.evaluation.evaluate import ATTEMPT_RADIUS
+from brachia_cli.robot.model import load_robot
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("log", type=Path)
     parser.add_argument("--course", default="hw4")
-    parser.add_argument("--phases", type=int, default=3)
+    parser.add_argument("--phases", type=int, default=None,
+                        help="count at most this many (default: one per bar after the first)")
     parser.add_argument("--joint", help="print this joint's last policy cycles")
     parser.add_argument("--last", type=int, default=8)
     args = parser.parse_args(argv)
-    records = read_log(args.log)
+    records = read_records(args.log)
     names = records[0]["joint_names"]
-    cycles = policy_cycles(records)
+    cycles = control_cycles(records, "policy")
     if not cycles:
         raise SystemExit(f"{args.log}: no policy cycles")
-    print(json.dumps(hil_phases(args.log, args.course, args.phases)))
+    summary = summarize(records, load_robot(), resolve_course(args.course).bars,
+                        ATTEMPT_RADIUS, args.phases)
+    print(json.dumps(summary.as_dict()))
     peak = np.abs(np.array([c["qd"] for c in cycles])).max(axis=0)
     print("fastest reply (rad/s): "
           + ", ".join(f"{n} {v:.1f}" for n, v in zip(names, peak, strict=True)))

@@ -446,6 +446,9 @@ def test_hil_deploy_from_the_cli_says_hil_and_logs_under_runs(tmp_path):
     assert r.exit_code == 0, r.output
     assert "HIL" in r.output and "motors live" not in r.output
     assert "disable confirmed by every motor" in r.output
+    # no --policy: a normal stop, exit 0, and the last line says that no policy ran
+    assert r.output.splitlines()[-1] == ("no --policy given: the HIL robot held its default "
+                                         "pose for 0.5 s; no policy ran")
     logs = list((runs / "deploy").glob("hil-*.jsonl"))
     assert len(logs) == 1
     lines = logs[0].read_text().splitlines()

@@ -1,4 +1,5 @@
-"""scripts/hil_log.py: phases, fastest replies and one joint's cycles from a deploy log."""
+"""scripts/hil_log.py, a thin reader over brachia_cli.deploy.summary: the summary as JSON,
+fastest replies and one joint's cycles from a deploy log."""
 
 import json
 

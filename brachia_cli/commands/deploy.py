@@ -4,24 +4,20 @@ from __future__ import annotations
 
 import sys
 import threading
-import time
-from dataclasses import replace
-from pathlib import Path
 
 import click
 from rich.console import Console
 
-from brachia_cli import plugins
+from brachia_cli.deploy.setup import (
+    HIL_DEFAULT_DURATION_S,
+    HIL_FAULTS,
+    WIRE_FAULTS,
+    DeploySettings,
+    open_deployment,
+)
 from brachia_cli.errors import BrachiaError
 
 console = Console()
-
-HIL_DEFAULT_DURATION_S = 10.0
-# Faults the HIL's motors themselves produce (its switches) and faults an external node
-# puts on the wire (deploy/inject.py); both armed 1 s into policy control.
-HIL_FAULTS = ("silent-motor", "wrong-id", "hot-motor", "imu-stale", "push")
-WIRE_FAULTS = ("bad-position", "motor-error", "malformed-frame", "foreign-frame",
-               "duplicate-reply")
 
 
 def _keyboard(keys, stop: threading.Event) -> None:
@@ -77,10 +73,20 @@ def deploy(ports, policy, imu_name, imu_port, hil, realtime, course, phase_mode,
     Keys: l / r set the reaching hand, space toggles it, e (or q, Esc) is the e-stop.
     Exit 0 after a normal stop, 1 safety stop, 2 setup error (nothing enabled), 3 operator
     stop or confirmation declined, 4 internal error, 5 a motor did not confirm its disable.
+
+    At the end: how it stopped, then, with --policy, a summary read from the log: the
+    safety stop if one fired (rule, time), the fastest joint against its limit and, with
+    --hil, the reaching phases commanded and completed (a phase completes when its
+    reaching hook ends it within 8 cm of the next bar). Without --policy the robot holds
+    its default pose under every safety rule and no policy runs: the last line says so,
+    and a normal stop still exits 0.
     """
+    settings = DeploySettings(
+        ports=tuple(ports), policy=policy, imu=imu_name, imu_port=imu_port, hil=hil,
+        realtime=realtime, course=course, phase_mode=phase_mode, duration_s=duration,
+        log_path=log_path, dry_run=dry_run, faults=tuple(faults), runs_dir=runs_dir)
     try:
-        code = _deploy(ports, policy, imu_name, imu_port, hil, realtime, course, phase_mode,
-                       duration, log_path, dry_run, yes, faults, runs_dir)
+        code = _deploy(settings, confirm=not (yes or dry_run))
     except (BrachiaError, click.exceptions.Exit, click.UsageError):
         raise
     except Exception as exc:  # noqa: BLE001 - a crash is exit 4, not a safety stop's 1
@@ -93,108 +99,45 @@ def deploy(ports, policy, imu_name, imu_port, hil, realtime, course, phase_mode,
         sys.exit(code)
 
 
-def _default_log(runs_dir: str | None, hil: bool) -> Path:
-    from brachia_cli.policy.runs import default_runs_dir
-
-    return default_runs_dir(runs_dir) / "deploy" / f"{'hil' if hil else 'robot'}-" \
-        f"{time.strftime('%Y%m%d-%H%M%S')}.jsonl"
-
-
-def _deploy(ports, policy, imu_name, imu_port, hil, realtime, course, phase_mode, duration,
-            log_path, dry_run, yes, faults, runs_dir) -> int:
-    from brachia_cli.deploy.bus import MotorBus
-    from brachia_cli.deploy.loop import DeployConfig, DeployLoop, KeySource
+def _deploy(settings: DeploySettings, confirm: bool) -> int:
     from brachia_cli.deploy.safety import EXIT_OPERATOR_STOP
-    from brachia_cli.policy.load import load_deploy_policy
-    from brachia_cli.robot.model import load_robot
 
-    robot = load_robot()
-    imu_name = imu_name or ("sim" if hil else None)
-    if imu_name is None:
-        raise BrachiaError("--imu is required on the robot (available: "
-                           + ", ".join(plugins.available("imus")) + ")")
-    if imu_name not in plugins.available("imus"):
-        raise BrachiaError(f"unknown IMU driver {imu_name!r}; available: "
-                           + ", ".join(plugins.available("imus")))
-    if imu_name == "sim" and not hil:
-        raise BrachiaError("--imu sim reads the HIL simulator: add --hil")
-    if faults and not hil:
-        raise BrachiaError("--fault needs --hil (faults are injected into the simulator)")
-    if realtime and not hil:
-        raise BrachiaError("--realtime is a HIL option (the robot always runs in real time)")
-    if realtime and set(faults) & set(WIRE_FAULTS):
-        raise BrachiaError(f"--fault {', '.join(sorted(set(faults) & set(WIRE_FAULTS)))} "
-                           "needs the lock-step HIL (drop --realtime)")
-    pol = load_deploy_policy(policy, robot, runs_dir) if policy else None
-    if hil and duration is None:
-        duration = HIL_DEFAULT_DURATION_S
-    log_path = Path(log_path) if log_path else _default_log(runs_dir, hil)
-    robot_ports = sorted({j.port for j in robot.joints})
-    injector = None
-    if hil:
-        if list(ports) in (["virtual"], ["can0"]):
-            ports = robot_ports
-        from brachia_cli.course.resolve import resolve_course
-        from brachia_cli.deploy.hil import HilRobot
-
-        sim = HilRobot(robot, resolve_course(course), ports=list(ports),
-                       realtime=realtime).start()
-        clock = sim.clock
-        interface = "virtual"
-    else:
-        sim = clock = None
-        interface = "socketcan"
-    keys = KeySource()
+    s = settings
     stop_keys = threading.Event()
-    imu = bus = None
-    try:
-        bus = MotorBus(robot, list(ports), interface=interface, clock=clock)
-        params = {"source": sim} if imu_name == "sim" else {"port": imu_port}
-        imu = plugins.load("imus", imu_name)(**params)
-        imu.open()
-        cfg = replace(DeployConfig(), phase_mode=phase_mode, duration_s=duration)
-        if not dry_run and not yes:
-            where = "the HIL simulator" if hil else f"the robot on {', '.join(ports)}"
-            if not sys.stdin.isatty():
-                raise BrachiaError("refusing to enable motors without confirmation: run in "
-                                   "a terminal, or pass --yes (or --dry-run)")
-            try:
-                go = click.confirm(f"Enable {len(robot.joints)} motors of {where}?")
-            except click.Abort:
-                go = False
-            if not go:
+    with open_deployment(settings) as dep:
+        try:
+            if confirm and not _confirmed(dep):
                 console.print("not enabled: the confirmation was declined")
                 return EXIT_OPERATOR_STOP
-        if sys.stdin.isatty():
-            threading.Thread(target=_keyboard, args=(keys, stop_keys), daemon=True).start()
-        hooks = {}
-        if faults:
-            hooks["before_cycle"] = _fault_switches(sim, faults, cfg)
-            if set(faults) & set(WIRE_FAULTS):
-                injector = _wire_faults(robot, sim, faults, cfg, robot_ports[0])
-        loop = DeployLoop(robot, pol, bus, imu, cfg, log_path=log_path, keys=keys,
-                          dry_run=dry_run, hooks=hooks)
-        if hil:
-            mode = "real time" if realtime else "lock-step simulated time"
-            console.print(f"HIL: deploying on the simulator ({mode}"
-                          f"{', dry run' if dry_run else ''}); log {log_path}")
-        else:
-            live = "dry run: nothing is sent" if dry_run else "motors live"
-            console.print(f"deploying on the robot ({', '.join(ports)}; {live}); "
-                          f"log {log_path}")
-        code = loop.run()
-    finally:
-        stop_keys.set()
-        if imu is not None:
-            imu.close()
-        if bus is not None:
-            bus.close()
-        if injector is not None:
-            injector.stop()
-        if sim is not None:
-            sim.stop()
-    _report(loop, code, log_path)
+            if sys.stdin.isatty():
+                threading.Thread(target=_keyboard, args=(dep.keys, stop_keys),
+                                 daemon=True).start()
+            if s.hil:
+                mode = "real time" if s.realtime else "lock-step simulated time"
+                console.print(f"HIL: deploying on the simulator ({mode}"
+                              f"{', dry run' if s.dry_run else ''}); log {dep.log_path}",
+                              soft_wrap=True)
+            else:
+                live = "dry run: nothing is sent" if s.dry_run else "motors live"
+                console.print(f"deploying on the robot ({', '.join(dep.ports)}; {live}); "
+                              f"log {dep.log_path}", soft_wrap=True)
+            code = dep.run()
+        finally:
+            stop_keys.set()
+    _report(dep.loop, code, dep.log_path)
+    _summary(dep)
     return code
+
+
+def _confirmed(dep) -> bool:
+    """Ask the operator before any motor is enabled; only a terminal can answer."""
+    if not sys.stdin.isatty():
+        raise BrachiaError("refusing to enable motors without confirmation: run in "
+                           "a terminal, or pass --yes (or --dry-run)")
+    try:
+        return click.confirm(f"Enable {dep.motors} motors of {dep.target}?")
+    except click.Abort:
+        return False
 
 
 def _report(loop, code: int, log_path) -> None:
@@ -220,50 +163,39 @@ def _report(loop, code: int, log_path) -> None:
         console.print(f"exit {code}: a motor did not confirm its disable", soft_wrap=True)
 
 
-def _fault_switches(sim, faults, cfg):
-    """Arm the chosen HIL switches 1 s after policy control begins."""
-    import numpy as np
-
-    state = {"armed": False}
-    delay_cycles = int(cfg.motor_hz * (cfg.soft_start_s + 1.0))
-
-    def hook(loop):
-        if state["armed"] or loop.cycle < delay_cycles:
-            return
-        state["armed"] = True
-        motor = loop.bus.motors[3].can_id  # an elbow
-        for f in faults:
-            if f == "silent-motor":
-                sim.faults.silent_motors.add(motor)
-            elif f == "wrong-id":
-                sim.faults.wrong_id_motors.add(motor)
-            elif f == "hot-motor":
-                sim.faults.hot_motors.add(motor)
-            elif f == "imu-stale":
-                sim.faults.imu_frozen = True
-            elif f == "push":
-                sim.faults.push = np.array([0.0, 400.0, 0.0])
-
-    return hook
+def _summary(dep) -> None:
+    """What the run did, read back from its log. The run is over and its exit code
+    stands: a log that cannot be summarised is one line, never a second error."""
+    try:
+        lines = _summary_lines(dep)
+    except Exception as exc:  # noqa: BLE001 - the exit code is the run's, not the summary's
+        lines = [f"no summary: {exc}"]
+    for line in lines:
+        console.print(line, soft_wrap=True)
 
 
-def _wire_faults(robot, sim, faults, cfg, port):
-    """An external node on the bus sending the chosen frames 1 s into policy control."""
-    from brachia_cli.deploy.inject import FaultInjector
+def _summary_lines(dep) -> list[str]:
+    from brachia_cli.deploy.summary import read_records, summarize
 
-    inj = FaultInjector(robot, sim.clock, channel=port)
-    elbow = 3
-    at = 5 + int(cfg.motor_hz * (cfg.soft_start_s + 1.0))  # rounds: clear, enable, zero...
-    q = float(robot.default_pose[elbow])
-    for f in faults:
-        if f == "bad-position":
-            inj.at_round(at, inj.reply(elbow, q=10.0))
-        elif f == "motor-error":
-            inj.at_round(at, inj.reply(elbow, q=q, error=2))
-        elif f == "malformed-frame":
-            inj.at_round(at, inj.frame(0, bytes([4, 0, 0])), every_round=True)
-        elif f == "foreign-frame":
-            inj.at_round(at, inj.frame(0x123, bytes(8)), every_round=True)
-        elif f == "duplicate-reply":
-            inj.at_round(at, inj.reply(elbow, q=q), every_round=True)
-    return inj.start()
+    s = dep.settings
+    held = 0.0
+    if not s.dry_run:
+        records = read_records(dep.log_path)
+        bars = radius = None
+        if s.hil and s.policy is not None:
+            from brachia_cli.course.resolve import resolve_course
+            from brachia_cli.evaluation.evaluate import ATTEMPT_RADIUS
+
+            bars, radius = resolve_course(s.course).bars, ATTEMPT_RADIUS
+        summary = summarize(records, dep.robot, bars, radius)
+        held = summary.policy_s
+    if s.policy is None:
+        if not held:
+            return ["no --policy given: no policy ran"]
+        who = "the HIL robot" if s.hil else "the robot"
+        return [f"no --policy given: {who} held its default pose for {held:.1f} s; "
+                "no policy ran"]
+    if s.dry_run:
+        return []
+    where = f"{s.course}, " if s.hil else ""
+    return [f"summary ({where}from the log):"] + [f"  {line}" for line in summary.lines()]
