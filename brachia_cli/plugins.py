@@ -15,6 +15,7 @@ from brachia_cli.errors import BrachiaError
 GROUPS = {
     "courses": "brachia.courses",
     "rewards": "brachia.rewards",
+    "terminations": "brachia.terminations",
     "engines": "brachia.engines",
     "imus": "brachia.imus",
 }

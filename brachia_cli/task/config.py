@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-#: the r_pos variants of the paper's Table II (a to d), as --reward names
+#: the r_pos variants of the paper's Table II (a to d), as --reward names (their field
+#: functions, for the figures: builtin.rewards.R_POS_FIELDS)
 R_POS_VARIANTS = ("wgrl-a", "wgrl-b", "wgrl-c", "wgrl-d")
 #: TaskConfig.joint_speed: which joint speed the velocity rules read
 JOINT_SPEEDS = ("sampled", "peak")
@@ -101,6 +102,59 @@ class NoiseConfig:
 
 
 @dataclass(frozen=True)
+class TerminationTerm:
+    """One termination term: the ``brachia.terminations`` plugin ``name``, called each
+    step as ``name(env, **params)`` (:mod:`brachia_cli.task.terminations`).
+    ``time_out``: its ends are truncations (PPO bootstraps their value, no termination
+    penalty), else failures (the penalty). ``training_only``: it does not run while the
+    env is not training (evaluation, measurement)."""
+
+    name: str
+    params: dict = field(default_factory=dict)
+    time_out: bool = False
+    training_only: bool = False
+
+
+#: what a termination entry of a task config may set
+TERMINATION_FIELDS = ("name", "params", "time_out", "training_only")
+
+
+def parse_terminations(entries) -> tuple[TerminationTerm, ...]:
+    """``TaskConfig.terminations`` from a config's list: each entry a plugin name, a
+    mapping of :data:`TERMINATION_FIELDS`, or a :class:`TerminationTerm`. A malformed
+    entry is a ValueError naming it."""
+    if isinstance(entries, str | dict) or not isinstance(entries, list | tuple):
+        raise ValueError(f"field 'terminations': must be a list of termination terms, "
+                         f"got {entries!r}")
+    terms = []
+    for i, entry in enumerate(entries):
+        where = f"field 'terminations' entry {i + 1}"
+        if isinstance(entry, str):
+            entry = {"name": entry}
+        if isinstance(entry, TerminationTerm):
+            terms.append(entry)
+            continue
+        if not isinstance(entry, dict):
+            raise ValueError(f"{where}: must be a term name or a mapping, got {entry!r}")
+        unknown = sorted(set(entry) - set(TERMINATION_FIELDS))
+        if unknown:
+            raise ValueError(f"{where}: unknown field(s) {', '.join(unknown)}; choices: "
+                             f"{', '.join(TERMINATION_FIELDS)}")
+        name, params = entry.get("name"), entry.get("params") or {}
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"{where}: field 'name' must be a termination term's name")
+        if not isinstance(params, dict):
+            raise ValueError(f"{where} ({name}): field 'params' must be a mapping")
+        flags = {key: entry.get(key, False) for key in ("time_out", "training_only")}
+        for key, value in flags.items():
+            if not isinstance(value, bool):
+                raise ValueError(f"{where} ({name}): field '{key}' must be true or false, "
+                                 f"got {value!r}")
+        terms.append(TerminationTerm(name, dict(params), **flags))
+    return tuple(terms)
+
+
+@dataclass(frozen=True)
 class TaskConfig:
     episode_s: float = 20.0
     action_scale: float = 0.5  # rad per unit action around the default pose
@@ -175,6 +229,13 @@ class TaskConfig:
     restart_prob: float = 0.0
     fall_drop: float = 1.3  # m below the support bar: fallen
     no_contact_steps: int = 25  # 0.5 s with neither hook on a bar: fallen
+    #: termination terms beyond those the fields above select (fall_drop,
+    #: no_contact_steps, phase_timeout_s, overspeed_ratio, tilt_limit_deg, episode_s:
+    #: :func:`brachia_cli.task.terminations.termination_terms`), each a
+    #: ``brachia.terminations`` plugin by name or a mapping (``name``, ``params``,
+    #: ``time_out``, ``training_only``); an episode's end counts under the first term
+    #: that ended it, these after the selected ones
+    terminations: tuple[TerminationTerm, ...] = ()
     #: (left bar, right bar, phase) for every reset, e.g. (0, 0, 1) for evaluation:
     #: both hooks on bar 0, the right hand reaches first (the paper's hardware start)
     fixed_start: tuple[int, int, int] | None = None
@@ -222,6 +283,8 @@ class TaskConfig:
             data["release_passes_w1"] = False  # saved before the field existed
         if "mid_reach_speed" in data:
             data["mid_reach_speed"] = tuple(data["mid_reach_speed"])
+        if "terminations" in data:
+            data["terminations"] = parse_terminations(data["terminations"])
         return cls(waypoints=wp, randomization=rnd, noise=noise, **data)
 
 
@@ -232,6 +295,7 @@ def load_task_config(path) -> TaskConfig:
     unknown field or a value of the wrong kind is a one-line error naming the file."""
     from pathlib import Path
 
+    from brachia_cli import plugins
     from brachia_cli.errors import BrachiaError, read_yaml
 
     path = Path(path)
@@ -269,6 +333,11 @@ def load_task_config(path) -> TaskConfig:
         if not isinstance(value, int | float) or isinstance(value, bool) or value < 0:
             raise BrachiaError(f"{path}: field '{name}': {value!r} must be a number >= 0")
     check_joint_speed(cfg.joint_speed, f"{path}: field 'joint_speed':")
+    known = plugins.available("terminations")
+    for term in cfg.terminations:
+        if term.name not in known:
+            raise BrachiaError(f"{path}: field 'terminations': unknown termination term "
+                               f"{term.name!r}; available: {', '.join(known)}")
     for name in ("mid_reach_prob", "same_bar_start_prob"):
         if getattr(cfg, name) > 1:
             raise BrachiaError(f"{path}: field '{name}': {getattr(cfg, name)!r} must be "

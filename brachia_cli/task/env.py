@@ -29,6 +29,11 @@ from brachia_cli.task.observations import (
 )
 from brachia_cli.task.rewards import RewardConfig, RewardManager
 from brachia_cli.task.targets import bound_target_step, max_target_step
+from brachia_cli.task.terminations import (
+    RULE_SETTLE_S,
+    TerminationManager,
+    termination_terms,
+)
 from brachia_cli.task.waypoints import (
     NUM_WAYPOINTS,
     WaypointTracker,
@@ -36,10 +41,6 @@ from brachia_cli.task.waypoints import (
     reference_point,
 )
 from brachia_cli.timing import OFF
-
-#: deploy's rules in training (TaskConfig.overspeed_ratio, tilt_limit_deg) count from this
-#: long after a reset (s)
-RULE_SETTLE_S = 0.2
 
 try:  # rsl-rl's abstract base; the task works without it for evaluation
     from rsl_rl.env import VecEnv
@@ -103,6 +104,9 @@ class BrachiationEnv(VecEnv):
         self.cfg = {"task": cfg.to_dict(), "rewards": rewards.to_dict(), "engine": engine}
         self.energy_reference = robot.energy_reference
         self.reward_manager = RewardManager(rewards, self.dt, num_envs, device)
+        # RULE_SETTLE_S read here, so a probe may set this module's to 0 (no grace)
+        self.termination_manager = TerminationManager(
+            termination_terms(cfg, settle_s=RULE_SETTLE_S), num_envs, device)
         self.waypoints = WaypointTracker(num_envs, cfg.waypoints, device)
 
         f32 = torch.float32
@@ -141,9 +145,6 @@ class BrachiationEnv(VecEnv):
         self.no_contact_steps = torch.zeros(n, dtype=torch.long)
         self.support_off_steps = torch.zeros(n, dtype=torch.long)  # the support hook off
         self.phase_steps = torch.zeros(n, dtype=torch.long)  # steps since the phase began
-        self.stalled = torch.zeros(n, dtype=torch.bool)
-        self.overspeed = torch.zeros(n, dtype=torch.bool)
-        self.tilted = torch.zeros(n, dtype=torch.bool)
         self.bars_reached = torch.zeros(n)
         self.terminated = torch.zeros(n, dtype=torch.bool)
         self.time_out = torch.zeros(n, dtype=torch.bool)
@@ -535,40 +536,27 @@ class BrachiationEnv(VecEnv):
         self._start_phase(ids, torch.ones(len(ids), dtype=torch.long))
 
     def _check_termination(self) -> None:
-        n = torch.arange(self.num_envs)
-        bar_z = self.bar_centre[n, self.support_bar, 2]
+        """The termination manager's terms (:mod:`brachia_cli.task.terminations`) on this
+        step's state: ``terminated`` (failures) and ``time_out`` (truncations)."""
         touching = self.hook_touch.any(dim=1)
         self.no_contact_steps = torch.where(touching, torch.zeros_like(self.no_contact_steps),
                                             self.no_contact_steps + 1)
-        fallen = (self.base_pos[:, 2] < bar_z - self.task_cfg.fall_drop) | (
-            self.no_contact_steps >= self.task_cfg.no_contact_steps)
-        fallen |= ~torch.isfinite(self.base_pos).all(dim=1)
-        course_done = self.target_bar >= self.num_bars
-        timeout = self.task_cfg.phase_timeout_s
-        if timeout > 0 and self.training:  # the reach's deadline (training only)
-            self.stalled = ~fallen & (self.phase_steps >= int(round(timeout / self.dt)))
-        else:
-            self.stalled = torch.zeros_like(fallen)
-        # deploy's rules (training only), not while a reset settles: a reset pose kicks a
-        # joint past its limit in the first steps (90 of 145 overspeeds at an episode's
-        # step 0-4 with the shipped policy: scripts/overspeed_resets.py), which deploy,
-        # starting still after a soft start, never has
-        settled = self.episode_length_buf >= int(round(RULE_SETTLE_S / self.dt))
-        ratio = self.task_cfg.overspeed_ratio
-        if ratio > 0 and self.training:  # the velocity rule
-            fast = (self.rule_speed() > ratio * self.qd_limit).any(dim=1)
-            self.overspeed = ~fallen & ~self.stalled & settled & fast
-        else:
-            self.overspeed = torch.zeros_like(fallen)
-        limit = self.task_cfg.tilt_limit_deg
-        if limit > 0 and self.training:  # the IMU's tilt rule
-            tilted = self.torso_tilt_deg() > limit
-            self.tilted = ~fallen & ~self.stalled & ~self.overspeed & settled & tilted
-        else:
-            self.tilted = torch.zeros_like(fallen)
-        self.terminated = fallen | self.stalled | self.overspeed | self.tilted
-        self.time_out = ~self.terminated & ((self.episode_length_buf >= self.max_episode_length)
-                                   | course_done)
+        self.terminated, self.time_out = self.termination_manager.compute(self)
+
+    @property
+    def stalled(self) -> torch.Tensor:
+        """(N,) the episodes the reach's deadline ended at the last step."""
+        return self.termination_manager.ended("phase_timeout")
+
+    @property
+    def overspeed(self) -> torch.Tensor:
+        """(N,) the episodes deploy's velocity rule ended at the last step."""
+        return self.termination_manager.ended("overspeed")
+
+    @property
+    def tilted(self) -> torch.Tensor:
+        """(N,) the episodes deploy's tilt rule ended at the last step."""
+        return self.termination_manager.ended("tilt")
 
     def rule_speed(self) -> torch.Tensor:
         """(N, J) |q-dot| as the velocity rules read it (``TaskConfig.joint_speed``): at
@@ -633,14 +621,7 @@ class BrachiationEnv(VecEnv):
     def _episode_log(self, ids) -> dict:
         log = self.reward_manager.reset(ids)
         log["Episode/bars_reached"] = float(self.bars_reached[ids].mean())
-        fell = self.terminated & ~self.stalled & ~self.overspeed & ~self.tilted
-        log["Episode/falls"] = float(fell[ids].float().mean())
-        if self.task_cfg.phase_timeout_s > 0:
-            log["Episode/stalls"] = float(self.stalled[ids].float().mean())
-        if self.task_cfg.overspeed_ratio > 0:
-            log["Episode/overspeeds"] = float(self.overspeed[ids].float().mean())
-        if self.task_cfg.tilt_limit_deg > 0:
-            log["Episode/tilts"] = float(self.tilted[ids].float().mean())
+        log.update(self.termination_manager.reset(ids))
         if self.task_cfg.restart_prob > 0:  # the ended episodes that began at a reach
             log["Episode/restarts"] = float(self.restarted[ids].float().mean())
         log["Episode/length_s"] = float(self.episode_length_buf[ids].float().mean() * self.dt)
