@@ -8,11 +8,13 @@ measures it, ``tests/test_startup.py`` checks that none of them is imported by `
 
 from __future__ import annotations
 
+import contextlib
 import sys
 
 try:  # Ctrl-C while the modules load: exit quietly, as at any other time
     import click
     from rich.console import Console
+    from rich.text import Text
 
     from brachia_cli import __version__
     from brachia_cli.commands import COMMANDS
@@ -25,19 +27,58 @@ EXIT_INTERRUPTED = 130
 
 err_console = Console(stderr=True)
 
+#: a group called without a command (click >= 8.2 raises it; 8.1 prints the help itself)
+_NO_ARGS_IS_HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())
+
+
+def _fail(message: str) -> None:
+    """One red line on stderr (the message as written: no markup), exit code 2."""
+    err_console.print(Text.assemble(("error:", "bold red"), " ", message), highlight=False,
+                      soft_wrap=True)
+    sys.exit(2)
+
+
+def usage_line(exc: click.UsageError) -> str:
+    """A usage error as one line: click's message (it names the option or argument and
+    why), and where the help is."""
+    message = " ".join(exc.format_message().split()).removesuffix(".")
+    where = exc.ctx.command_path if exc.ctx is not None else "brachia"
+    return f"{message[:1].lower()}{message[1:]} (help: {where} --help)"
+
+
+@contextlib.contextmanager
+def _one_line_errors():
+    """:class:`BrachiaError` and click's usage errors (a bad value, an unknown option or
+    command) as one red line and exit 2; Ctrl-C as a quiet exit 130 (click would print
+    "Aborted!" and exit 1). A missing argument keeps click's usage block, whose usage line
+    says which arguments the command takes; a group called bare shows its help."""
+    try:
+        yield
+    except _NO_ARGS_IS_HELP:
+        raise
+    except click.MissingParameter as exc:
+        if not isinstance(exc.param, click.Argument):
+            _fail(usage_line(exc))
+        raise
+    except click.UsageError as exc:
+        _fail(usage_line(exc))
+    except BrachiaError as exc:
+        _fail(str(exc))
+    except KeyboardInterrupt:
+        sys.exit(EXIT_INTERRUPTED)
+
 
 class BrachiaGroup(click.Group):
-    """Turns :class:`BrachiaError` into one red line and exit code 2, and Ctrl-C into a
-    quiet exit 130 (click would print "Aborted!" and exit 1)."""
+    """The top command: errors as :func:`_one_line_errors` says, its own options' and the
+    subcommands' alike."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        with _one_line_errors():
+            return super().parse_args(ctx, args)
 
     def invoke(self, ctx: click.Context):
-        try:
+        with _one_line_errors():
             return super().invoke(ctx)
-        except BrachiaError as exc:
-            err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
-            sys.exit(2)
-        except KeyboardInterrupt:
-            sys.exit(EXIT_INTERRUPTED)
 
 
 @click.group(cls=BrachiaGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -1,4 +1,4 @@
-"""``brachia bench``: parsing and the table; the measuring is in brachia_cli.bench."""
+"""``brachia bench``: parsing and the table; the measuring is in brachia_cli.release.bench."""
 
 from __future__ import annotations
 
@@ -17,6 +17,12 @@ from brachia_cli.commands.options import engine_option
 from brachia_cli.errors import BrachiaError
 
 console = Console()
+
+#: the terminal table's columns: (legend key, header); headers of two lines keep the
+#: table within 80 columns (each is explained in the legend printed under it)
+COLUMNS = (("engine", "engine"), ("envs", "envs"), ("w/l", "w/l"), ("bare", "bare"),
+           ("task", "task"), ("train", "train"), ("task/bare", "task/\nbare"),
+           ("train/task", "train/\ntask"), ("peak MB", "peak\nMB"))
 
 
 @click.command("bench")
@@ -42,7 +48,7 @@ console = Console()
 @click.option("--json", "json_path", type=click.Path(dir_okay=False),
               help="write every figure as JSON here (keys: docs/bench.md)")
 @click.option("--out", "md_path", type=click.Path(dir_okay=False),
-              help="write the markdown table here (e.g. docs/results/bench.md)")
+              help="write the markdown table and its legend here (e.g. bench.md)")
 @click.option("--timeout", type=click.FloatRange(1), default=1800.0, show_default=True,
               help="seconds one case may take")
 @click.option("--device", default="cpu", show_default=True,
@@ -84,9 +90,8 @@ def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iter
         "results": [],
     }
     table = Table(title="brachia bench (env-steps/s; train: samples/s)")
-    for col in ("engine", "envs", "workers/learn", "bare", "task", "train", "task/bare",
-                "train/task", "peak MB"):
-        table.add_column(col, justify="right" if col != "engine" else "left")
+    for key, header in COLUMNS:
+        table.add_column(header, justify="left" if key == "engine" else "right", no_wrap=True)
     with console.status("") as status:
         for i, case in enumerate(cases, 1):
             status.update(f"case {i}/{len(cases)}: {case.label}")
@@ -110,6 +115,8 @@ def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iter
                               f"{r['task']['env_steps_per_s']:.0f}/s, train "
                               f"{r['train']['samples_per_s']:.0f}/s", highlight=False)
     console.print(table)
+    for line in lib.legend(key for key, _ in COLUMNS):
+        console.print(line, highlight=False)
     if json_path:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         Path(json_path).write_text(json.dumps(report, indent=1) + "\n")

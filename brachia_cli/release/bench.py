@@ -32,6 +32,41 @@ SECTIONS = ("pd", "physics", "read_back", "observations", "waypoints", "terminat
             "rewards", "resets")
 
 
+#: what each column of the bench tables means, with its unit; the terminal table (short
+#: headers) and the markdown table print the entries of their columns under the table,
+#: each within 80 columns
+LEGEND = {
+    "engine": "physics engine plugin",
+    "envs": "environments stepped side by side",
+    "workers": "engine worker processes",
+    "threads (physics/learn)": "physics threads / torch threads in the PPO update",
+    "w/l": "engine worker processes / torch threads in the PPO update",
+    "envs/client": "pybullet envs sharing one physics client",
+    "bare": "env-steps/s of the engine alone, targets held (PD, physics, read-back)",
+    "physics": "env-steps/s of the bare run, counting its physics and PD time only",
+    "moving": "env-steps/s of the engine alone, with the task run's random targets",
+    "task": "env-steps/s of the whole task (rewards, resets, ...), random actions",
+    "train": "samples/s of training, PPO update included (as brachia train shows it)",
+    "task/bare": "task rate over bare rate: the share of the engine's ceiling left",
+    "task/moving": "task rate over moving rate: what the task logic itself costs",
+    "train/task": "train rate over task rate: what is left after inference and update",
+    "update ms/sample": "PPO update time per sample, ms",
+    "peak MB": "peak resident memory of the case's process and its workers, MiB",
+    "MB/env": "resident memory the task added per env, MiB",
+}
+
+
+def legend(columns) -> list[str]:
+    """``column: meaning`` for each of ``columns`` (keys of :data:`LEGEND`)."""
+    return [f"{column}: {LEGEND[column]}" for column in columns]
+
+
+#: the markdown table's columns, in order
+MARKDOWN_COLUMNS = ("engine", "envs", "workers", "threads (physics/learn)", "envs/client",
+                    "bare", "physics", "moving", "task", "train", "task/bare", "task/moving",
+                    "train/task", "update ms/sample", "peak MB", "MB/env")
+
+
 @dataclass(frozen=True)
 class BenchCase:
     engine: str = "mujoco"
@@ -94,7 +129,7 @@ def _synchronize(device: str) -> None:
 
 def run_case(case: BenchCase) -> dict:
     """Measure one case in this process; returns the record documented in
-    docs/results/bench.md (keys)."""
+    docs/bench.md (keys)."""
     import numpy as np
     import torch
 
@@ -241,7 +276,8 @@ def run_isolated(case: BenchCase, timeout: float | None = None) -> dict:
 
 
 def markdown(report: dict) -> str:
-    """The table ``docs/results/bench.md`` holds."""
+    """The markdown page ``brachia bench --out`` writes: the rates, their legend, and where
+    the time goes."""
     lines = [
         "# Bench: engine ceiling, task and training rates",
         "",
@@ -253,21 +289,13 @@ def markdown(report: dict) -> str:
         + (f"; GPU {report['machine']['gpu']}" if report["machine"].get("gpu") else ""),
         f"- versions: {', '.join(f'{k} {v}' for k, v in report['versions'].items())}",
         "",
-        "Rates are env-steps (policy steps of 4 x 5 ms, one per env) per second over all "
-        "envs; `train` is samples/s including the PPO update, as `brachia train` reports "
-        "it. `bare` is `Engine.step` with held targets (PD, physics, state read-back); "
-        "`physics` is the bare rate counting only the physics (and PD) time; `moving` is "
-        "`Engine.step` with the random targets of the task run (a moving robot costs the "
-        "physics more than a hanging one), so `task/moving` is what the task logic "
-        "costs. Each case "
-        "ran in a fresh process; peak MB sums the peak RSS of that process and its "
-        "workers, MB/env is the resident memory the task added per env.",
+        "Rates are env-steps (policy steps of 4 x 5 ms, one per env) per second, summed "
+        "over all envs. A moving robot costs the physics more than a hanging "
+        "one, so `task/moving` is what the task logic costs. Each case ran in a fresh "
+        "process.",
         "",
-        "| engine | envs | workers | threads (physics/learn) | envs/client | bare | physics "
-        "| moving | task "
-        "| train | task/bare | task/moving | train/task | update ms/sample | peak MB "
-        "| MB/env |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| " + " | ".join(MARKDOWN_COLUMNS) + " |",
+        "|" + "---|" * len(MARKDOWN_COLUMNS),
     ]
     for r in report["results"]:
         if "error" in r:
@@ -288,6 +316,7 @@ def markdown(report: dict) -> str:
             f"{r['ratios']['task_over_bare_moving']:.0%} | {r['ratios']['train_over_task']:.0%} | "
             f"{r['train']['update_ms_per_sample']:.3f} | {r['peak_memory_mb']:.0f} | "
             f"{r['memory_per_env_mb']:.2f} |")
+    lines += ["", *(f"- `{column}`: {LEGEND[column]}" for column in MARKDOWN_COLUMNS)]
     lines += ["", "## Where the time goes", "",
               "Seconds per 1000 env-steps, by section of the step, in the task run "
               "(random actions) and in training (per sample; `inference_and_storage` is "
