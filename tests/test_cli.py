@@ -1,6 +1,9 @@
 """End-to-end CLI behaviour through click's runner."""
 
 import json
+import os
+import subprocess
+import sys
 
 import pytest
 from click.testing import CliRunner
@@ -35,6 +38,14 @@ def test_info_robot_prints_joints_gains_and_masses(run):
     result = run("info", "robot")
     assert result.exit_code == 0
     assert "l_shoulder_roll" in result.output and "19.60 kg" in result.output
+
+
+def test_info_robot_fits_an_80_column_terminal_without_cutting_a_name():
+    out = subprocess.run([sys.executable, "-m", "brachia_cli.cli", "info", "robot"],
+                         env={**os.environ, "COLUMNS": "80"},
+                         capture_output=True, text=True, check=True).stdout
+    assert max(len(line) for line in out.splitlines()) <= 80
+    assert "…" not in out and "r_shoulder_pitch" in out and "can0:10" in out
 
 
 def test_info_plugins_shows_builtins_through_entry_points(run):

@@ -25,16 +25,22 @@ def info_robot(robot_path: str) -> None:
     from brachia_cli.robot.model import load_robot
 
     robot = load_robot(robot_path)
+    # two tables, so that each fits an 80-column terminal
     joints = Table(title=f"{robot.name}: joints (action/observation order)")
-    for col in ("#", "joint", "actuator", "lower", "upper", "torque N·m", "vel rad/s",
-                "armature", "kp", "kd", "default", "CAN"):
-        joints.add_column(col, justify="right" if col not in ("joint", "actuator") else "left")
+    gains = Table(title="PD gains, default pose and CAN address")
+    for col in ("#", "joint", "motor", "lower\nrad", "upper\nrad", "torque\nN·m",
+                "vel\nrad/s", "rotor\ng·m²"):
+        joints.add_column(col, justify="left" if col in ("joint", "motor") else "right")
+    for col in ("#", "joint", "kp", "kd", "default\nrad", "CAN"):
+        gains.add_column(col, justify="left" if col == "joint" else "right")
     for i, (j, q0) in enumerate(zip(robot.joints, robot.default_pose, strict=True)):
         joints.add_row(str(i), j.name, j.actuator.name, f"{j.lower:+.2f}", f"{j.upper:+.2f}",
                        f"{robot.torque_limit[i]:g}", f"{robot.velocity_limit[i]:g}",
-                       f"{j.actuator.armature:.2e}", f"{j.kp:g}", f"{j.kd:g}", f"{q0:+.3f}",
-                       f"{j.port}:{j.can_id}")
+                       f"{j.actuator.armature * 1e3:.2f}")
+        gains.add_row(str(i), j.name, f"{j.kp:g}", f"{j.kd:g}", f"{q0:+.3f}",
+                      f"{j.port}:{j.can_id}")
     console.print(joints)
+    console.print(gains)
     links = Table(title="links")
     for col in ("link", "mass kg", "com (m)", "collision shapes"):
         links.add_column(col)
