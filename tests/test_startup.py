@@ -1,5 +1,5 @@
 """Start-up stays light: `brachia --help` and friends import none of the heavy libraries
-(their time is measured by scripts/bench_startup.py, not asserted here), and Ctrl-C exits
+(their time is measured by lab/scripts/bench_startup.py, not asserted here), and Ctrl-C exits
 quietly with 130."""
 
 import json
@@ -45,7 +45,7 @@ def test_ctrl_c_inside_a_command_exits_130_without_a_traceback(monkeypatch):
     assert "Traceback" not in result.output and "Aborted" not in result.output
 
 
-@pytest.mark.parametrize("name", ["train", "ablate", "eval", "experiment"])
+@pytest.mark.parametrize("name", ["train", "ablate", "eval", "experiment flat400"])
 def test_engine_options_list_their_choices_in_help(name):
-    out = CliRunner().invoke(cli, [name, "--help"]).output
+    out = CliRunner().invoke(cli, [*name.split(), "--help"]).output
     assert "[mjx|mujoco|pybullet]" in out and "--engine TEXT" not in out

@@ -3,7 +3,8 @@
 from brachia_cli.commands.bench import bench
 from brachia_cli.commands.deploy import deploy
 from brachia_cli.commands.design_course import design_course
-from brachia_cli.commands.evaluate import eval_, experiment, sim2sim
+from brachia_cli.commands.evaluate import eval_, sim2sim
+from brachia_cli.commands.experiment import experiment
 from brachia_cli.commands.export import export
 from brachia_cli.commands.follower import follower
 from brachia_cli.commands.info import info

@@ -1,4 +1,4 @@
-"""``brachia eval``, ``brachia sim2sim`` and ``brachia experiment``.
+"""``brachia eval`` and ``brachia sim2sim``, and the helpers ``brachia experiment`` shares.
 
 Each writes its report as JSON under the policy's run (``<run>/results/``), or into
 ``--out DIR``, or to ``--json FILE``; a committed run or shipped policy is never written
@@ -99,11 +99,12 @@ def _load(policy: str | None, course: str, runs_dir: str | None):
     from brachia_cli.policy.load import load_policy
     from brachia_cli.robot.model import load_robot
 
+    crs = resolve_course(course)  # a wrong course fails at once, not after the policy loads
     robot = load_robot()
     pol = load_policy(policy, robot, runs_dir)
     console.print(f"policy {pol.path} (iteration {pol.iteration})", highlight=False,
                   soft_wrap=True)
-    return robot, pol, resolve_course(course)
+    return robot, pol, crs
 
 
 def _engine_config(engine: str, episodes: int, threads: int):
@@ -233,61 +234,3 @@ def _verdict_line(report: dict) -> str:
     over = [f"{k} {_fmt(report['gap'][k])} > {_fmt(b)}" for k, b in report["bounds"].items()
             if not report["verdicts"][k]]
     return f"[bold red]FAIL[/]: {engines} on {report['course']}: " + "; ".join(over)
-
-
-#: the paper's Sim-to-Sim experiments (Sec. V-A) and the hardware course (Sec. V-B)
-EXPERIMENTS = {
-    "flat400": {"course": "flat400", "episodes": 10, "seconds": 120.0,
-                "paper": "10/10 trials traverse more than 30 bars"},
-    "perturbed": {"course": "perturbed", "episodes": 10, "seconds": 120.0,
-                  "paper": "continuous progress, with re-grasps after misses"},
-    "incline5": {"course": "incline5", "episodes": 1, "seconds": 150.0,
-                 "paper": "28/30 reaches succeed (93.3 %)"},
-    "circular36": {"course": "circular36", "episodes": 3, "seconds": 150.0,
-                   "paper": "91/100 reaches succeed (91 %); >= 100 reaches over the trials"},
-    "hw4": {"course": "hw4", "episodes": 3, "seconds": 30.0,
-            "paper": "3/3 reaching phases complete, no fall"},
-}
-
-
-@click.command("experiment")
-@click.argument("name", type=click.Choice(sorted(EXPERIMENTS)))
-@policy_option()
-@engine_option("mujoco")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--episodes", type=click.IntRange(1), default=None,
-              help="quick checks only: this many trials instead of the paper's")
-@click.option("--seconds", type=click.FloatRange(0.1), default=None,
-              help="quick checks only: this time limit per trial instead of the paper's")
-@click.option("--out", "out_dir", help="folder for the report (default: <run>/results/)")
-@click.option("--json", "json_path", help="write the report to exactly this file")
-@threads_option()
-@runs_dir_option()
-def experiment(name, policy, engine, seed, episodes, seconds, out_dir, json_path, threads,
-               runs_dir) -> None:
-    """One of the paper's experiments, as one command (trial counts as in the paper).
-
-    The report goes to <run>/results/experiment_NAME.json (never into docs/ unless
-    --json says so); `as_paper` in it is false where --episodes or --seconds changed
-    the paper's trials."""
-    from brachia_cli.evaluation.evaluate import evaluate
-    from brachia_cli.progress import report_progress
-
-    as_paper = episodes is None and seconds is None
-    spec = dict(EXPERIMENTS[name])
-    spec["episodes"] = episodes or spec["episodes"]
-    spec["seconds"] = seconds or spec["seconds"]
-    robot, pol, crs = _load(policy, spec["course"], runs_dir)
-    path = _report_path(pol, json_path, out_dir, runs_dir, f"experiment_{name}")
-    config = _engine_config(engine, spec["episodes"], threads)
-    steps = _steps(spec["seconds"])
-    with report_progress(console, f"experiment {name} in {engine}", steps, unit="step",
-                         every=max(1, steps // 10)) as reporter:
-        report = evaluate(pol, robot, crs, engine, spec["episodes"], spec["seconds"], seed,
-                          engine_config=config,
-                          on_step=_episode_progress(reporter, episodes=spec["episodes"]))
-    report.update({"experiment": name, "paper": spec["paper"], "as_paper": as_paper,
-                   "policy": str(pol.path), "policy_iteration": pol.iteration})
-    console.print(_episode_table(report, f"experiment {name} ({crs.name}, {engine})"))
-    console.print(_total_table({engine: report["total"]}, f"total; paper: {spec['paper']}"))
-    _write_json(path, report)
