@@ -4,7 +4,7 @@ the wall clock against the HIL's real-time thread at 200 Hz, reporting cycle jit
 The timing rules are relaxed so that the run reports rather than stops: this measures
 how well this machine keeps a 5 ms cycle in Python, which the lock-step unit tests
 deliberately do not depend on. ``SOAK_S`` sets the policy-control seconds (default 20),
-``SOAK_OUT`` a file for the report (docs/results/deploy_soak.md is one such report).
+``SOAK_OUT`` a file for the report (lab/deploy_soak.md is one such report).
 """
 
 import json

@@ -9,7 +9,7 @@ from click.testing import CliRunner
 from brachia_cli.cli import cli
 from brachia_cli.evaluation.follower import FollowerConfig, follower_curriculum, run_follower
 
-# Measured with `brachia follower` (docs/results/follower.md); the bounds leave margin
+# Measured with `brachia follower` (lab/follower.md); the bounds leave margin
 # for 8 envs instead of 16.
 
 
@@ -25,7 +25,7 @@ def test_the_follower_releases_and_passes_w1_to_w3(engine, start):
 def test_the_follower_passes_all_five_from_a_two_bar_start(engine):
     r = run_follower(engine, "two-bar", num_envs=16, seconds=3.0, threshold=0.3)
     assert r["all_five"] > 0  # measured 38-44 % of 16
-    # the reach rate is recorded, not pinned: 1 of 16 envs (6 %) in docs/results/follower.md,
+    # the reach rate is recorded, not pinned: 1 of 16 envs (6 %) in lab/follower.md,
     # and in PyBullet 0 or 1 of 16 depending on the machine's floating point
     assert 0.0 <= r["reached"] <= r["all_five"]
     assert r["fell"] <= 0.25
@@ -50,7 +50,7 @@ def test_every_threshold_grows_under_the_follower_from_two_bar_starts():
     """The curriculum can complete: with the follower as the policy (one two-bar phase
     per 3 s episode) every waypoint's phases pass it more often than not, so every
     threshold grows (the committed 180 s run drives them to the cap:
-    docs/results/follower.md)."""
+    lab/follower.md)."""
     r = follower_curriculum("mujoco", "two-bar", num_envs=16, seconds=30.0, threshold=0.3)
     final = r["thresholds"][-1]
     caps = torch.as_tensor(r["threshold_max"]).expand(5).tolist()
@@ -79,7 +79,7 @@ def test_follower_command_measures_a_trained_policy_the_same_way(tmp_path):
     out = tmp_path / "policy.json"
     result = CliRunner().invoke(cli, ["follower", "--engine", "mujoco", "--start", "one-bar",
                                       "--num-envs", "2", "--seconds", "0.2", "--policy",
-                                      "mj1024-th030-s0", "--json", str(out)],
+                                      "default", "--json", str(out)],
                                 catch_exceptions=False)
     assert result.exit_code == 0, result.output
     row = json.loads(out.read_text())["results"][0]
@@ -91,7 +91,7 @@ def test_the_pump_swings_the_body_before_the_release():
     swings the body forward well past where it hangs before the hook turns; without it
     the turn starts from the still hang (about -3 degrees, 0 m/s).
     Measured with these 4 envs: a median forward swing of 12.5 degrees and a torso speed
-    of 0.89 m/s after 3 s of pumping (docs/results/follower_pump.md: 24-32 degrees after
+    of 0.89 m/s after 3 s of pumping (lab/follower_pump.md: 24-32 degrees after
     6-7.5 s, 16 envs)."""
     still = run_follower("mujoco", "one-bar", num_envs=4, seconds=0.2, threshold=0.3)
     pumped = run_follower("mujoco", "one-bar", num_envs=4, seconds=5.0, threshold=0.3,
