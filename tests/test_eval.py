@@ -266,7 +266,7 @@ def test_experiment_on_a_committed_run_leaves_the_repository_untouched(checkpoin
     monkeypatch.setattr(runs, "COMMITTED_RUNS", committed)
     monkeypatch.setenv(runs.RUNS_ENV, str(tmp_path / "mine"))
     monkeypatch.chdir(tmp_path)
-    result = run("experiment", "hw4", "--policy", "old")
+    result = run("experiment", "hw4", "--policy", "old", "--runs-dir", str(committed))
     assert result.exit_code == 0, result.output
     assert sorted(p.relative_to(committed) for p in committed.rglob("*")) == before
     assert (tmp_path / "mine" / "old" / "results" / "experiment_hw4.json").is_file()

@@ -1,7 +1,9 @@
 """Policies and runs resolve predictably, in one place (brachia_cli/policy/runs.py): a checkpoint
 file, a run directory in either layout, a run name along the search path, a shipped
-policy by name; outputs about a committed run never go into the repository."""
+policy by name; the notebook's runs only when asked for; outputs about a notebook run
+never go into the repository."""
 
+import os
 import shutil
 from pathlib import Path
 
@@ -26,7 +28,8 @@ def _run(root, name, layout="new"):
 
 @pytest.fixture
 def elsewhere(tmp_path, monkeypatch):
-    """cwd outside the repository, no $BRACHIA_RUNS, committed runs and policies in tmp."""
+    """cwd outside the repository, no $BRACHIA_RUNS, the notebook's runs and the policies
+    in tmp."""
     cwd = tmp_path / "cwd"
     cwd.mkdir()
     monkeypatch.chdir(cwd)
@@ -46,17 +49,31 @@ def test_a_checkpoint_file_and_a_run_directory_of_either_layout(elsewhere):
     assert runs.run_of_checkpoint(new_ckpt) == new and runs.run_of_checkpoint(old_ckpt) == old
 
 
-def test_a_run_name_is_found_under_brachia_runs_then_runs_then_the_committed_runs(
-        elsewhere, monkeypatch):
-    _, committed = _run(elsewhere / "committed", "r", layout="old")
-    assert runs.resolve_checkpoint("r") == committed
+def test_a_run_name_is_found_under_runs_dir_brachia_runs_then_runs(elsewhere, monkeypatch):
     _, local = _run(elsewhere / "cwd" / "runs", "r")
     assert runs.resolve_checkpoint("r").resolve() == local.resolve()
     _, env = _run(elsewhere / "env", "r")
     monkeypatch.setenv(runs.RUNS_ENV, str(elsewhere / "env"))
     assert runs.resolve_checkpoint("r") == env
-    assert runs.resolve_checkpoint("r", runs_dir=elsewhere / "committed") == committed
+    _, given = _run(elsewhere / "given", "r")
+    assert runs.resolve_checkpoint("r", runs_dir=elsewhere / "given") == given
     assert runs.resolve_run("r") == elsewhere / "env" / "r"
+
+
+def test_the_notebooks_runs_are_found_only_when_asked_for(elsewhere, monkeypatch):
+    _, committed = _run(elsewhere / "committed", "n", layout="old")
+    assert runs.COMMITTED_RUNS not in runs.search_path()
+    with pytest.raises(BrachiaError, match="no policy 'n'"):
+        runs.resolve_checkpoint("n")
+    assert runs.resolve_checkpoint("n", runs_dir=runs.COMMITTED_RUNS) == committed
+    monkeypatch.setenv(runs.RUNS_ENV, str(runs.COMMITTED_RUNS))
+    assert runs.resolve_checkpoint("n") == committed
+    # asked for, it is read; what is written about it goes to the first writable runs dir
+    assert runs.results_dir(committed) == Path("runs") / "n" / "results"
+    monkeypatch.setenv(runs.RUNS_ENV,
+                       os.pathsep.join([str(runs.COMMITTED_RUNS), str(elsewhere / "mine")]))
+    assert runs.results_dir(committed, runs_dir=runs.COMMITTED_RUNS) == \
+        elsewhere / "mine" / "n" / "results"
 
 
 def test_a_shipped_policy_by_name_and_the_default_one(elsewhere):
@@ -95,14 +112,19 @@ def test_results_go_under_the_run_or_out_and_never_into_a_committed_run(elsewher
     assert runs.results_dir(committed) == elsewhere / "env" / "c" / "results"
 
 
-def test_the_readme_policy_names_a_committed_run_with_a_checkpoint():
+def test_the_readme_policies_are_found_from_any_folder(tmp_path, monkeypatch):
+    """Each ``--policy`` the README's commands give resolves from outside the checkout
+    (a shipped policy's name, or a path in it), with nothing else on the search path."""
+    monkeypatch.delenv(runs.RUNS_ENV, raising=False)
+    monkeypatch.delenv(runs.POLICIES_ENV, raising=False)
     readme = (runs.PROJECT_ROOT / "README.md").read_text()
     names = {line.split("--policy ")[1].split()[0] for line in readme.splitlines()
              if line.startswith("brachia ") and "--policy " in line}
-    assert names, "the README's 'Then' commands name a policy"
+    monkeypatch.chdir(tmp_path)
     for name in names:
-        ckpt = runs.resolve_checkpoint(name, runs_dir=runs.COMMITTED_RUNS)
-        assert runs.is_read_only(ckpt)
+        path = Path(name)
+        given = name if path.name == name else runs.PROJECT_ROOT / path
+        assert runs.is_read_only(runs.resolve_checkpoint(given)), name
 
 
 def test_the_readme_commands_without_a_policy_have_a_shipped_default(monkeypatch):
@@ -117,18 +139,22 @@ def test_the_readme_commands_without_a_policy_have_a_shipped_default(monkeypatch
     assert load_policy(None, load_robot()).path == ckpt
 
 
-def test_a_runs_checkpoint_is_shown_as_its_committed_copy():
-    """A fresh clone has no runs/: ship's reproduce command names the committed copy."""
-    from brachia_cli.release.ship import train_command
-
-    committed = runs.COMMITTED_RUNS / "wgrl17-lr2e4-s1" / "model_999.pt"
-    assert committed.is_file()
-    for local in ("runs/wgrl17-lr2e4-s1/checkpoints/model_999.pt",
-                  "/elsewhere/runs/wgrl17-lr2e4-s1/model_999.pt"):
+def test_a_runs_checkpoint_is_found_as_its_notebook_copy(elsewhere):
+    """A fresh clone has no runs/: a checkpoint saved under runs/ is found in the notebook's
+    copy of the run, ``lab/runs/<run>/<file>``."""
+    assert runs.committed_copy("x") == Path("x")
+    committed = runs.COMMITTED_RUNS / "r" / "model_999.pt"
+    committed.parent.mkdir(parents=True)
+    committed.write_bytes(b"checkpoint")
+    for local in ("runs/r/checkpoints/model_999.pt", "/elsewhere/runs/r/model_999.pt"):
         assert runs.committed_copy(local) == committed
-    for other in ("runs/wgrl17-lr2e4-s1/checkpoints/model_12345.pt", "model_999.pt",
-                  "runs/model_999.pt"):
-        assert runs.committed_copy(other) == Path(other)  # no committed copy: as it is
-    command = train_command({"init_from": "runs/wgrl17-lr2e4-s1/checkpoints/model_999.pt",
-                             "init_optimizer": True}, 10)
-    assert "--init-from docs/results/runs/wgrl17-lr2e4-s1/model_999.pt --init-optimizer" in command
+    for other in ("runs/r/checkpoints/model_12345.pt", "model_999.pt", "runs/model_999.pt"):
+        assert runs.committed_copy(other) == Path(other)  # no notebook copy: as it is
+
+
+def test_the_notebooks_runs_are_lab_runs_and_off_the_default_search_path():
+    assert runs.COMMITTED_RUNS == runs.PROJECT_ROOT / "lab" / "runs"
+    assert all(not folder.resolve().is_relative_to(runs.PROJECT_ROOT / "lab")
+               for folder in runs.search_path())
+    assert "the notebook's: --runs-dir lab/runs" in " ".join(
+        CliRunner().invoke(cli, ["eval", "--help"]).output.split())

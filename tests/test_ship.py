@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+from pathlib import Path
 
 import pytest
 import torch
@@ -23,7 +24,8 @@ pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:D
 
 #: rsl-rl names the code-state diff after the checkout's folder ("main", a CI clone's, ...)
 GIT_DIFF = f"git/{runs.PROJECT_ROOT.name}.diff"
-SHIPPED_FILES = {"checkpoints/latest.pt", "config.yaml", "metrics.jsonl", GIT_DIFF,
+SHIPPED_FILES = {"checkpoints/latest.pt", "config.yaml", "metrics.jsonl.gz", "rewards.yaml",
+                 GIT_DIFF,
                  "policy.pt", "policy.pt.json", "policy.onnx", "policy.onnx.json",
                  "curves_bars_reached.png", "curves_mean_reward.png", "curriculum.png",
                  "README.md", "task.yaml"}
@@ -69,8 +71,20 @@ def test_ship_writes_the_policy_folder_and_every_file_loads(shipped, robot):
     files = {str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file()}
     assert files == SHIPPED_FILES
     assert [p.name for p in policies.iterdir()] == ["default"]  # no staging folder left
-    for name in ("config.yaml", "metrics.jsonl", GIT_DIFF):
-        assert (folder / name).read_bytes() == (run / name).read_bytes()
+    import gzip
+
+    import yaml
+
+    from brachia_cli.task.rewards import DEFAULT_REWARDS
+
+    assert (folder / GIT_DIFF).read_bytes() == (run / GIT_DIFF).read_bytes()
+    assert gzip.decompress((folder / "metrics.jsonl.gz").read_bytes()) == \
+        (run / "metrics.jsonl").read_bytes()
+    # the config as trained, its reward config named as the copy the folder carries
+    config = yaml.safe_load((folder / "config.yaml").read_text())
+    assert config == {**yaml.safe_load((run / "config.yaml").read_text()),
+                      "reward_config": "rewards.yaml"}
+    assert (folder / "rewards.yaml").read_bytes() == DEFAULT_REWARDS.read_bytes()
     assert (folder / "checkpoints/latest.pt").read_bytes() == \
         (run / "checkpoints/latest.pt").read_bytes()
     for figure in ("curves_bars_reached.png", "curves_mean_reward.png", "curriculum.png"):
@@ -83,8 +97,8 @@ def test_ship_writes_the_policy_folder_and_every_file_loads(shipped, robot):
         if model.endswith(".onnx"):
             pytest.importorskip("onnxruntime")
         exported = load_exported_policy(folder / model, robot)
-        # the sidecar names the shipped checkpoint, not the staging folder it was built in
-        assert exported.sidecar["source"]["checkpoint"] == str(policy.path.resolve())
+        # the sidecar names the shipped checkpoint, relative to the policy's folder
+        assert exported.sidecar["source"]["checkpoint"] == "checkpoints/latest.pt"
         torch.testing.assert_close(exported.act(obs), policy.act(obs), atol=1e-5, rtol=1e-5)
 
 
@@ -95,9 +109,10 @@ def test_the_readme_says_where_it_came_from_and_how_to_reproduce_it(shipped):
     assert re.search(r"brachia commit ([0-9a-f]{7}(-dirty)?|unknown)\.", readme)
     assert re.search(rf"\| training code \| {re.escape(runs.PROJECT_ROOT.name)} [0-9a-f]{{12}} "
                      r"\(`git/`\) \|", readme)
+    assert f"From this folder (`cd {policies / 'default'}`)" in readme
     assert ("brachia train --engine mujoco --num-envs 2 --seed 0 --reward wgrl-d "
-            f"--task-config {policies / 'default' / 'task.yaml'} "
-            "--threshold-start 0.03 --iterations 1 --run-name tiny") in readme
+            "--reward-config rewards.yaml --task-config task.yaml "
+            "--threshold-start 0.03 --iterations 1 --run-name tiny\n") in readme
     assert "brachia ship tiny --name default" in readme
     assert "\nbrachia eval --course flat400" in readme  # the default needs no --policy
     assert "has no option for these" not in readme  # nothing but the options differs
@@ -297,3 +312,129 @@ def test_ship_refuses_a_negative_swap_time(shipped):
     result = brachia("ship", str(run), "--name", "neg", "--lost-support-s", "-1")
     assert result.exit_code == 2 and "--lost-support-s" in result.output
     assert not (policies / "neg").exists()
+
+
+def test_a_fine_tune_ships_every_input_and_reproduces_from_its_own_folder(shipped, tmp_path,
+                                                                         monkeypatch):
+    """A fine-tune of ``tiny`` with its own reward config ships self-contained: the reward
+    config and the start checkpoint are copied into the folder, config.yaml names them
+    relative to it, and the README's train command runs from the folder with the
+    originals gone (a fresh clone has neither)."""
+    import shlex
+
+    import yaml
+
+    from brachia_cli.release.ship import carry_inputs
+    from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
+
+    run, policies = shipped
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    rewards = yaml.safe_load(DEFAULT_REWARDS.read_text())
+    rewards["terms"]["joint_vel_limit"]["weight"] = [-5.0, -5.0]
+    (work / "mine.yaml").write_text(yaml.safe_dump(rewards, sort_keys=False))
+    shutil.copytree(run, work / "start")
+    result = brachia("train", "--engine", "mujoco", "--num-envs", "2", "--iterations", "1",
+                     "--reward-config", "mine.yaml", "--init-from", "start",
+                     "--runs-dir", "runs", "--run-name", "tuned")
+    assert result.exit_code == 0, result.output
+    assert brachia("ship", "runs/tuned", "--name", "tuned").exit_code == 0
+
+    folder = policies / "tuned"
+    config = yaml.safe_load((folder / "config.yaml").read_text())
+    assert config["reward_config"] == "rewards.yaml" and config["init_from"] == "init.pt"
+    assert (folder / "rewards.yaml").read_bytes() == (work / "mine.yaml").read_bytes()
+    assert (folder / "init.pt").read_bytes() == \
+        (work / "start" / "checkpoints" / "latest.pt").read_bytes()
+    for name in ("config.yaml", "policy.pt.json", "policy.onnx.json"):
+        assert str(work) not in (folder / name).read_text(), name  # nothing points outside
+    readme = (folder / "README.md").read_text()
+    assert "| started from | run `tiny`, iteration 0 (`init.pt`) |" in readme
+    command = next(line for line in readme.splitlines() if line.startswith("brachia train"))
+    assert "--reward-config rewards.yaml --task-config task.yaml" in command
+    assert "--init-from init.pt" in command
+
+    # a reward config that gives other weights by the time of shipping: the weights trained
+    # with are what ships
+    rewards["terms"]["joint_vel_limit"]["weight"] = [-50.0, -50.0]
+    (work / "mine.yaml").write_text(yaml.safe_dump(rewards, sort_keys=False))
+    edited = tmp_path / "edited"
+    edited.mkdir()
+    shutil.copy(work / "runs" / "tuned" / "config.yaml", edited / "config.yaml")
+    carry_inputs(edited, work / "runs" / "tuned")
+    assert load_reward_config(edited / "rewards.yaml").to_dict() == config["rewards"]
+    assert (edited / "init.pt").is_file()
+
+    # a start checkpoint that is gone stops the ship, in one line naming it
+    shutil.copytree(work / "runs" / "tuned", work / "orphan")
+    (work / "orphan" / "config.yaml").write_text(
+        yaml.safe_dump({**config, "init_from": "gone/model_7.pt"}, sort_keys=False))
+    line = one_error_line(brachia("ship", "orphan", "--name", "orphan"))
+    assert "gone/model_7.pt" in line and "start checkpoint" in line
+    assert not (policies / "orphan").exists()
+
+    for original in ("start", "runs", "orphan"):
+        shutil.rmtree(work / original)
+    (work / "mine.yaml").unlink()
+    monkeypatch.chdir(folder)
+    args = shlex.split(command)[1:] + ["--runs-dir", str(tmp_path / "again")]
+    result = brachia(*args)
+    assert result.exit_code == 0, result.output
+    again = yaml.safe_load((tmp_path / "again" / "tuned" / "config.yaml").read_text())
+    assert again["rewards"] == config["rewards"] and again["init_from"] == "init.pt"
+    shutil.rmtree(folder)  # the module's other tests count the shipped folders
+
+
+def test_eval_given_an_exported_model_says_in_one_line_which_file_to_give(shipped, tmp_path,
+                                                                          monkeypatch):
+    """eval reads checkpoints; an exported model (policy.pt, policy.onnx: only deploy runs
+    them) is named as such, with the checkpoint to give and the shipped policy's name."""
+    _, policies = shipped
+    monkeypatch.chdir(policies)
+    for model in ("policy.pt", "policy.onnx"):
+        line = one_error_line(brachia("eval", "--policy", f"default/{model}", "--course", "hw4"))
+        assert (f"default/{model} is a model exported by `brachia export` (its sidecar "
+                f"{model}.json), which only `brachia deploy` runs: give the checkpoint "
+                "default/checkpoints/latest.pt or the policy name 'default'") in line, line
+    loose = tmp_path / "loose"
+    loose.mkdir()
+    for name in ("policy.pt", "policy.pt.json"):
+        shutil.copy(policies / "default" / name, loose / name)
+    line = one_error_line(brachia("eval", "--policy", str(loose / "policy.pt")))
+    assert "is a model exported by" in line and "give the checkpoint it was exported from" \
+        in line and "policy name" not in line
+
+
+def test_the_shipped_default_carries_every_input_of_its_recipe(monkeypatch):
+    """policies/default/ reproduces from its own folder: config.yaml names its reward config
+    and start checkpoint as files beside it, nothing names the notebook or another
+    machine's path, and the README's train command parses there and reads only files in
+    the folder."""
+    import shlex
+
+    import yaml
+
+    from brachia_cli.commands.train import train
+    from brachia_cli.release.ship import _flat
+    from brachia_cli.task.rewards import load_reward_config
+
+    default = runs.PROJECT_ROOT / "policies" / "default"
+    config = yaml.safe_load((default / "config.yaml").read_text())
+    assert config["reward_config"] == "rewards.yaml" and config["init_from"] == "init.pt"
+    assert _flat(load_reward_config(default / "rewards.yaml", config["reward"]).to_dict()) == \
+        _flat(config["rewards"])
+    start = torch.load(default / "init.pt", map_location="cpu", weights_only=True)
+    assert (start["infos"]["train_config"]["run_name"], start["iter"]) == ("wgrl17-lr2e4-s1", 999)
+    for name in ("config.yaml", "policy.pt.json", "policy.onnx.json", "rewards.yaml"):
+        text = (default / name).read_text()
+        assert "docs/results" not in text and "lab/" not in text and "/work/" not in text, name
+    assert not (default / "metrics.jsonl").exists()  # the run's log is the notebook's copy
+    readme = (default / "README.md").read_text()
+    assert "docs/results" not in readme
+    command = next(line for line in readme.splitlines() if line.startswith("brachia train"))
+    monkeypatch.chdir(default)
+    params = train.make_context("train", shlex.split(command)[2:]).params
+    for option in ("reward_config", "task_config", "init_from"):
+        assert Path(params[option]).parent == Path(".") and Path(params[option]).is_file()
+    assert params["iterations"] == 1500 and params["run_name"] == "wgrl17-stop-s3"

@@ -24,7 +24,7 @@ def threads_option(what: str = "the physics"):
 def runs_dir_option():
     return click.option("--runs-dir", default=None,
                         help="look run names up here first (then: $BRACHIA_RUNS, ./runs, the "
-                             "repository's runs/ and docs/results/runs/)")
+                             "checkout's runs/; the notebook's: --runs-dir lab/runs)")
 
 
 def policy_option(dest: str = "policy", what: str = "checkpoint file, run directory, run name "

@@ -26,9 +26,11 @@ console = Console()
 def ship(run: str, name: str, force: bool, notes: str | None, lost_support_s: float | None,
          runs_dir: str | None) -> None:
     """Ship RUN (run directory, run name or checkpoint) as policies/NAME/: its checkpoint,
-    config, metrics and code state, the actor exported to TorchScript and ONNX with their
-    sidecars, the training figures, and a README with the commands that reproduce and
-    evaluate it. $BRACHIA_POLICIES names another folder than the repository's policies/.
+    config, metrics and code state, every input of its recipe (task and reward configs,
+    the checkpoint a fine-tune started from), the actor exported to TorchScript and ONNX
+    with their sidecars, the training figures, and a README with the commands that
+    reproduce it from that folder and evaluate it. $BRACHIA_POLICIES names another folder
+    than the repository's policies/.
     """
     from brachia_cli.provenance import commit
     from brachia_cli.release.ship import check_name, ship_policy

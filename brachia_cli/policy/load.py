@@ -18,7 +18,13 @@ import torch
 from tensordict import TensorDict
 
 from brachia_cli.errors import BrachiaError
-from brachia_cli.policy.runs import RULES_FILE, resolve_checkpoint, run_of_checkpoint
+from brachia_cli.policy.runs import (
+    RULES_FILE,
+    checkpoint_in,
+    policies_dir,
+    resolve_checkpoint,
+    run_of_checkpoint,
+)
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import ACTOR_DIM
 
@@ -99,9 +105,48 @@ def write_task_rules(path: Path, rules: dict) -> None:
                          sort_keys=False))
 
 
+def _shown(path: Path) -> Path:
+    """``path`` relative to the working folder where it lies under it (as a user types it)."""
+    try:
+        return Path(path).resolve().relative_to(Path.cwd().resolve())
+    except ValueError:
+        return Path(path)
+
+
+def exported_model_error(path: Path) -> BrachiaError | None:
+    """For a model exported by ``brachia export`` (a file with a brachia export sidecar
+    beside it), the one line that says which file to give instead: the checkpoint it was
+    exported from, and the policy's name where it is a shipped one. None for any other
+    file. Only deploy runs exported models; eval and the rest read checkpoints."""
+    import json
+
+    side = Path(path).with_name(Path(path).name + ".json")
+    try:
+        sidecar = json.loads(side.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(sidecar, dict) or not str(sidecar.get("sidecar", "")).startswith(
+            "brachia-policy-export"):
+        return None
+    source = (sidecar.get("source") or {}).get("checkpoint")
+    source = Path(path).parent / source if source else None  # relative: to the model's folder
+    folder = run_of_checkpoint(Path(path).absolute())
+    checkpoint = (source if source is not None and source.is_file()
+                  else checkpoint_in(run_of_checkpoint(Path(path))))
+    give = (f"give the checkpoint {_shown(checkpoint)}" if checkpoint is not None
+            else "give the checkpoint it was exported from")
+    if folder.parent.resolve() == policies_dir().resolve():  # a shipped policy
+        give += f" or the policy name {folder.name!r}"
+    return BrachiaError(f"{path} is a model exported by `brachia export` (its sidecar "
+                        f"{side.name}), which only `brachia deploy` runs: {give}")
+
+
 def load_checkpoint(path: Path) -> dict:
     import warnings
 
+    exported = exported_model_error(path)
+    if exported is not None:
+        raise exported
     unreadable = f"{path}: not a readable brachia checkpoint"
     try:
         with warnings.catch_warnings():  # torch's notes on pickle protocols of foreign files

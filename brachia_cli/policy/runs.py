@@ -8,28 +8,29 @@ A run directory, as ``brachia train`` writes it (``runs/<name>/``)::
     events.out.tfevents.*
     results/             what eval, sim2sim and experiment write about this policy
 
-The runs committed under ``docs/results/runs/`` use the older layout, ``latest.pt`` at the
+The runs the lab notebook keeps (``lab/runs/``) use the older layout, ``latest.pt`` at the
 run's root; both are read. A shipped policy is a run directory under ``policies/<name>/``
 (its checkpoint inside, either layout), written by ``brachia ship RUN --name NAME``
 (brachia_cli/release/ship.py says what else it holds); ``policies/default/`` is the default one,
 used when a command is given no ``--policy``. ``$BRACHIA_POLICIES`` names another folder
-of shipped policies instead of the repository's ``policies/`` (the tests ship into a
-temporary one).
+of shipped policies instead of brachia's ``policies/`` (brachia_cli/resources.py: the
+checkout's, or the installed package's copy; the tests ship into a temporary one).
 
 ``--policy`` is resolved in this order, the first match wins:
 
 1. an existing checkpoint file, or a run directory (either layout);
 2. a run name, under ``--runs-dir`` if given, then under each of ``$BRACHIA_RUNS``
-   (``os.pathsep``-separated), ``./runs``, the repository's ``runs/`` and the committed
-   ``docs/results/runs/``;
+   (``os.pathsep``-separated), ``./runs`` and the checkout's ``runs/``. The notebook's runs
+   are looked at only when asked: ``--runs-dir lab/runs`` or ``BRACHIA_RUNS=lab/runs``;
 3. a shipped policy name, ``policies/<name>/``.
 
 No ``--policy`` at all means the shipped default, ``policies/default/``
 (:func:`default_policy`), or one line saying that none is shipped and how to get one.
 
-Results are written under the run (``results/``), or where ``--out`` says. The committed
+Results are written under the run (``results/``), or where ``--out`` says. The notebook's
 runs and the shipped policies are part of the repository and never written to: their
-results go to ``<runs dir>/<name>/`` (``$BRACHIA_RUNS`` or ``./runs``) instead.
+results go to ``<runs dir>/<name>/`` (the first of ``--runs-dir``, ``$BRACHIA_RUNS`` and
+``./runs`` that is neither) instead.
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from brachia_cli import PROJECT_ROOT
 from brachia_cli.errors import BrachiaError
+from brachia_cli.resources import CHECKOUT, POLICIES_DIR, PROJECT_ROOT
 
 RUNS_ENV = "BRACHIA_RUNS"
 POLICIES_ENV = "BRACHIA_POLICIES"
@@ -50,10 +51,9 @@ RULES_FILE = "rules.yaml"
 CHECKPOINT_DIR = "checkpoints"
 LATEST = "latest.pt"
 RESULTS_DIR = "results"
-#: runs committed with the repository (older layout: latest.pt at the run root)
-COMMITTED_RUNS = PROJECT_ROOT / "docs" / "results" / "runs"
-#: shipped policies, one run directory each (``$BRACHIA_POLICIES`` overrides it)
-POLICIES_DIR = PROJECT_ROOT / "policies"
+#: the runs the lab notebook keeps, committed with the repository (older layout: latest.pt
+#: at the run root): never on the search path unless asked for, never written to
+COMMITTED_RUNS = PROJECT_ROOT / "lab" / "runs"
 DEFAULT_POLICY = "default"
 
 
@@ -69,16 +69,16 @@ def write_atomically(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
-def committed_copy(path: str | Path, committed_runs: Path = COMMITTED_RUNS) -> Path:
+def committed_copy(path: str | Path, committed_runs: Path | None = None) -> Path:
     """A checkpoint of a run under a runs dir (``runs/<name>/checkpoints/<file>``, say) as
-    the run's committed copy, ``docs/results/runs/<name>/<file>`` (under
-    ``committed_runs``), where there is one: what a fresh clone has (``runs/`` is not
-    committed). Else ``path`` as it is."""
+    the run's committed copy, ``lab/runs/<name>/<file>`` (under ``committed_runs``, by
+    default :data:`COMMITTED_RUNS`), where there is one: what a fresh clone has (``runs/``
+    is not committed). Else ``path`` as it is."""
     path = Path(path)
     parts = path.parts
     if "runs" in parts[:-2]:
         at = len(parts) - 1 - parts[::-1].index("runs")
-        committed = Path(committed_runs) / parts[at + 1] / parts[-1]
+        committed = Path(committed_runs or COMMITTED_RUNS) / parts[at + 1] / parts[-1]
         if at + 2 < len(parts) and committed.is_file():
             return committed
     return path
@@ -114,7 +114,8 @@ def search_path(runs_dir: str | Path | None = None) -> list[Path]:
     first = [Path(runs_dir)] if runs_dir else []
     env = [Path(p) for p in os.environ.get(RUNS_ENV, "").split(os.pathsep) if p]
     folders, seen = [], set()
-    for folder in [*first, *env, Path("runs"), PROJECT_ROOT / "runs", COMMITTED_RUNS]:
+    checkout = [CHECKOUT / "runs"] if CHECKOUT else []
+    for folder in [*first, *env, Path("runs"), *checkout]:
         key = folder.resolve()
         if key not in seen:
             seen.add(key)
@@ -227,7 +228,7 @@ def run_of_checkpoint(checkpoint: Path) -> Path:
 
 
 def is_read_only(path: Path) -> bool:
-    """Inside the repository's committed runs or shipped policies (never written to)."""
+    """Inside the notebook's runs or the shipped policies (never written to)."""
     resolved = Path(path).resolve()
     return any(resolved.is_relative_to(root.resolve()) for root in (COMMITTED_RUNS,
                                                                     POLICIES_DIR,
@@ -236,11 +237,18 @@ def is_read_only(path: Path) -> bool:
 
 def writable_run_dir(checkpoint: Path, runs_dir: str | Path | None = None) -> Path:
     """The folder that outputs about ``checkpoint``'s policy go to: its run, or for a
-    committed run or shipped policy a folder of the same name under the runs dir."""
+    notebook run or shipped policy a folder of the same name under the first of
+    ``runs_dir``, ``$BRACHIA_RUNS`` and ``./runs`` that is not read-only (``--runs-dir
+    lab/runs`` finds a notebook run, and its results still go elsewhere)."""
     run = run_of_checkpoint(checkpoint)
-    if is_read_only(run):
-        return default_runs_dir(runs_dir) / run.name
-    return run
+    if not is_read_only(run):
+        return run
+    env = [Path(p) for p in os.environ.get(RUNS_ENV, "").split(os.pathsep) if p]
+    candidates = [Path(runs_dir)] if runs_dir else []
+    for folder in [*candidates, *env]:
+        if not is_read_only(folder):
+            return folder / run.name
+    return Path("runs") / run.name
 
 
 def results_dir(checkpoint: Path, out: str | Path | None = None,

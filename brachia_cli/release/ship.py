@@ -5,8 +5,12 @@ to know where it came from.
 checkpoint; brachia_cli/policy/runs.py) into a run directory under :func:`runs.policies_dir`::
 
     checkpoints/latest.pt    the checkpoint --policy resolved (the layout runs.py reads first)
-    config.yaml              the run's training config (from the checkpoint if the run has none)
-    metrics.jsonl            one line per training iteration, if the run has it
+    config.yaml              the run's training config (from the checkpoint if the run has none),
+                             its reward config and start checkpoint named as the copies below
+    rewards.yaml             the reward config it trained with (the file, or the weights
+                             config.yaml saved where the file is gone or gives others now)
+    init.pt                  the checkpoint its training started from, for a fine-tune
+    metrics.jsonl.gz         one line per training iteration, if the run has it (gzip)
     git/                     the code state rsl-rl recorded when training started, if present
     policy.pt, policy.onnx   the actor as brachia_cli/policy/export.py exports it, each with its
                              <model>.json sidecar
@@ -18,6 +22,9 @@ checkpoint; brachia_cli/policy/runs.py) into a run directory under :func:`runs.p
     README.md                source, iteration, date, commit, the commands that reproduce the
                              policy and those that evaluate it
 
+Every input of the recipe is in the folder, and the paths in its files are relative to it:
+the README's reproduce commands run from the policy's own folder, on a fresh clone.
+
 The folder is built beside its destination under a hidden name and renamed into place, so
 ``policies/<name>/`` is always either the previous policy or the whole new one, never part
 of either (an existing one is replaced only with ``force``).
@@ -25,6 +32,7 @@ of either (an existing one is replaced only with ``force``).
 
 from __future__ import annotations
 
+import gzip
 import json
 import os
 import re
@@ -35,9 +43,9 @@ from pathlib import Path
 
 import yaml
 
-from brachia_cli import PROJECT_ROOT
 from brachia_cli.errors import BrachiaError
 from brachia_cli.policy import runs
+from brachia_cli.resources import CHECKOUT, PROJECT_ROOT
 
 #: learning-curve figures drawn for a shipped policy (metrics.jsonl keys)
 CURVE_METRICS = ("bars_reached", "mean_reward")
@@ -45,6 +53,9 @@ CURRICULUM_FIGURE = "curriculum.png"
 README = "README.md"
 TASK_FILE = "task.yaml"  # the run's task, as `brachia train --task-config` reads it
 GIT_DIR = "git"  # where rsl-rl's runner stores the code state of a run
+REWARDS_FILE = "rewards.yaml"  # the reward config it trained with (--reward-config)
+INIT_FILE = "init.pt"  # the checkpoint its training started from (--init-from)
+METRICS_GZ = runs.METRICS_FILE + ".gz"
 MODEL_STEM = "policy"
 #: TrainConfig fields that say how a run was executed, not what it learned
 HOW_IT_RAN = ("run_name", "runs_dir", "device", "distributed", "threads", "workers",
@@ -149,15 +160,22 @@ def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
     else:  # a bare checkpoint: its config is inside it
         (folder / runs.CONFIG_FILE).write_text(yaml.safe_dump(policy.train_config,
                                                               sort_keys=False))
+    carry_inputs(folder, run)
     if (run / runs.METRICS_FILE).is_file():
         shutil.copy2(run / runs.METRICS_FILE, folder / runs.METRICS_FILE)
+    elif (run / METRICS_GZ).is_file():  # a shipped policy, shipped again
+        with gzip.open(run / METRICS_GZ) as src, (folder / runs.METRICS_FILE).open("wb") as dst:
+            shutil.copyfileobj(src, dst)
     if (run / GIT_DIR).is_dir():
         shutil.copytree(run / GIT_DIR, folder / GIT_DIR)
-    # the sidecars name the checkpoint where it will be, not where it is being written
+    # the sidecars name the checkpoint where it will be, relative to the policy's folder
     shipped = replace(policy, path=runs.latest_checkpoint(dest))
     models = [export_policy(shipped, folder / (MODEL_STEM + suffix), fmt, robot)
               for fmt, suffix in FORMATS.items()]
+    for model in models:
+        _relative_source(model)
     figures, skipped = _draw_figures(folder)
+    _compress(folder / runs.METRICS_FILE)
     config = yaml.safe_load((folder / runs.CONFIG_FILE).read_text()) or {}
     write_task_file(folder / TASK_FILE, config.get("task", {}))
     if rules:
@@ -165,8 +183,80 @@ def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
 
         write_task_rules(folder / runs.RULES_FILE, rules)
     (folder / README).write_text(_readme(dest, run, checkpoint, policy, config, commit,
-                                         models, figures, skipped, notes, rules))
+                                         models, figures, skipped, notes, rules, folder))
     return skipped
+
+
+def _located(value: str, run: Path) -> Path | None:
+    """A path a run's config names, where it is here: relative to the run (a shipped
+    policy's own copy), to the working folder, to the checkout; a checkpoint of a run
+    under a runs dir also as its notebook copy (:func:`runs.committed_copy`)."""
+    path = Path(value)
+    candidates = [path] if path.is_absolute() else [run / path, path,
+                                                    *([CHECKOUT / path] if CHECKOUT else [])]
+    candidates.append(runs.committed_copy(path))
+    return next((c for c in candidates if c.is_file()), None)
+
+
+def carry_inputs(folder: Path, run: Path) -> None:
+    """Copy the inputs of the recipe of ``folder``'s config.yaml (``run``'s) into
+    ``folder`` and name them there, relative to it: the reward config as rewards.yaml, the
+    start checkpoint of a fine-tune as init.pt. The reward config is the file the run
+    named (the bundled one if none) where it gives the weights the run saved, else those
+    weights themselves. A start checkpoint that cannot be found stops the ship."""
+    from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
+
+    config_file = folder / runs.CONFIG_FILE
+    config = yaml.safe_load(config_file.read_text()) or {}
+    named = config.get("reward_config")
+    source = _located(named, run) if named else DEFAULT_REWARDS
+    saved = config.get("rewards")
+    if source is not None and saved is not None:
+        try:
+            today = load_reward_config(source, config.get("reward", "wgrl-d"),
+                                       config.get("ablation")).to_dict()
+        except BrachiaError:
+            today = None
+        if _flat(today or {}) != _flat(saved):
+            source = None  # the file gives other weights now: the saved ones are the recipe
+    if source is not None:
+        shutil.copyfile(source, folder / REWARDS_FILE)
+    elif saved is not None:
+        (folder / REWARDS_FILE).write_text(
+            "# the reward weights this policy trained with (its config.yaml's `rewards`)\n"
+            + yaml.safe_dump(saved, sort_keys=False))
+    else:
+        raise BrachiaError(f"{run}: its reward config {named} is not here and config.yaml "
+                           "saved no weights: the shipped policy must carry it")
+    config["reward_config"] = REWARDS_FILE
+    if config.get("init_from"):
+        start = _located(config["init_from"], run)
+        if start is None:
+            raise BrachiaError(
+                f"{run}: its training started from {config['init_from']}, which is not here "
+                f"(looked beside the run, in this folder, the checkout and {runs.COMMITTED_RUNS}"
+                "): the shipped policy must carry its start checkpoint")
+        shutil.copyfile(start, folder / INIT_FILE)
+        config["init_from"] = INIT_FILE
+    config_file.write_text(yaml.safe_dump(config, sort_keys=False))
+
+
+def _relative_source(model: Path) -> None:
+    """The exported model's sidecar names its checkpoint relative to the policy's folder."""
+    from brachia_cli.policy.export import sidecar_path
+
+    side = sidecar_path(model)
+    sidecar = json.loads(side.read_text())
+    sidecar["source"]["checkpoint"] = f"{runs.CHECKPOINT_DIR}/{runs.LATEST}"
+    side.write_text(json.dumps(sidecar, indent=2) + "\n")
+
+
+def _compress(path: Path) -> None:
+    """``path`` as ``path.gz`` (the figures are drawn from it first)."""
+    if path.is_file():
+        with path.open("rb") as src, gzip.open(path.with_name(path.name + ".gz"), "wb") as dst:
+            shutil.copyfileobj(src, dst)
+        path.unlink()
 
 
 def write_task_file(path: Path, task: dict) -> None:
@@ -239,10 +329,13 @@ def _shown(path: Path) -> str:
         return str(path)
 
 
-def train_command(config: dict, iterations: int, task_file: str | None = None) -> str:
+def train_command(config: dict, iterations: int, task_file: str | None = None,
+                  runs_dir: str | None = None) -> str:
     """The ``brachia train`` command that trains ``config``'s run for ``iterations``,
     built from the saved fields `brachia train` has options for (config.yaml does not
-    record the command line); ``task_file``: the task.yaml shipped with it."""
+    record the command line); ``task_file``: the task.yaml shipped with it; ``runs_dir``:
+    where the run goes (default: ``$BRACHIA_RUNS`` or ``./runs``). Paths are given as the
+    config names them (a shipped policy's: relative to its folder)."""
     from brachia_cli.train.run import PPOConfig
 
     threshold = config.get("task", {}).get("waypoints", {}).get("threshold_start")
@@ -262,7 +355,7 @@ def train_command(config: dict, iterations: int, task_file: str | None = None) -
     if config.get("symmetry"):
         args.append("--symmetry")
     if config.get("init_from"):
-        args += ["--init-from", _shown(runs.committed_copy(config["init_from"]))]
+        args += ["--init-from", config["init_from"]]
         for key in ("init_optimizer", "reset_std"):
             if config.get(key):
                 args.append("--" + key.replace("_", "-"))
@@ -275,6 +368,8 @@ def train_command(config: dict, iterations: int, task_file: str | None = None) -
     if config.get("device", "cpu") != "cpu":
         args += ["--device", config["device"]]
     args += ["--iterations", iterations, "--run-name", config.get("run_name", "RUN")]
+    if runs_dir:
+        args += ["--runs-dir", runs_dir]
     return " ".join(str(a) for a in args)
 
 
@@ -288,14 +383,15 @@ def search_command(searched: dict, run_name: str) -> str:
             f"--engine {searched['engine']} --run-name {run_name}")
 
 
-def reproduce_commands(config: dict, done: int, task_file: str) -> list[str]:
+def reproduce_commands(config: dict, done: int, task_file: str,
+                       runs_dir: str | None = None) -> list[str]:
     """The commands that make the run: its training, and for a search (brachia search)
     the training of its base, then the search."""
     searched = config.get("search")
     if not searched:
-        return [train_command(config, done, task_file)]
+        return [train_command(config, done, task_file, runs_dir)]
     base = {**config, "run_name": searched.get("base_run", "BASE")}
-    return [train_command(base, done, task_file),
+    return [train_command(base, done, task_file, runs_dir),
             search_command(searched, config.get("run_name", "RUN"))]
 
 
@@ -322,12 +418,14 @@ def _flat(data: dict, prefix: str = "") -> dict:
     return flat
 
 
-def unreproduced(config: dict, task_file_given: bool = True) -> list[str]:
+def unreproduced(config: dict, task_file_given: bool = True,
+                 folder: Path | None = None) -> list[str]:
     """What the train command cannot give: config fields `brachia train` has no option
     for whose saved value differs from this brachia's default, and reward weights that
     differ from what the reward config gives today. One line each. With
     ``task_file_given`` (the shipped task.yaml, passed by the command) no task field is
-    missing from the command."""
+    missing from the command; ``folder``: where the config's relative paths start (a
+    shipped policy's folder; default: the working folder)."""
     from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
     from brachia_cli.train.run import TrainConfig
 
@@ -344,8 +442,10 @@ def unreproduced(config: dict, task_file_given: bool = True) -> list[str]:
              and value != default.get(key)]
     if "rewards" in config:
         try:
-            today = load_reward_config(config.get("reward_config") or DEFAULT_REWARDS,
-                                       config.get("reward", "wgrl-d"), config.get("ablation"))
+            named = config.get("reward_config")
+            path = Path(folder or ".") / named if named else DEFAULT_REWARDS
+            today = load_reward_config(path, config.get("reward", "wgrl-d"),
+                                       config.get("ablation"))
             if _flat(today.to_dict()) != _flat(config["rewards"]):
                 notes.append("the reward weights: the reward config gives other weights "
                              "today; config.yaml's `rewards` holds the ones trained with")
@@ -364,12 +464,34 @@ def _code_states(run: Path) -> list[str]:
     return states
 
 
+def _runs_from(dest: Path) -> str | None:
+    """The checkout's ``runs/`` as seen from ``dest``, where ``dest`` is in the checkout
+    (None elsewhere: the run goes to ``$BRACHIA_RUNS`` or ``./runs``)."""
+    if CHECKOUT is None or not Path(dest).absolute().is_relative_to(CHECKOUT):
+        return None
+    return os.path.relpath(CHECKOUT / "runs", Path(dest).absolute())
+
+
+def _started_from(folder: Path) -> str | None:
+    """Which run and iteration ``folder``'s init.pt is (from the checkpoint itself)."""
+    from brachia_cli.policy.load import load_checkpoint
+
+    if not (folder / INIT_FILE).is_file():
+        return None
+    start = load_checkpoint(folder / INIT_FILE)
+    source = ((start.get("infos") or {}).get("train_config") or {}).get("run_name", "unknown")
+    return f"run `{source}`, iteration {start.get('iter', '?')} (`{INIT_FILE}`)"
+
+
 def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commit: str,
             models: list[Path], figures: list[str], skipped: list[str],
-            notes: str | None = None, rules: dict | None = None) -> str:
+            notes: str | None = None, rules: dict | None = None,
+            folder: Path | None = None) -> str:
+    """``folder``: where the policy is being written (``dest`` itself by default)."""
     from brachia_cli.policy.export import sidecar_path
     from brachia_cli.task.config import TaskConfig
 
+    folder = folder or dest
     name, where = dest.name, _shown(dest)
     done = policy.iteration + 1
     trained = f"{done} iteration{'' if done == 1 else 's'}"
@@ -390,8 +512,13 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
         f"| trained with | engine {config.get('engine')}, {config.get('num_envs')} envs, "
         f"seed {config.get('seed')}, reward {config.get('reward')}"
         f"{', ablation ' + str(config['ablation']) if config.get('ablation') else ''}, "
-        f"reward config {config.get('reward_config') or 'bundled'}, threshold start "
+        f"reward config `{config.get('reward_config') or 'bundled'}`, threshold start "
         f"{threshold} |",
+    ]
+    started = _started_from(folder)
+    if started:
+        lines.append(f"| started from | {started} |")
+    lines += [
         f"| training code | {code} (`git/`) |",
     ]
     searched = config.get("search")
@@ -414,9 +541,12 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
         "",
         f"- `{runs.CHECKPOINT_DIR}/{runs.LATEST}`: the checkpoint; `{runs.CONFIG_FILE}`: its "
         "training config"
-        + (f"; `{runs.METRICS_FILE}`: one line per iteration"
-           if (run / runs.METRICS_FILE).is_file() else "")
+        + (f"; `{METRICS_GZ}`: one line per iteration (gzip)"
+           if (folder / METRICS_GZ).is_file() else "")
         + f"; `{TASK_FILE}`: its task, for `brachia train --task-config`"
+        + f"; `{REWARDS_FILE}`: its reward config, for `--reward-config`"
+        + (f"; `{INIT_FILE}`: the checkpoint its training started from, for `--init-from`"
+           if (folder / INIT_FILE).is_file() else "")
         + (f"; `{runs.RULES_FILE}`: the task rules it runs under instead (eval, sim2sim, "
            "experiment)" if rules else "")
         + (f"; `{GIT_DIR}/`: the code state at training" if (run / GIT_DIR).is_dir() else "")
@@ -428,15 +558,19 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
               if f == CURRICULUM_FIGURE else f"- `{f}`: learning curve (`brachia plot curves`)."
               for f in figures]
     lines += [f"- not drawn: {s}" for s in skipped]
+    runs_dir = _runs_from(dest)
+    run_name = config.get("run_name", "RUN")
     lines += ["", "## Reproduce", "",
+              f"From this folder (`cd {where}`), which holds every file the commands read. "
               "config.yaml does not record the command line; this one is built from its "
               f"fields and trains to the shipped iteration ({trained})"
-              + (", then searches around it" if config.get("search") else "") + ":", "",
-              "```", *reproduce_commands(config, done, f"{where}/{TASK_FILE}"),
-              f"brachia ship {config.get('run_name', 'RUN')} --name {name}"
+              + (", then searches around it" if config.get("search") else "")
+              + (f", into the checkout's `runs/` (`{runs_dir}`)" if runs_dir else "") + ":", "",
+              "```", *reproduce_commands(config, done, TASK_FILE, runs_dir),
+              f"brachia ship {f'{runs_dir}/' if runs_dir else ''}{run_name} --name {name}"
               + "".join(f" --{k.replace('_', '-')} {v}" for k, v in (rules or {}).items()),
               "```", ""]
-    notes = unreproduced(config)
+    notes = unreproduced(config, folder=folder)
     if notes:
         lines += ["`brachia train` has no option for these, and the run differs in them from "
                   "this brachia's defaults: train at the commit under *training code* to "

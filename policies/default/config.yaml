@@ -1,5 +1,5 @@
 reward: wgrl-d
-reward_config: docs/results/configs/wgrl_seat_vel5.yaml
+reward_config: rewards.yaml
 ablation: null
 engine: mujoco
 num_envs: 256
@@ -17,7 +17,7 @@ workers: 0
 learn_threads: 0
 envs_per_client: 0
 random_episode_start: true
-init_from: runs/wgrl17-lr2e4-s1/checkpoints/model_999.pt
+init_from: init.pt
 init_optimizer: true
 reset_std: false
 eval_every: 100
