@@ -128,10 +128,12 @@ def test_r_pos_additive_is_a_smooth_distance_penalty():
     assert (rewards.r_pos_additive(behind, dist).diff() < 0).all()
 
 
-def test_r_pos_variants_map_entry_point_names_to_fields():
-    assert set(rewards.R_POS_VARIANTS) == {"wgrl-a", "wgrl-b", "wgrl-c", "wgrl-d"}
+def test_r_pos_fields_cover_exactly_the_task_s_r_pos_variants():
+    from brachia_cli.task.config import R_POS_VARIANTS
+
+    assert tuple(rewards.R_POS_FIELDS) == R_POS_VARIANTS == ("wgrl-a", "wgrl-b", "wgrl-c", "wgrl-d")
     cos, dist = torch.meshgrid(torch.linspace(-1, 1, 5), torch.linspace(0, 2, 3), indexing="ij")
-    for field in rewards.R_POS_VARIANTS.values():
+    for field in rewards.R_POS_FIELDS.values():
         assert field(cos, dist).shape == (5, 3)
 
 
@@ -438,7 +440,7 @@ def test_registered_term_loads_and_returns_one_float_per_env(ep):
 def test_position_entry_points_match_their_fields():
     env = waypoint_env()
     by_name = {ep.name: ep for ep in REWARD_ENTRY_POINTS}
-    for name, field in rewards.R_POS_VARIANTS.items():
+    for name, field in rewards.R_POS_FIELDS.items():
         expected = field(env.waypoints.cos_theta, env.waypoints.dist_norm)
         assert_close(by_name[name].load()(env), expected)
 

@@ -77,7 +77,7 @@ def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float 
 def plot_reward_fields(out: Path, resolution: int = 241) -> Path:
     """The four r_pos fields (paper Fig. 4): target at the origin, previous waypoint at
     (-1, 0), positions in units of the segment length."""
-    from brachia_cli.builtin.rewards import R_POS_VARIANTS
+    from brachia_cli.builtin.rewards import R_POS_FIELDS
 
     xs = np.linspace(-2.0, 2.0, resolution)
     X, Z = np.meshgrid(xs, xs)
@@ -93,7 +93,7 @@ def plot_reward_fields(out: Path, resolution: int = 241) -> Path:
               "wgrl-c": "(c) multiplicative", "wgrl-d": "(d) additive (paper)"}
     fig = Figure(figsize=(12, 3.4))
     FigureCanvasAgg(fig)
-    for i, (name, func) in enumerate(R_POS_VARIANTS.items()):
+    for i, (name, func) in enumerate(R_POS_FIELDS.items()):
         ax = fig.add_subplot(1, 4, i + 1)
         field = func(cos, ell).numpy()
         lim = max(abs(field.min()), abs(field.max()))

@@ -7,7 +7,7 @@ negative weights there (Table III, both weight stages).
 
 The four ``r_pos = f(cos θ, ℓ̃)`` variants of the ablation (paper §IV, Fig. "fields") are also
 exposed as pure functions of tensors (``r_pos_distance`` ... ``r_pos_additive``, collected in
-:data:`R_POS_VARIANTS`) so the same formulas can be drawn as reward fields.
+:data:`R_POS_FIELDS`) so the same formulas can be drawn as reward fields.
 
 The terms only read tensors the task has already computed on ``env``; shapes are
 ``N = num_envs``, hands are indexed 0 = left, 1 = right, joints in the robot's joint order.
@@ -344,7 +344,7 @@ def termination(env) -> torch.Tensor:
 
 
 #: the r_pos fields by their entry-point name, for drawing the paper's Fig. "fields"
-R_POS_VARIANTS = {
+R_POS_FIELDS = {
     "wgrl-a": r_pos_distance,
     "wgrl-b": r_pos_direction,
     "wgrl-c": r_pos_multiplicative,
