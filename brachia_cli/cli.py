@@ -2,7 +2,7 @@
 
 Start-up is kept light (``brachia --help`` in well under 2 s): the command modules import
 only click, rich and small brachia modules at the top; torch, the engines, rsl-rl, onnx and
-matplotlib are imported inside the commands that use them (``scripts/bench_startup.py``
+matplotlib are imported inside the commands that use them (``lab/scripts/bench_startup.py``
 measures it, ``tests/test_startup.py`` checks that none of them is imported by ``--help``).
 """
 

@@ -2,7 +2,7 @@
 
 rsl-rl alternates two phases: collecting a rollout (physics plus a small policy forward
 pass per step) and the PPO update (large matrix products, no physics). Measured on a
-2-core machine (docs/results/bench.md): torch's worker threads contend with the physics
+2-core machine (lab/bench.md): torch's worker threads contend with the physics
 during collection — they spin after every tiny operation — while during the update the
 physics is idle and torch can use every core. So the plan is: the physics gets the cores
 while collecting (MuJoCo's rollout threads, or PyBullet worker processes), torch gets one
@@ -54,7 +54,7 @@ def plan_threads(engine: str, num_envs: int, threads: int = 0, workers: int = 0,
     (``workers`` overrides; 1 keeps them in this process). Torch gets one thread while
     collecting and half the cores for the update (``learn_threads`` overrides): a
     multi-threaded update is faster on idle cores but several times slower when another
-    process takes one of them (docs/results/bench.md), and this machine is shared.
+    process takes one of them (lab/bench.md), and this machine is shared.
     """
     if min(threads, workers, learn_threads) < 0:
         raise BrachiaError(f"threads {threads}, workers {workers}, learn threads "

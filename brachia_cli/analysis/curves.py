@@ -523,7 +523,7 @@ def plot_curriculum(run_dir: str | Path, out_png: str | Path) -> Path:
 
 
 def summarize_run(run_dir: str | Path, window: int = 10) -> dict:
-    """The figures docs/results/training.md quotes, computed from one run's metrics."""
+    """The figures lab/training.md quotes, computed from one run's metrics."""
     path = Path(run_dir)
     rows = load_metrics(path)
     rates = _vector_series(rows, "waypoint_pass_rate", path / METRICS_FILE)

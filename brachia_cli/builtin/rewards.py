@@ -143,7 +143,7 @@ def torso_ahead(env, span: float = 0.4) -> torch.Tensor:
     half a bar interval ahead); after the reach the support bar is the next one and d
     starts again from behind. Rocking the torso on its shoulders moves it a few cm; a
     swing moves it tens of cm: the term pays the swing that carries the hand, which a
-    still robot needs (docs/results/follower.md: 28 cm short of w4)."""
+    still robot needs (lab/follower.md: 28 cm short of w4)."""
     if not span > 0:
         raise BrachiaError(f"reward term torso_ahead: params.span {span!r} must be > 0 (m)")
     n = torch.arange(env.num_envs, device=env.base_pos.device)
@@ -156,10 +156,10 @@ def hand_spacing(env, min_m: float = 0.25) -> torch.Tensor:
     """``clip((min_m − s) / min_m, 0, 2)``: s, how far (m) the left hook is left of the
     right one along the support bar's axis. Not a Table III row. The robot hangs with
     its hooks 36-38 cm apart; on flat400 the shipped policy's hands drew together, to
-    15 cm or less in 8 of 10 trials and crossed in 5 (docs/results/stalls_flat400.md).
+    15 cm or less in 8 of 10 trials and crossed in 5 (lab/stalls_flat400.md).
     0 while the hands are ``min_m`` apart or more; 1 with the hooks side by side, 2 (the
     cap) with them crossed by ``min_m``. Measured at 1 per second in a fine-tune
-    (wgrl10-spacing-s0, docs/results/training.md): the hooks still crossed, no gain."""
+    (wgrl10-spacing-s0, lab/training.md): the hooks still crossed, no gain."""
     if not min_m > 0:
         raise BrachiaError(f"reward term hand_spacing: params.min_m {min_m!r} must be > 0 (m)")
     n = torch.arange(env.num_envs, device=env.hook_pos.device)
@@ -261,7 +261,7 @@ def joint_pos_limit(env, soft_ratio: float = 1.0, joints: list[str] | None = Non
     which also penalises the wrist rotation that detaches the hook (docs/wgrl.md).
     ``joints``: the sum over these joints only (names of ``env.robot.joint_names``; None =
     every joint), so that a second term may hold some joints to a softer limit, e.g. the
-    shoulder rolls the still two-hook hang sits at both ends of (docs/results/gap.md).
+    shoulder rolls the still two-hook hang sits at both ends of (lab/gap.md).
     """
     if not 0.0 < soft_ratio <= 1.0:
         raise BrachiaError(f"reward term joint_pos_limit: params.soft_ratio {soft_ratio!r} "

@@ -53,7 +53,7 @@ def _write_json(path: Path, report: dict) -> None:
     from brachia_cli.provenance import commit, machine, versions
 
     # the CPU and the releases: a 60 s trial is chaotic, and another CPU's floating point
-    # (or another MuJoCo) takes the same policy to other outcomes (docs/results/gap.md)
+    # (or another MuJoCo) takes the same policy to other outcomes (lab/gap.md)
     report = {"command": "brachia " + " ".join(sys.argv[1:]), "commit": commit(),
               "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
               "machine": f"{platform.node()} {platform.machine()}",

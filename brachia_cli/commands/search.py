@@ -64,7 +64,7 @@ def search(policy, sigma, candidates, course, episodes, seconds, seeds, confirm_
     RUNS_DIR/RUN_NAME/checkpoints/latest.pt (ship it with `brachia ship RUN_NAME`).
 
     \b
-      brachia search docs/results/runs/wgrl11-optim-s0/model_1699.pt --run-name search-s0
+      brachia search policies/default/checkpoints/latest.pt --run-name search-s0
       brachia search --resume search-s0 --candidates 16
     """
     from pathlib import Path

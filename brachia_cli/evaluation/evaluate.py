@@ -105,7 +105,7 @@ def _course_distances(course: Course) -> np.ndarray:
 
 def eval_engine_config(engine: str, episodes: int, threads: int = 0):
     """The engine config ``brachia eval`` steps with: the physics gets the cores, torch one
-    thread (set now). A trial's outcome depends on the plan (docs/results/gap.md, section
+    thread (set now). A trial's outcome depends on the plan (lab/gap.md, section
     5), so everything that must match eval's figures builds its engine with this."""
     from brachia_cli.engines.base import EngineConfig
     from brachia_cli.threads import plan_evaluation

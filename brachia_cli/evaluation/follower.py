@@ -67,7 +67,7 @@ class FollowerConfig:
     integral_gain: float = 0.1  # per step, on the reaching arm's joint error
     integral_max: float = 0.3  # rad
     #: s: the longest pump before the release (0: no pump, the turn starts at once). Only
-    #: from a hang with both hooks on one bar (``docs/results/follower_pump.md``)
+    #: from a hang with both hooks on one bar (``lab/follower_pump.md``)
     pump_s: float = 0.0
     #: rad: both shoulders' pitch targets move by ``pump_shoulder * u``, with
     #: u = tanh((θ̇ cos δ + Ω θ sin δ) / pump_rate) (θ the body's centre of mass angle

@@ -62,7 +62,7 @@ class WaypointConfig:
     threshold_step: float = 0.01  # growth per curriculum update
     #: the cap of each waypoint's threshold, or one cap for all. w5's stays at 0.3: at
     #: 0.6 its ball (8 cm) took in tips still behind the target bar, and a run learned to
-    #: pass w5 there and never go over the bar (docs/results/training.md)
+    #: pass w5 there and never go over the bar (lab/training.md)
     threshold_max: float | tuple[float, ...] = (0.6, 0.6, 0.6, 0.6, 0.3)
     min_segment: float = 0.05  # m: floor for a segment length when normalising
     #: after w5 is passed (the target stays w5 until the reach counts), l~ and cos theta
@@ -194,14 +194,14 @@ class TaskConfig:
     #: (200 Hz), which is what deploy's velocity rule reads from every motor reply. A
     #: policy trained on "sampled" kicks between its steps: in the first second of 120
     #: flat400 trials, a joint of the default shipped 2026-12-21 passes its limit in 107
-    #: at 200 Hz and in 3 at 50 Hz (docs/results/gap.md, section 11).
+    #: at 200 Hz and in 3 at 50 Hz (lab/gap.md, section 11).
     joint_speed: str = "sampled"
     #: Each joint's target moves at most this fraction of its motor's speed limit per
     #: second (per policy step: ratio x limit x dt) from the target before it; 0 = off.
     #: The env and deploy apply the same bound (:func:`brachia_cli.task.targets.
     #: bound_target_step`), so a policy trained with it deploys with it. A policy's
     #: target jump from a still hang whips a light joint past its motor's limit within
-    #: 10 ms (docs/results/hil_hw4_default.md); a bounded step asks the PD for less.
+    #: 10 ms (lab/hil_hw4_default.md); a bounded step asks the PD for less.
     target_speed_ratio: float = 0.0
     #: When the support hook has been off its bar this long (s) while the reaching hook
     #: holds a bar behind the support's (so not from a hang with both hooks on one bar,
@@ -210,21 +210,21 @@ class TaskConfig:
     #: reach lost so is taken off ``bars_reached``. In training and evaluation. Without
     #: it a reach whose new grip slips off leaves the phase asking the only hand on a bar
     #: to let go: 7 of 10 of wgrl9-finetune2-s0's 60 s flat400 trials hung so for the rest
-    #: of the trial (docs/results/stalls_flat400.md). 0 = off (configs saved before it).
+    #: of the trial (lab/stalls_flat400.md). 0 = off (configs saved before it).
     lost_support_s: float = 0.5
     #: The reaching hook off every bar while its target is still w1 (the release: the tip
     #: turned up over the bar it holds) moves the target on to w2: the hook has let go,
     #: by another way than w1's. Without it the guidance then pays the free hand for going
     #: back up over the bar it left, and the fine-tunes' trials that reach no bar end so,
-    #: hanging from the other hand with the target still w1 (docs/results/gap.md). Off by
+    #: hanging from the other hand with the target still w1 (lab/gap.md). Off by
     #: default: its one fine-tune (wgrl12-release-s3) lost the start from the still hang
-    #: sooner than the same run without it (docs/results/training.md).
+    #: sooner than the same run without it (lab/training.md).
     release_passes_w1: bool = False
     #: training only: the share of resets that restart an env from the state it had at
     #: its last reach in an earlier episode (the whole physical state and the phase,
     #: the reach's snapshot used once), instead of a hanging start. A run's own reaches
     #: carry the drift of long traversals (hands closer or crossed on the bars, the body
-    #: yawed: docs/results/stalls_flat400.md) that hanging starts never show, and a
+    #: yawed: lab/stalls_flat400.md) that hanging starts never show, and a
     #: chain of restarts is a traversal longer than ``episode_s``. 0 = off.
     restart_prob: float = 0.0
     fall_drop: float = 1.3  # m below the support bar: fallen

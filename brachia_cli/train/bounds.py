@@ -7,7 +7,7 @@ nothing: the advantage does not depend on the noise, the policy gradient in that
 is noise, and the mean has no force pulling it back. The shipped policy's shoulder-roll
 targets lie past their limits in 69 % (left) and 97 % (right) of the steps of its
 flat400 trials, by a median 0.96 and 0.67 rad, two to three hundred times its learned
-noise (``scripts/policy_probes.py POLICY saturation``; docs/results/gap.md, section 9).
+noise (``lab/scripts/policy_probes.py POLICY saturation``; lab/gap.md, section 9).
 
 The bound loss (as rl_games' ``bounds_loss_coef``) adds ``coef * mean over the batch of
 sum over joints of (mean - bound)^2`` for every mean past its bound to PPO's loss, so the
@@ -87,7 +87,7 @@ class BoundLoss:
     so a policy can press a joint against its limit under large noise, and exploration
     still reaches inside the range. Without it, from scratch at a noise std of 0.6 rad,
     the bound held the rolls off their limits and slowed the reach's last waypoints
-    (``wgrl14-scratch-bound1-s0``, docs/results/gap.md section 9)."""
+    (``wgrl14-scratch-bound1-s0``, lab/gap.md section 9)."""
 
     def __init__(self, lo: torch.Tensor, hi: torch.Tensor, coef: float, margin: float = 0.0,
                  std=None):

@@ -102,20 +102,20 @@ class TrainConfig:
     #: rate its adaptive schedule had reached. A fresh Adam's first steps move every
     #: weight by the full learning rate whatever its gradient (m / sqrt(v) = +-1), and a
     #: fine-tune of the shipped policy so lost its start from the still hang in its
-    #: first iteration (scripts/start_fragility.py, docs/results/training.md). False:
+    #: first iteration (lab/scripts/start_fragility.py, lab/training.md). False:
     #: a fresh optimiser (configs saved before the field).
     init_optimizer: bool = False
     #: with ``init_from``, set the action noise std to ``ppo.init_std`` on every joint
     #: instead of capping it there (the shipped policies' learned std is 0.004-0.06).
     #: Measured once, at 0.05 on the default: it lost its start from the still hang
-    #: (wgrl11-optstd-s0, docs/results/training.md). False: capped.
+    #: (wgrl11-optstd-s0, lab/training.md). False: capped.
     reset_std: bool = False
     #: every this many iterations, evaluate the newest checkpoint from the hardware start
     #: as ``brachia eval`` does (``eval_episodes`` trials of ``eval_seconds`` on
     #: ``eval_course`` in this run's engine, seed 0), log it as ``start_eval`` and keep the
     #: best checkpoint as ``checkpoints/best.pt`` (brachia_cli/train/start_eval.py). Every
     #: fine-tune drifted off that start while training's own curve stayed flat, or fell
-    #: later and less (docs/results/gap.md). 0 = off.
+    #: later and less (lab/gap.md). 0 = off.
     eval_every: int = 0
     eval_course: str = "flat400"
     eval_episodes: int = 10
@@ -463,7 +463,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         "torque_limit": env.robot.torque_limit.tolist(),
         "joint_names": list(env.robot.joint_names),
         "threads": thread_plan(cfg).to_dict(),  # how the cores were shared (a run repeats
-        # under one plan; another can change the last bits: docs/results/gap.md, section 5)
+        # under one plan; another can change the last bits: lab/gap.md, section 5)
         "pybullet_envs_per_client": envs_per_client(cfg),
         "world_size": ranks.world_size,  # processes, each with num_envs envs
         # where it ran: the releases and the CPU step the same run to other numbers

@@ -2,7 +2,7 @@
 start.
 
 Why: a fine-tune of the shipped policy on two CPU cores moves its weights as a random
-walk (``scripts/weight_drift.py``: the RMS change grows as updates^0.5, and two
+walk (``lab/scripts/weight_drift.py``: the RMS change grows as updates^0.5, and two
 checkpoints of one run have the cosine of a random walk's, sqrt(a/b)); and the policy's
 flat400 figure differs from one point of its neighbourhood to the next more than PPO's
 gradient moves it. So the neighbourhood is searched directly: candidate ``k`` is the

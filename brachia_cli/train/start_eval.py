@@ -2,7 +2,7 @@
 
 Every fine-tune of the shipped policy drifted off its start from the still hang: its
 flat400 trials from the hardware start reached fewer bars, while the training curve
-(random starts, randomised courses) stayed flat (docs/results/gap.md, section 3). With
+(random starts, randomised courses) stayed flat (lab/gap.md, section 3). With
 ``TrainConfig.eval_every`` the run evaluates its newest checkpoint as ``brachia eval``
 would (the hardware start, noise off, the same thread plan), writes the result into that
 iteration's ``metrics.jsonl`` line as ``start_eval``, and keeps the best checkpoint so
