@@ -8,14 +8,28 @@ from pathlib import Path
 
 import click
 import yaml
+from click.core import ParameterSource
 from rich.console import Console
 
 from brachia_cli import plugins
 from brachia_cli.commands.options import engine_option
 from brachia_cli.errors import BrachiaError
+from brachia_cli.resources import PACKAGE_DIR
 from brachia_cli.task.config import R_POS_VARIANTS, TaskConfig, load_task_config
 
 console = Console()
+
+#: the task and reward files bundled with brachia (beside the default, wgrl.yaml)
+TASK_CONFIGS = PACKAGE_DIR / "task" / "configs"
+#: ``brachia train --quick``: the first stage of the shipped default's recipe at small
+#: scale (docs/wgrl.md). Measured 2026-12-24 on 2 shared cores, seeds 0-2: 138-178 s, and
+#: from the first 5 iterations to the last 5 the w2 and w3 pass rates went 0.22-0.44 ->
+#: 0.72-0.86, their thresholds 0.3 -> 0.6 (the cap). A command-line option wins.
+QUICK = {
+    "engine": "mujoco", "num_envs": 128, "iterations": 150,
+    "task_config": str(TASK_CONFIGS / "quickstart_task.yaml"),
+    "reward_config": str(TASK_CONFIGS / "quickstart_rewards.yaml"),
+}
 
 
 def _check_choices(reward: str, engine: str) -> None:
@@ -44,6 +58,12 @@ def _report(summary: dict) -> None:
         f"{state}: {done}/{total} iterations; checkpoint {summary['checkpoint']}; resume with "
         f"[bold]brachia train --resume {run.name}[/]", soft_wrap=True
     )
+    from brachia_cli.train import learning
+
+    moved = learning.learning(run)
+    if moved is not None:
+        for line in learning.describe(moved):
+            say.print(line, highlight=False, markup=False)
     best = summary.get("best")
     if best:
         say.print(f"best from the hardware start: iteration {best['iteration']}, "
@@ -86,7 +106,7 @@ def _ppo_config(ppo, init_std: float | None, entropy_coef: float | None,
     if lr_schedule == "fixed" and learning_rate is None and init_from:
         raise BrachiaError("--lr-schedule fixed with --init-from needs --learning-rate "
                            "(the default 1e-3 is a fresh run's; 1e-4 already lost a "
-                           "fine-tune's start: docs/results/gap.md)")
+                           "fine-tune's start: lab/gap.md)")
     if init_std is not None:
         ppo = replace(ppo, init_std=init_std)
     if entropy_coef is not None:
@@ -114,7 +134,7 @@ _REWARD_CONFIG = click.option(
 _TASK_CONFIG = click.option(
     "--task-config", type=click.Path(dir_okay=False),
     help="task YAML (format: brachia-task): TaskConfig fields over the defaults, "
-         "e.g. docs/results/configs/task_deadline.yaml")
+         "e.g. lab/configs/task_deadline.yaml")
 _INIT_FROM = click.option(
     "--init-from", "init_from", default=None, metavar="RUN",
     help="fine-tune: start from RUN's (run, name or checkpoint) networks and curriculum, "
@@ -156,6 +176,12 @@ _BOUND_MARGIN = click.option(
 
 def _task(task_config: str | None) -> TaskConfig:
     return load_task_config(task_config) if task_config else TaskConfig()
+
+
+def _quick(ctx: click.Context) -> dict:
+    """:data:`QUICK`'s values of the options not given on the command line."""
+    return {name: value for name, value in QUICK.items()
+            if ctx.get_parameter_source(name) in (None, ParameterSource.DEFAULT)}
 
 
 @click.command("train")
@@ -217,13 +243,21 @@ def _task(task_config: str | None) -> TaskConfig:
 @_BOUND_LOSS
 @_BOUND_MARGIN
 @_LOG_EVERY
-def train(reward, reward_config, task_config, ablation, engine, num_envs, threads, device,
-          distributed, workers, iterations, stage1_iterations, seed, run_name, runs_dir,
-          resume, symmetry, save_interval, threshold_start, log_every, init_from,
+@click.option("--quick", is_flag=True,
+              help="a quick start that shows learning: the first stage of the shipped "
+                   "default's recipe at small scale (MuJoCo, 128 envs, 150 iterations, "
+                   "8 s episodes, half the starts mid-reach, thresholds from 0.3; "
+                   "brachia_cli/task/configs/quickstart_*.yaml), about 2 minutes on 2 "
+                   "cores; run name quick-sSEED; an option given still applies")
+@click.pass_context
+def train(ctx, reward, reward_config, task_config, ablation, engine, num_envs, threads,
+          device, distributed, workers, iterations, stage1_iterations, seed, run_name,
+          runs_dir, resume, symmetry, save_interval, threshold_start, log_every, init_from,
           init_optimizer, reset_std, init_std, entropy_coef, learning_rate,
           lr_schedule, eval_every, eval_course, eval_episodes, eval_seconds,
-          bound_loss, bound_margin) -> None:
+          bound_loss, bound_margin, quick) -> None:
     """Train a brachiation policy: WGRL stage 1, then stage 2 (paper Sec. III-E).
+    `--quick` is a two-minute start that shows the waypoint pass rates rising.
 
     The cores are shared between the physics and the PPO update by brachia itself
     (`--threads`, `--workers`; no OMP_NUM_THREADS needed). A run is written to
@@ -233,6 +267,20 @@ def train(reward, reward_config, task_config, ablation, engine, num_envs, thread
     from brachia_cli.train.run import train as run_training
 
     runs_dir = str(runs.default_runs_dir(runs_dir))
+    if quick and resume:
+        raise BrachiaError("--quick starts a new run; --resume continues RUN with its own "
+                           "settings: give one of them")
+    if quick:
+        preset = _quick(ctx)
+        engine = preset.get("engine", engine)
+        num_envs = preset.get("num_envs", num_envs)
+        iterations = preset.get("iterations", iterations)
+        task_config = preset.get("task_config", task_config)
+        reward_config = preset.get("reward_config", reward_config)
+        run_name = run_name or f"quick-s{seed}"
+        console.print(f"quick start: the recipe's first stage, {engine}, {num_envs} envs, "
+                      f"{iterations} iterations; the pass rates w1-w3 rise",
+                      highlight=False, soft_wrap=True)
     if resume:
         run = Path(resume) if Path(resume).is_dir() else Path(runs_dir) / resume
         if runs.is_read_only(run):

@@ -1,0 +1,32 @@
+# The quick start's rewards (`brachia train --quick`): the weights of the first stage of the
+# shipped default's recipe (docs/wgrl.md; lab/configs/wgrl_seat.yaml). They are Table III's
+# (wgrl.yaml) with four changes: 5 for each reach of a bar (per_second: false), 1 for each
+# waypoint passed (r_succ, per_second: false) instead of 10 x dt = 0.2, the hook speed
+# penalty on the support hand only, and a fall costs 20 instead of 70.
+format: brachia-rewards
+version: 1
+stage_iterations: [4000, 9000]
+only_positive_rewards: false
+terms:
+  wgrl_position:           {weight: [0.64, 0.8], plugin: "{reward}"}
+  wgrl_progress:           {weight: [4.0, 5.0]}
+  wgrl_success:            {weight: [1.0, 0.0], per_second: false}
+  support_grasp:           {weight: [0.5, 0.5]}
+  bars_reached:            {weight: [2.0, 0.3]}
+  reach:                   {weight: [5.0, 5.0], per_second: false}
+  mechanical_energy:       {weight: [0.0, 0.8], params: {scale: 10.0}}
+  hook_orientation:        {weight: [-0.2, -0.2]}
+  hook_lin_vel:            {weight: [-0.1, -1.0], params: {hands: support}}
+  base_position:           {weight: [-0.05, -0.1]}
+  base_orientation:        {weight: [-0.05, -0.1]}
+  base_lin_vel:            {weight: [-0.03, -0.05]}
+  base_ang_vel:            {weight: [-0.001, -0.01]}
+  joint_torques:           {weight: [-0.000001, -0.0001]}
+  joint_acc:               {weight: [-0.0000003, -0.0000003]}
+  joint_pos_limit:         {weight: [-100.0, -100.0]}
+  joint_vel_limit:         {weight: [-0.01, -0.05]}
+  joint_torque_limit:      {weight: [-0.01, -0.05]}
+  action_rate:             {weight: [-0.01, -0.03]}
+  forearm_collision:       {weight: [-20.0, -20.0]}
+  reaching_hand_collision: {weight: [-0.5, -0.5]}
+  termination:             {weight: [-20.0, -20.0], per_second: false}
