@@ -79,3 +79,19 @@ def test_every_repository_path_a_user_doc_names_exists(doc):
         if not (base / path).exists() and not (doc.parent / path).exists():
             missing.append(path)
     assert not missing, missing
+
+
+def test_ci_runs_exactly_the_readme_s_test_command():
+    readme = (ROOT / "README.md").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
+    command = ("python3 -m venv .venv && . .venv/bin/activate && "
+               "pip install -q -e '.[test]' && pytest -q")
+    assert command in readme.splitlines() and command in ci.splitlines()
+
+
+def test_the_readme_s_quick_start_is_the_quick_preset():
+    lines = (ROOT / "README.md").read_text().splitlines()
+    quick = [line for line in lines
+             if line.startswith("python3 -m venv") and "brachia train" in line]
+    assert quick == ["python3 -m venv .venv && . .venv/bin/activate && pip install -e . && "
+                     "brachia train --quick"]
