@@ -6,12 +6,16 @@ policy's README) names these, so any figure can be traced to what produced it.
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import subprocess
+from datetime import datetime, timezone
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 
 from brachia_cli import PROJECT_ROOT
+from brachia_cli.errors import BrachiaError
 from brachia_cli.threads import available_cores
 
 #: The libraries whose release changes a trial's last bits (MuJoCo is pinned for that).
@@ -72,3 +76,25 @@ def commit() -> str:
         return out.stdout.strip() + ("-dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def stamped(report: dict, command: str) -> dict:
+    """``report`` with the command, the commit, the date, the machine, the CPU and the
+    library versions first: a 60 s trial is chaotic, and another CPU's floating point (or
+    another MuJoCo) takes the same policy to other outcomes (lab/gap.md)."""
+    return {"command": command, "commit": commit(),
+            "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "machine": f"{platform.node()} {platform.machine()}",
+            "cpu": machine()["cpu"], "versions": versions(), **report}
+
+
+def write_report(path: Path, report: dict, command: str) -> dict:
+    """Write ``report``, stamped, as JSON to ``path``; the stamped report. A folder that
+    cannot be written is one BrachiaError naming it."""
+    out = stamped(report, command)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(out, indent=2, default=str) + "\n")
+    except OSError as exc:
+        raise BrachiaError(f"{path}: cannot write the report ({exc.strerror or exc})") from exc
+    return out

@@ -49,6 +49,7 @@ from rich.console import Console
 
 from brachia_cli.analysis.traces import plot_torso_positions
 from brachia_cli.course.resolve import resolve_course
+from brachia_cli.deploy.loop import DeployConfig
 from brachia_cli.deploy.safety import EXIT_NOT_DISABLED, EXIT_OK, EXIT_SAFETY_STOP
 from brachia_cli.deploy.summary import read_records, summarize
 from brachia_cli.engines.base import EngineConfig
@@ -63,7 +64,7 @@ from brachia_cli.evaluation.experiments import (
 from brachia_cli.policy.load import load_policy
 from brachia_cli.policy.runs import results_dir
 from brachia_cli.progress import report_progress
-from brachia_cli.provenance import commit, machine, versions
+from brachia_cli.provenance import commit, machine, write_report
 from brachia_cli.robot.model import load_robot
 
 ENGINES = PAPER_ENGINES  # the table's two columns
@@ -223,21 +224,6 @@ def _read_json(path: Path, shown: str) -> dict:
         raise CommandFailed(f"`{shown}` left no readable report at {path} ({exc})") from exc
 
 
-def write_report(path: Path, report: dict, command: str) -> dict:
-    """``report`` as ``brachia eval``/``experiment --json`` writes it: with the command,
-    the commit, the date, the machine and the library versions first."""
-    stamped = {"command": command, "commit": commit(),
-               "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-               "machine": f"{platform.node()} {platform.machine()}",
-               "cpu": machine()["cpu"], "versions": versions(), **report}
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(stamped, indent=2, default=str) + "\n")
-    except OSError as exc:
-        raise BrachiaError(f"{path}: cannot write the report ({exc.strerror or exc})") from exc
-    return stamped
-
-
 # ------------------------------------------------------------------ experiments
 def experiment_argv(name: str, engine: str, settings: PaperTableSettings,
                     json_path: Path) -> list[str]:
@@ -285,8 +271,6 @@ def run_experiments(settings: PaperTableSettings, policy, robot,
 # ------------------------------------------------------------------------ HIL
 def hil_argv(checkpoint: str, log_path: Path, quick: bool) -> list[str]:
     """``brachia deploy --hil`` on hw4, long enough for the paper's three phases."""
-    from brachia_cli.deploy.loop import DeployConfig
-
     duration = QUICK_HIL_DURATION_S if quick else HIL_PHASES * DeployConfig().auto_period_s
     return ["deploy", "--hil", "--course", "hw4", "--policy", checkpoint, "--phase", "auto",
             "--duration", f"{duration:g}", "--yes", "--log", str(log_path)]

@@ -6,10 +6,7 @@ to (brachia_cli/policy/runs.py says where its results go instead)."""
 
 from __future__ import annotations
 
-import json
-import platform
 import sys
-from datetime import datetime, timezone
 from pathlib import Path
 
 import click
@@ -22,7 +19,6 @@ from brachia_cli.commands.options import (
     runs_dir_option,
     threads_option,
 )
-from brachia_cli.errors import BrachiaError
 
 console = Console()
 
@@ -50,19 +46,9 @@ def _safe(name: str) -> str:
 
 
 def _write_json(path: Path, report: dict) -> None:
-    from brachia_cli.provenance import commit, machine, versions
+    from brachia_cli.provenance import write_report
 
-    # the CPU and the releases: a 60 s trial is chaotic, and another CPU's floating point
-    # (or another MuJoCo) takes the same policy to other outcomes (lab/gap.md)
-    report = {"command": "brachia " + " ".join(sys.argv[1:]), "commit": commit(),
-              "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-              "machine": f"{platform.node()} {platform.machine()}",
-              "cpu": machine()["cpu"], "versions": versions(), **report}
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(report, indent=2, default=str) + "\n")
-    except OSError as exc:
-        raise BrachiaError(f"{path}: cannot write the report ({exc.strerror or exc})") from exc
+    write_report(path, report, "brachia " + " ".join(sys.argv[1:]))
     console.print(f"wrote {path}", highlight=False, soft_wrap=True)
 
 
