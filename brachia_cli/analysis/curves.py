@@ -32,6 +32,7 @@ from matplotlib.figure import Figure
 
 from brachia_cli.errors import BrachiaError
 from brachia_cli.policy.runs import CONFIG_FILE, METRICS_FILE, resolve_run  # noqa: F401 - re-exported
+from brachia_cli.train.start_eval import score
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -575,8 +576,6 @@ class StartEvalSeries:
     def best(self) -> int:
         """Index of the best evaluation, in the order best.pt is kept by
         (brachia_cli/train/start_eval.py's ``score``); the first of equals."""
-        from brachia_cli.train.start_eval import score
-
         return max(range(len(self.bars)), key=lambda i: score(
             {"bars_reached_mean": self.bars[i], "no_bar": self.no_bar[i],
              "falls": self.falls[i]}))

@@ -18,6 +18,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from brachia_cli.errors import BrachiaError
+from brachia_cli.robot.kinematics import link_frames
+from brachia_cli.robot.rotations import quat_to_rot
 
 
 def read_log(path: str | Path) -> tuple[dict, list[dict], list[dict]]:
@@ -47,9 +49,6 @@ def read_log(path: str | Path) -> tuple[dict, list[dict], list[dict]]:
 
 def estimate_torso(robot, cycles: list[dict], cutoff_hz: float = 5.0) -> dict:
     """Torso position (forward, up), pitch and mechanical energy from IMU + joints."""
-    from brachia_cli.robot.kinematics import link_frames
-    from brachia_cli.robot.rotations import quat_to_rot
-
     t = np.array([c["t"] for c in cycles])
     pos = np.zeros((len(cycles), 3))
     pitch = np.zeros(len(cycles))

@@ -10,7 +10,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Arc, Circle
 
+from brachia_cli.builtin.rewards import R_POS_FIELDS
 from brachia_cli.task.config import WaypointConfig
+from brachia_cli.task.waypoints import phase_waypoints
 
 
 def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float = 0.4,
@@ -23,7 +25,6 @@ def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float 
     offset. Circles show the initial thresholds (normalised by each segment's length).
     """
     from brachia_cli.robot.model import load_robot
-    from brachia_cli.task.waypoints import phase_waypoints
 
     cfg = cfg or WaypointConfig()
     hook = load_robot().hooks[0]
@@ -77,8 +78,6 @@ def plot_waypoints(out: Path, cfg: WaypointConfig | None = None, spacing: float 
 def plot_reward_fields(out: Path, resolution: int = 241) -> Path:
     """The four r_pos fields (paper Fig. 4): target at the origin, previous waypoint at
     (-1, 0), positions in units of the segment length."""
-    from brachia_cli.builtin.rewards import R_POS_FIELDS
-
     xs = np.linspace(-2.0, 2.0, resolution)
     X, Z = np.meshgrid(xs, xs)
     p = torch.tensor(np.stack([X, Z], -1), dtype=torch.float32)

@@ -27,7 +27,9 @@ import numpy as np
 
 from brachia_cli.deploy.clock import RealClock, SimClock
 from brachia_cli.deploy.hardware import motor_firmware, motor_specs
+from brachia_cli.deploy.imu import ImuReading
 from brachia_cli.deploy.mit import FRAME_LENGTH, decode_command, encode_reply, is_special
+from brachia_cli.robot.rotations import quat_to_rot
 
 
 @dataclass
@@ -196,9 +198,6 @@ class HilRobot:
 
     # -------------------------------------------------------------------- IMU
     def _sample_imu(self, now: float) -> None:
-        from brachia_cli.deploy.imu import ImuReading
-        from brachia_cli.robot.rotations import quat_to_rot
-
         b = self.engine._read_bodies()  # torso only matters: no contact pass
         R = quat_to_rot(b["base_quat"][0])
         quat = b["base_quat"][0].copy()

@@ -39,7 +39,7 @@ from brachia_cli.deploy.safety import (
     check_imu,
 )
 from brachia_cli.task.config import TaskConfig
-from brachia_cli.task.observations import actor_observation
+from brachia_cli.task.observations import ACTOR_DIM, actor_observation
 from brachia_cli.task.targets import bound_target_step, max_target_step
 
 __all__ = ["DeployConfig", "DeployLoop", "KeySource", "SafetyFault", "OperatorStop"]
@@ -419,7 +419,6 @@ class DeployLoop:
         first calls are compiled and can take tens of ms (a loop overrun mid-flight)."""
         if self.policy is None:
             return
-        from brachia_cli.task.observations import ACTOR_DIM
 
         self._doing = "the policy (warm-up)"
         for _ in range(5):

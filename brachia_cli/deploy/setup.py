@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 from brachia_cli import plugins
 from brachia_cli.errors import BrachiaError
+from brachia_cli.policy.runs import default_runs_dir
 
 if TYPE_CHECKING:
     from brachia_cli.deploy.loop import DeployConfig, DeployLoop, KeySource
@@ -76,8 +77,6 @@ def check_settings(s: DeploySettings) -> str:
 
 
 def default_log_path(runs_dir: str | Path | None, hil: bool) -> Path:
-    from brachia_cli.policy.runs import default_runs_dir
-
     return default_runs_dir(runs_dir) / "deploy" / f"{'hil' if hil else 'robot'}-" \
         f"{time.strftime('%Y%m%d-%H%M%S')}.jsonl"
 

@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from brachia_cli.errors import BrachiaError
+from brachia_cli.robot.kinematics import link_frames
+from brachia_cli.robot.rotations import quat_to_rot
 
 
 def read_records(path: str | Path) -> list[dict]:
@@ -63,9 +65,6 @@ def count_phases(records: list[dict], robot, bars, radius_m: float,
                  phases: int | None = None) -> PhaseCount:
     """The reaching phases of a deploy on a course of ``bars``, the first support hook on
     bars[0]; ``phases`` caps the count (default: one per bar after the first)."""
-    from brachia_cli.robot.kinematics import link_frames
-    from brachia_cli.robot.rotations import quat_to_rot
-
     phases = len(bars) - 1 if phases is None else phases
     origin = np.asarray(bars[0].center, dtype=float)
     anchor, support, torso = origin, None, origin

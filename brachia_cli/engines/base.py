@@ -19,7 +19,7 @@ import numpy as np
 
 from brachia_cli.course.model import Course
 from brachia_cli.errors import BrachiaError
-from brachia_cli.robot.kinematics import HangingPose, solve_hanging
+from brachia_cli.robot.kinematics import HangingPose, link_frames, solve_hanging
 from brachia_cli.robot.model import RobotModel
 from brachia_cli.robot.rotations import quat_from_rot_batch
 from brachia_cli.timing import OFF
@@ -148,7 +148,6 @@ class Engine(ABC):
         self._tau = np.zeros((n, 10))
         self._qd_peak = np.zeros((n, 10))
         self._time = np.zeros(n)
-        from brachia_cli.robot.kinematics import link_frames
 
         zero = link_frames(robot, np.zeros(len(robot.joints)))
         self._hook_lateral = {h.side: float(zero[h.link][1, 3]) for h in robot.hooks}

@@ -34,6 +34,7 @@ from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.kinematics import quat_from_matrix
 from brachia_cli.robot.model import RobotModel
 from brachia_cli.robot.rotations import quat_to_rot
+from brachia_cli.threads import available_cores
 
 ROBOT_GROUP, WORLD_GROUP = 1, 2  # contype/conaffinity bits: robot collides with world only
 
@@ -586,6 +587,4 @@ def _normal_by_bar(normal, pos, filled, bar_centre, bar_axis, bar_half_length,
 def resolve_threads(requested: int, num_envs: int) -> int:
     """Physics threads: as asked, else one per core this process may use (at most one
     per env). ``brachia train`` sets this together with torch's threads."""
-    from brachia_cli.threads import available_cores
-
     return max(1, min(requested or available_cores(), num_envs))

@@ -37,9 +37,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from brachia_cli.course.io import dump_course_text
 from brachia_cli.course.model import Course
 from brachia_cli.deploy.safety import MAX_TILT_DEG as DEPLOY_MAX_TILT_DEG
+from brachia_cli.errors import BrachiaError
+from brachia_cli.robot.kinematics import solve_hanging
 from brachia_cli.task.config import TaskConfig
+from brachia_cli.task.rewards import load_reward_config
+from brachia_cli.threads import plan_evaluation
 
 ATTEMPT_RADIUS = 0.08  # m
 ATTEMPT_EXIT = 0.12  # m
@@ -80,9 +85,6 @@ def _rate(successes: int, attempts: int) -> float | None:
 
 def check_start(robot, course: Course) -> None:
     """The trials start with both hooks on bar 0: that must be possible on this course."""
-    from brachia_cli.errors import BrachiaError
-    from brachia_cli.robot.kinematics import solve_hanging
-
     if len(course.bars) < 2:
         raise BrachiaError(f"course {course.name!r}: needs at least 2 bars to reach for one")
     bar = course.bars[0]
@@ -108,7 +110,6 @@ def eval_engine_config(engine: str, episodes: int, threads: int = 0):
     thread (set now). A trial's outcome depends on the plan (lab/gap.md, section
     5), so everything that must match eval's figures builds its engine with this."""
     from brachia_cli.engines.base import EngineConfig
-    from brachia_cli.threads import plan_evaluation
 
     plan = plan_evaluation(engine, episodes, threads)
     return EngineConfig(threads=plan.physics_threads, workers=plan.workers)
@@ -121,7 +122,6 @@ def make_eval_env(policy, robot, course: Course, engine: str, episodes: int, sec
     rules), noise off, the hardware start; ``lost_support_s`` (s), if given, replaces
     the task's swap on a lost support."""
     from brachia_cli.task.env import BrachiationEnv
-    from brachia_cli.task.rewards import load_reward_config
 
     check_start(robot, course)
     task = policy.task_config() if policy else TaskConfig()
@@ -349,8 +349,6 @@ def evaluate(policy, robot, course: Course, engine: str = "mujoco", episodes: in
 def write_traces(record, course: Course, engine: str, dt: float, out: Path,
                  energy_reference: float) -> list[str]:
     """One ``.npz`` per episode (the format of brachia_cli/analysis/trace_io.py)."""
-    from brachia_cli.course.io import dump_course_text
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     keys = [k for k in record[0] if k != "live"]

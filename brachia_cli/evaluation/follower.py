@@ -33,7 +33,12 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from brachia_cli.builtin.rewards import r_pos_additive  # wgrl-d, the paper's r_pos
+from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.kinematics import arm_geometry, arm_ik, link_frames
+from brachia_cli.robot.model import load_robot
+from brachia_cli.task.config import TaskConfig
+from brachia_cli.task.rewards import load_reward_config
 
 PUMP, RELEASE, TRACK, SEAT = 0, 1, 2, 3
 SHOULDER_PITCH = [1, 6]  # both arms' shoulder pitch joints (SPEC order)
@@ -353,10 +358,7 @@ def _phase_env(task, engine: str, start: str, num_envs: int, threshold: float | 
     and no resets, or with ``curriculum`` the task's curriculum and resets running."""
     from dataclasses import replace
 
-    from brachia_cli.errors import BrachiaError
-    from brachia_cli.robot.model import load_robot
     from brachia_cli.task.env import BrachiationEnv
-    from brachia_cli.task.rewards import load_reward_config
 
     if start not in START_TYPES:
         raise BrachiaError(f"unknown start type {start!r}; choices: {', '.join(START_TYPES)}")
@@ -381,8 +383,6 @@ def run_follower(engine: str = "mujoco", start: str = "two-bar", num_envs: int =
                  randomize: bool = True, seed: int = 0,
                  config: FollowerConfig | None = None) -> dict:
     """Run the follower for one reaching phase per env; returns the measured rates."""
-    from brachia_cli.task.config import TaskConfig
-
     env = _phase_env(TaskConfig(), engine, start, num_envs, threshold, randomize, seed)
     follower = WaypointFollower(env, config)
     cfg = follower.cfg
@@ -420,8 +420,6 @@ def run_policy(policy, engine: str = "mujoco", start: str = "two-bar", num_envs:
                randomize: bool = True, seed: int = 0) -> dict:
     """The same measurement for a trained policy (its own task configuration), to see
     which waypoint stops it and how close it gets to w4."""
-    from brachia_cli.task.config import TaskConfig
-
     task = TaskConfig.from_dict(policy.train_config.get("task", {}))
     env = _phase_env(task, engine, start, num_envs, threshold, randomize, seed,
                      policy.train_config.get("reward", "wgrl-d"))
@@ -437,8 +435,6 @@ def measure_phases(env, act, seconds: float, start: str) -> dict:
     """Step ``env`` with ``act()`` for ``seconds``; one reaching phase per env counts
     (until its first reach). Returns release, waypoint, reach and fall rates and the
     shaping along the way; closes the env."""
-    from brachia_cli.builtin.rewards import r_pos_additive  # wgrl-d, the paper's r_pos
-
     num_envs = env.num_envs
     n = torch.arange(num_envs)
     arm = env.phase.clone()
@@ -511,8 +507,6 @@ def follower_curriculum(engine: str = "mujoco", start: str = "two-bar", num_envs
     """Run the task's curriculum with the follower as the policy: every env flies one
     reaching phase per ``phase_s`` episode (then resets), for ``seconds`` of simulated
     time, thresholds starting at ``threshold``. Returns the thresholds' history."""
-    from brachia_cli.task.config import TaskConfig
-
     env = _phase_env(TaskConfig(episode_s=phase_s), engine, start, num_envs, threshold,
                      randomize=True, seed=seed, curriculum=True)
     cfg = env.task_cfg

@@ -13,15 +13,16 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from brachia_cli.course.model import Bar, Course
+from brachia_cli.course.model import Bar, Course, EndCaps
+from brachia_cli.course.resolve import resolve_course
 from brachia_cli.engines.base import (
     Engine,
     EngineConfig,
     torso_energy,
 )
 from brachia_cli.engines.registry import make_engine
-from brachia_cli.robot.kinematics import arm_ik
-from brachia_cli.robot.model import RobotModel
+from brachia_cli.robot.kinematics import arm_ik, hook_points, solve_hanging
+from brachia_cli.robot.model import RobotModel, load_robot
 from brachia_cli.robot.rotations import quat_to_rot
 
 ENERGY_TOLERANCE = 5.0  # J, SPEC: e_ref reproduced within +-5 J
@@ -51,8 +52,6 @@ def check_course(course: str | Course = DEFAULT_COURSE) -> Course:
 
     The checks hang from bar 0 and use bar 1 where they need a second bar.
     """
-    from brachia_cli.course.resolve import resolve_course
-
     return course if isinstance(course, Course) else resolve_course(course)
 
 
@@ -84,8 +83,6 @@ def _fell(rec, start_z: float, drop: float = 0.3) -> bool:
 
 def two_hand_hang(engine="mujoco", robot=None, seconds=10.0, config=None) -> CheckResult:
     """Both hooks on one bar, default pose held: no fall, both engaged, energy ~ e_ref."""
-    from brachia_cli.robot.model import load_robot
-
     robot = robot or load_robot()
     eng = _engine(engine, robot, config)
     eng.reset_hanging([0], 0, 0)
@@ -124,8 +121,6 @@ INTEGRAL_GAIN = 0.15  # per policy step; removes PD sag under load in scripted m
 
 def bent_hang(eng: Engine, left_bar: int = 0, right_bar: int = 0, reach: float = BENT_REACH):
     """Reset to a two-hand hang with bent arms; returns (pose, hook seat points (2, 3))."""
-    from brachia_cli.robot.kinematics import hook_points, solve_hanging
-
     course = eng.courses[0]
     lb, rb = course.bars[left_bar], course.bars[right_bar]
     pose = solve_hanging(eng.robot, lb.center, rb.center, bar_radius=lb.radius, reach=reach)
@@ -215,8 +210,6 @@ def release(engine="mujoco", robot=None, config=None) -> CheckResult:
     free hanging is a whole-body skill the policy learns (swinging the torso under the
     other hand); this check pins down that the hook's geometry and contact let go.
     """
-    from brachia_cli.robot.model import load_robot
-
     robot = robot or load_robot()
     eng = _engine(engine, robot, config)
     pose, seats = bent_hang(eng, 0, 0)
@@ -239,8 +232,6 @@ def release(engine="mujoco", robot=None, config=None) -> CheckResult:
 def one_hand_hang(engine="mujoco", robot=None, seconds=10.0, config=None) -> CheckResult:
     """One hook on a bar for ``seconds``: after the right hand's release on the stand,
     the stand lets go and the left hook alone holds the robot, targets held fixed."""
-    from brachia_cli.robot.model import load_robot
-
     robot = robot or load_robot()
     eng = _engine(engine, robot, config)
     pose, seats = bent_hang(eng, 0, 0)
@@ -273,8 +264,6 @@ def hooking(engine="mujoco", robot=None, config=None) -> CheckResult:
     shank below the arc to clear the bar, the forearm behind it), moves forward until
     its tip is over the far side, and descends so the arc wraps the bar from above
     (w5); then the stand lets go and both hooks must carry the robot."""
-    from brachia_cli.robot.model import load_robot
-
     robot = robot or load_robot()
     eng = _engine(engine, robot, config)
     pose, seats = bent_hang(eng, 0, 0, reach=0.55)  # torso high: the hand rises above the bar
@@ -316,11 +305,7 @@ def end_caps(engine="mujoco", robot=None, config=None, caps: bool = True) -> Che
     whole body thrown sideways toward that end at 0.8 m/s. With ``caps=False`` the same
     throw on a capless bar is expected to drop the hook (the control experiment).
     """
-    from brachia_cli.course.model import EndCaps
-    from brachia_cli.robot.model import load_robot
-
     robot = robot or load_robot()
-    from brachia_cli.robot.kinematics import solve_hanging
 
     bar = Bar((0.0, -0.35, 2.0), end_caps=EndCaps() if caps else EndCaps(diameter=0.031,
                                                                         thickness=0.001))
@@ -365,8 +350,6 @@ def pd_stability(engine="mujoco", robot=None, config=None, armature: bool = True
     """The explicit 200 Hz PD holding the two-hand hang is stable (5 s, joint speeds stay
     below 0.5 rad/s) because the model carries the motors' rotor inertia. With
     ``armature=False`` (the control) the light wrist's PD is expected to go unstable."""
-    from brachia_cli.robot.model import load_robot
-
     robot = robot or load_robot()
     model = robot if armature else without_armature(robot)
     eng = _engine(engine, model, config)
@@ -403,8 +386,6 @@ def sim_to_sim(robot=None, seconds: float = 2.0, config=None,
                bound: float = SIM2SIM_BOUND) -> CheckResult:
     """The same scripted 2 s trajectory from the two-hand hang in two engines (the
     second is the reference whose swing is reported)."""
-    from brachia_cli.robot.model import load_robot
-
     robot = robot or load_robot()
     recs = {}
     for name in engines:
@@ -453,8 +434,6 @@ CHECKS = {
 def run_checks(engines=("pybullet", "mujoco"), names=None, sim2sim: bool = True,
                progress=None) -> list[CheckResult]:
     """Run the named checks (all by default) in each engine, then the sim-to-sim check."""
-    from brachia_cli.robot.model import load_robot
-
     robot = load_robot()
     names = list(CHECKS) if names is None else list(names)
     results = []

@@ -26,6 +26,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from brachia_cli.errors import BrachiaError
+from brachia_cli.threads import plan_threads, split_update_threads
+from brachia_cli.timing import Stopwatch
 
 #: sections of one step, in the order the tables list them
 SECTIONS = ("pd", "physics", "read_back", "observations", "waypoints", "terminations",
@@ -133,8 +135,6 @@ def run_case(case: BenchCase) -> dict:
     import numpy as np
     import torch
 
-    from brachia_cli.threads import plan_threads, split_update_threads
-    from brachia_cli.timing import Stopwatch
     from brachia_cli.train.run import TrainConfig, build_env, envs_per_client, runner_config
 
     plan = plan_threads(case.engine, case.num_envs, case.threads, case.workers,

@@ -45,7 +45,9 @@ import yaml
 
 from brachia_cli.errors import BrachiaError
 from brachia_cli.policy import runs
+from brachia_cli.policy.export import FORMATS, export_policy, sidecar_path
 from brachia_cli.resources import CHECKOUT, PROJECT_ROOT
+from brachia_cli.task.config import TaskConfig
 
 #: learning-curve figures drawn for a shipped policy (metrics.jsonl keys)
 CURVE_METRICS = ("bars_reached", "mean_reward")
@@ -151,8 +153,6 @@ def _fill(folder: Path, dest: Path, run: Path, checkpoint: Path, policy, robot,
           commit: str, notes: str | None = None, rules: dict | None = None) -> list[str]:
     """Write everything into ``folder`` (renamed to ``dest`` afterwards); returns the
     figures left out, each with why."""
-    from brachia_cli.policy.export import FORMATS, export_policy
-
     _copy_atomic(checkpoint, runs.latest_checkpoint(folder))
     config_file = run / runs.CONFIG_FILE
     if config_file.is_file():
@@ -243,8 +243,6 @@ def carry_inputs(folder: Path, run: Path) -> None:
 
 def _relative_source(model: Path) -> None:
     """The exported model's sidecar names its checkpoint relative to the policy's folder."""
-    from brachia_cli.policy.export import sidecar_path
-
     side = sidecar_path(model)
     sidecar = json.loads(side.read_text())
     sidecar["source"]["checkpoint"] = f"{runs.CHECKPOINT_DIR}/{runs.LATEST}"
@@ -264,8 +262,6 @@ def write_task_file(path: Path, task: dict) -> None:
     as the run had it: ``load_task_config`` fills a field the file does not name with
     today's default, so a field added after the run (e.g. ``lost_support_s``, on by
     default) is written with the value that loading the run's config gives it."""
-    from brachia_cli.task.config import TaskConfig
-
     resolved = json.loads(json.dumps(TaskConfig.from_dict(task).to_dict()))  # tuples: lists
     path.write_text(
         "# the task this policy was trained on: brachia train --task-config this file\n"
@@ -488,9 +484,6 @@ def _readme(dest: Path, run: Path, checkpoint: Path, policy, config: dict, commi
             notes: str | None = None, rules: dict | None = None,
             folder: Path | None = None) -> str:
     """``folder``: where the policy is being written (``dest`` itself by default)."""
-    from brachia_cli.policy.export import sidecar_path
-    from brachia_cli.task.config import TaskConfig
-
     folder = folder or dest
     name, where = dest.name, _shown(dest)
     done = policy.iteration + 1

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from brachia_cli.errors import BrachiaError
+from brachia_cli.robot.rotations import quat_to_rot  # (w, x, y, z) -> matrix
 
 
 def axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -155,8 +156,6 @@ def arm_ik(robot, arm: int, base_pos, base_quat, arc_target, hand_pitch: float =
     Raises BrachiaError if the target is out of reach, unless ``clamp`` (then the arm
     stretches toward it, just short of full extension).
     """
-    from brachia_cli.robot.rotations import quat_to_rot  # (w, x, y, z) -> matrix
-
     R = quat_to_rot(np.asarray(base_quat, dtype=float))
     local = R.T @ (np.asarray(arc_target, dtype=float) - np.asarray(base_pos, dtype=float))
     q = np.zeros(len(robot.joints))

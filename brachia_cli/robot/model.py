@@ -18,6 +18,7 @@ from lxml import etree
 
 from brachia_cli import DEFAULT_ROBOT, ROBOTS_DIR  # noqa: F401 - re-exported
 from brachia_cli.errors import BrachiaError, read_yaml
+from brachia_cli.robot.kinematics import solve_hanging
 
 #: SPEC joint order (action and observation order everywhere).
 JOINT_NAMES = tuple(
@@ -157,8 +158,6 @@ class RobotModel:
     @cached_property
     def default_pose(self) -> np.ndarray:
         """Joint angles of the stable two-hand hang on one bar (the action offset)."""
-        from brachia_cli.robot.kinematics import solve_hanging
-
         return solve_hanging(self, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)).q
 
 

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+from brachia_cli import plugins
+from brachia_cli.errors import BrachiaError, read_yaml
+
 #: the r_pos variants of the paper's Table II (a to d), as --reward names (their field
 #: functions, for the figures: builtin.rewards.R_POS_FIELDS)
 R_POS_VARIANTS = ("wgrl-a", "wgrl-b", "wgrl-c", "wgrl-d")
@@ -295,8 +298,6 @@ def load_task_config(path) -> TaskConfig:
     unknown field or a value of the wrong kind is a one-line error naming the file."""
     from pathlib import Path
 
-    from brachia_cli import plugins
-    from brachia_cli.errors import BrachiaError, read_yaml
 
     path = Path(path)
     data = read_yaml(path, "task config")

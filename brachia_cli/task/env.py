@@ -14,10 +14,13 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from brachia_cli import plugins
 from brachia_cli.course.model import Course
 from brachia_cli.engines.base import EngineConfig, torso_energy
 from brachia_cli.engines.registry import make_engine
+from brachia_cli.robot.kinematics import arm_ik, hook_points
 from brachia_cli.robot.model import RobotModel
+from brachia_cli.robot.rotations import quat_to_rot as np_quat_to_rot
 from brachia_cli.task.config import TaskConfig, check_joint_speed
 from brachia_cli.task.observations import (
     IMU_HISTORY,
@@ -57,8 +60,6 @@ SNAPSHOT_PHASE = ("phase", "support_bar", "target_bar", "reach_bar")
 
 def training_courses(cfg: TaskConfig, num_envs: int) -> list[Course]:
     """One randomised course per env (SPEC: interval, height and yaw perturbations)."""
-    from brachia_cli import plugins
-
     perturbed = plugins.load("courses", "perturbed")
     r = cfg.randomization
     return [
@@ -377,9 +378,6 @@ class BrachiationEnv(VecEnv):
         at w2, w3 or w4 (the hand upright in the torso frame), and the torso gets a
         forward speed; returns (waypoint index (k,), q, torso linear velocities (k, 3)).
         Both hooks start on one bar (the support bar)."""
-        from brachia_cli.robot.kinematics import arm_ik, hook_points
-        from brachia_cli.robot.rotations import quat_to_rot as np_quat_to_rot
-
         cfg = self.task_cfg
         k = len(ids)
         index = self.rng.integers(2, 5, k)  # hand at w2..w4: the target is w3..w5

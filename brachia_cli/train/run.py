@@ -32,8 +32,13 @@ from rich.console import Console
 from brachia_cli.errors import BrachiaError
 from brachia_cli.policy import runs
 from brachia_cli.progress import report_progress
+from brachia_cli.provenance import machine as bench_machine
+from brachia_cli.provenance import versions as bench_versions
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import ACTOR_DIM, critic_dim
+from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
+from brachia_cli.threads import plan_threads, split_update_threads
+from brachia_cli.train import bounds
 
 CHECKPOINT_FORMAT = "brachia-checkpoint-1"
 
@@ -264,7 +269,6 @@ def build_env(cfg: TrainConfig, robot=None, ranks: Ranks | None = None):
     from brachia_cli.engines.base import EngineConfig
     from brachia_cli.robot.model import load_robot
     from brachia_cli.task.env import BrachiationEnv
-    from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
 
     robot = robot or load_robot()
     rewards = load_reward_config(cfg.reward_config or DEFAULT_REWARDS, cfg.reward, cfg.ablation)
@@ -299,8 +303,6 @@ def envs_per_client(cfg: TrainConfig) -> int:
 
 
 def thread_plan(cfg: TrainConfig):
-    from brachia_cli.threads import plan_threads
-
     return plan_threads(cfg.engine, cfg.num_envs, cfg.threads, cfg.workers, cfg.learn_threads)
 
 
@@ -411,10 +413,6 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     iterations (and the first and last). With ``cfg.distributed`` every rank trains and
     only rank 0 writes (config, metrics, checkpoints, tensorboard) and shows progress.
     """
-    from brachia_cli.provenance import machine as bench_machine
-    from brachia_cli.provenance import versions as bench_versions
-    from brachia_cli.task.rewards import DEFAULT_REWARDS, load_reward_config
-
     ranks = distributed_ranks(cfg)
     device = rank_device(cfg, ranks)
     if device.startswith("cuda") and not torch.cuda.is_available():
@@ -476,10 +474,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         # no log_dir off rank 0: rsl-rl's logger writes nothing there anyway
         runner = _runner_class()(env, runner_config(cfg), log_dir=str(out) if writes else None,
                                  device=device)
-    from brachia_cli.threads import split_update_threads
 
     split_update_threads(runner, thread_plan(cfg))
-    from brachia_cli.train import bounds
 
     bound = bounds.install(runner.alg.actor, *bounds.robot_action_bounds(env.robot, cfg.task),
                            cfg.ppo.bound_coef, cfg.ppo.bound_margin)
@@ -504,8 +500,6 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
 
     def evaluate_start(it: int) -> dict:
         """The hardware start's evaluation of iteration ``it`` (saved first)."""
-        from brachia_cli.train import start_eval
-
         if state["saved"] != it:
             save()
         result = start_eval.evaluate_checkpoint(

@@ -38,8 +38,10 @@ from pathlib import Path
 import torch
 import yaml
 
+from brachia_cli.course.resolve import resolve_course
 from brachia_cli.errors import BrachiaError
 from brachia_cli.policy import runs
+from brachia_cli.train.start_eval import evaluate_policy, score
 
 SEARCH_FILE = "search.jsonl"
 CONFIRM_FILE = "confirm.json"
@@ -91,8 +93,6 @@ def perturbed(policy, sigma: float, seed: int):
 
 def evaluate_candidate(policy, robot, cfg: SearchConfig, course) -> dict:
     """Every seed's trials of ``policy``; the combined figures and each seed's bars."""
-    from brachia_cli.train.start_eval import evaluate_policy
-
     per_seed = [evaluate_policy(policy, robot, course, cfg.engine, cfg.episodes, cfg.seconds,
                                 seed=seed) for seed in cfg.seeds]
     bars = [b for r in per_seed for b in r["bars_reached"]]
@@ -159,11 +159,9 @@ def search(cfg: SearchConfig | None, run_name: str, runs_dir: str | Path,
     """Run a search (``cfg``), or resume one (its saved config; ``candidates``, if given,
     its new count); returns {"run_dir", "best", "config", "evaluated", "interrupted"}.
     ``on_result(record, best)`` is called after each candidate."""
-    from brachia_cli.course.resolve import resolve_course
     from brachia_cli.evaluation.evaluate import check_start
     from brachia_cli.policy.load import load_checkpoint, load_policy
     from brachia_cli.robot.model import load_robot
-    from brachia_cli.train.start_eval import score
 
     out = Path(runs_dir) / run_name
     lines = out / SEARCH_FILE

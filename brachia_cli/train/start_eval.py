@@ -20,13 +20,15 @@ import os
 import shutil
 from pathlib import Path
 
+from brachia_cli.course.resolve import resolve_course
+from brachia_cli.threads import torch_threads
+
 BEST_CHECKPOINT = "best.pt"
 BEST_RECORD = "best.json"
 
 
 def check_course(name: str) -> None:
     """Fail before training if ``name`` is not a course the robot can start on."""
-    from brachia_cli.course.resolve import resolve_course
     from brachia_cli.evaluation.evaluate import check_start
     from brachia_cli.robot.model import load_robot
 
@@ -37,7 +39,6 @@ def evaluate_checkpoint(path: Path, engine: str, course: str, episodes: int,
                         seconds: float, threads: int = 0, seed: int = 0) -> dict:
     """``episodes`` trials of ``seconds`` of checkpoint ``path`` on ``course`` from the
     hardware start, as ``brachia eval --policy PATH`` runs them; a short summary."""
-    from brachia_cli.course.resolve import resolve_course
     from brachia_cli.policy.load import load_policy
     from brachia_cli.robot.model import load_robot
 
@@ -55,7 +56,6 @@ def evaluate_policy(policy, robot, course, engine: str, episodes: int, seconds: 
     import torch
 
     from brachia_cli.evaluation.evaluate import eval_engine_config, evaluate
-    from brachia_cli.threads import torch_threads
 
     with torch_threads(torch.get_num_threads()):  # the caller's count back afterwards
         config = eval_engine_config(engine, episodes, threads)  # sets torch's, as eval's
