@@ -14,6 +14,11 @@ physics step by physics step, reply by reply, so a run is the same on an idle an
 loaded machine (lock-step). With ``realtime=True`` a thread runs it against the wall
 clock (the soak benchmark). Fault switches (``HilFaults``) break the motors themselves;
 faults on the wire come from an external node (:mod:`brachia_cli.deploy.inject`).
+
+A :class:`HilRecord` set as ``HilRobot.record`` (off, None, by default) keeps the
+simulator's true state after every physics step, which step each reply and IMU sample
+reported, and every command as the motors decoded it: what a parity test compares the
+deploy loop's observations and commands with.
 """
 
 from __future__ import annotations
@@ -45,6 +50,30 @@ class HilFaults:
     fake_torque: dict[int, float] = field(default_factory=dict)  # CAN id -> N m reported
     reply_latency: float = 0.0  # s, added to each reply's latency
     push: np.ndarray | None = None  # (3,) N on the torso, e.g. to tip it over
+
+
+@dataclass(frozen=True, eq=False)
+class TrueState:
+    """The simulator's state after one physics step (``HilRobot.steps`` at that time)."""
+
+    step: int
+    time: float
+    base_quat: np.ndarray  # (4,) w x y z, torso in the world
+    base_ang_vel: np.ndarray  # (3,) rad/s, torso angular velocity in the world frame
+    q: np.ndarray  # (10,) joint space
+    qd: np.ndarray  # (10,)
+    tau: np.ndarray  # (10,) N m the motors applied over the step that led here
+
+
+@dataclass
+class HilRecord:
+    """What the HIL did, for a parity test (``HilRobot.record``)."""
+
+    states: dict[int, TrueState] = field(default_factory=dict)  # by physics step
+    replies: list[tuple[float, int, int]] = field(default_factory=list)  # time, joint, step
+    imu: dict[float, int] = field(default_factory=dict)  # sample stamp -> physics step
+    # time, joint, (p, v, kp, kd, t_ff) in joint space, as the motor decoded the frame
+    commands: list[tuple[float, int, tuple]] = field(default_factory=list)
 
 
 AMBIENT_C = 30.0
@@ -92,6 +121,7 @@ class HilRobot:
         self.steps = 0
         self.frames_in = 0  # frames addressed to one of its motors
         self.malformed = 0  # frames to one of its motors it could not read (ignored)
+        self.record: HilRecord | None = None  # set one to record (see the module docstring)
         q, qd = self.engine._read_joints()
         self._joints = (q[0].copy(), qd[0].copy())
         self._sample_imu(self.clock.now())
@@ -121,6 +151,9 @@ class HilRobot:
                 d = motor.direction
                 self.cmd[motor.index] = (d * (c.position - motor.zero_offset), d * c.velocity,
                                          c.kp, c.kd, d * c.torque_ff)
+                if self.record is not None:
+                    self.record.commands.append((now, motor.index,
+                                                 tuple(self.cmd[motor.index])))
         due = now + REPLY_LATENCY_S + self.faults.reply_latency
         self._pending.append((due, port, motor))
         self._pending.sort(key=lambda p: p[0])
@@ -148,6 +181,8 @@ class HilRobot:
         tau = f.fake_torque.get(motor.can_id, now_tau)
         data = encode_reply(reply_id & 0xFF, d * q[i] + motor.zero_offset, d * qd,
                             d * tau, temp, 0, motor.ranges)
+        if self.record is not None:
+            self.record.replies.append((self.clock.now(), i, self.steps))
         try:
             self.buses[port].send(can.Message(arbitration_id=self.firmware.reply_arbitration_id,
                                               data=data, is_extended_id=False))
@@ -180,8 +215,16 @@ class HilRobot:
         # heating ~ tau^2, cooling toward ambient (tau 25 N m steady: about +30 degC)
         self.temperature += self.dt * (0.002 * tau**2 - 0.02 * (self.temperature - AMBIENT_C))
         self.steps += 1
+        if self.record is not None:
+            self._record_state(now, q[0], qd[0], tau)
         if not self.faults.imu_frozen:
             self._sample_imu(now)
+
+    def _record_state(self, now: float, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> None:
+        b = self.engine._read_bodies()
+        self.record.states[self.steps] = TrueState(
+            self.steps, now, b["base_quat"][0].copy(), b["base_ang_vel"][0].copy(),
+            q.copy(), qd.copy(), np.array(tau, dtype=float))
 
     def _apply_push(self) -> None:
         """A force on the torso (MuJoCo's applied Cartesian force), held while set."""
@@ -205,6 +248,8 @@ class HilRobot:
             half = np.radians(self.faults.imu_tilt_deg) / 2
             quat = _quat_mul(quat, np.array([np.cos(half), np.sin(half), 0.0, 0.0]))
         self._imu = ImuReading(quat=quat, ang_vel=R.T @ b["base_ang_vel"][0], stamp=now)
+        if self.record is not None:
+            self.record.imu[now] = self.steps
 
     def imu_sample(self):
         """The torso IMU's newest sample (the ``sim`` IMU plugin reads this)."""
