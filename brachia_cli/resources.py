@@ -27,7 +27,7 @@ CHECKOUT = PROJECT_ROOT if (PROJECT_ROOT / "pyproject.toml").is_file() else None
 #: patterns relative to the folder). Not the pictures, the training logs, the code-state
 #: diffs or a policy's start checkpoint, which only a checkout's reproduction needs.
 PACKAGE_DATA = {
-    "robots": ("*/robot.yaml", "*/*.urdf", "*/meshes/*"),
+    "robots": ("*/robot.yaml", "*/envelope.yaml", "*/*.urdf", "*/meshes/*"),
     "courses": ("*.yaml",),
     "policies": ("*/README.md", "*/config.yaml", "*/task.yaml", "*/rules.yaml",
                  "*/rewards.yaml", "*/checkpoints/latest.pt", "*/policy.pt", "*/policy.pt.json",

@@ -14,7 +14,7 @@ PACKAGE = Path(brachia_cli.__file__).resolve().parent
 #: below it, never one above. Top-level modules and subpackages are named alike.
 FLOORS = [
     {"errors", "plugins", "threads", "timing", "progress", "provenance", "resources"},
-    {"robot", "course"},
+    {"robot", "course", "envelope"},
     {"builtin"},
     {"engines"},
     {"task"},

@@ -308,11 +308,10 @@ def test_eval_can_set_the_swap_on_a_lost_support(robot):
 
 def test_the_torsos_tilt_is_reported_as_deploys_imu_rule_reads_it(robot):
     """Its largest tilt from upright over the trial, and when it passed the limit."""
-    from brachia_cli.deploy.loop import DeployConfig
-    from brachia_cli.evaluation.evaluate import DEPLOY_MAX_TILT_DEG
+    from brachia_cli.evaluation.evaluate import UPRIGHT_TILT_DEG
     from brachia_cli.task.observations import quat_to_rot
 
-    assert DEPLOY_MAX_TILT_DEG == DeployConfig().max_tilt_deg == 75.0
+    assert UPRIGHT_TILT_DEG == 75.0  # reported only: no longer a deploy rule
     course = resolve_course("hw4")
     env = make_eval_env(None, robot, course, "mujoco", 2, 1.0, 0, False)
     out = run_episodes(env, None, course, max_steps=20, traces=True,
@@ -323,7 +322,7 @@ def test_the_torsos_tilt_is_reported_as_deploys_imu_rule_reads_it(robot):
     for e, metrics in enumerate(out["episodes"]):
         assert metrics.tilt_max_deg == pytest.approx(float(tilt[:, e].max()), abs=0.01)
         assert metrics.tilt_s is None  # a hang: far from the limit
-        assert 0 < metrics.tilt_max_deg < DEPLOY_MAX_TILT_DEG
+        assert 0 < metrics.tilt_max_deg < UPRIGHT_TILT_DEG
     assert summarize(out["episodes"])["tilts"] == 0
     # a limit below the trial's largest tilt is passed, at the first step above it
     env = make_eval_env(None, robot, course, "mujoco", 2, 1.0, 0, False)

@@ -136,7 +136,7 @@ def test_a_task_file_lists_extra_terms_and_they_survive_a_save(tmp_path):
 
 
 @pytest.mark.parametrize("entry, message", [
-    ("[nosuch]", "unknown termination term 'nosuch'; available: course_done, fall"),
+    ("[nosuch]", "unknown termination term 'nosuch'; available: course_done, envelope, fall"),
     ("[{name: tilt, when: always}]", r"entry 1: unknown field\(s\) when"),
     ("[{name: tilt, time_out: maybe}]", "field 'time_out' must be true or false"),
     ("tilt", "must be a list of termination terms"),

@@ -11,7 +11,11 @@ The terms only read tensors the task has already computed on ``env``: ``N = num_
 
 from __future__ import annotations
 
+from functools import cache
+
 import torch
+
+from brachia_cli.envelope import envelope_path, load_envelope
 
 
 def fall(env, drop_m: float) -> torch.Tensor:
@@ -59,6 +63,32 @@ def tilt(env, limit_deg: float, settle_s: float = 0.0) -> torch.Tensor:
     rule stops the robot (``TaskConfig.tilt_limit_deg``). Not before the episode is
     ``settle_s`` old."""
     return _settled(env, settle_s) & (env.torso_tilt_deg() > limit_deg)
+
+
+@cache
+def _envelope(path):
+    return load_envelope(path)
+
+
+def envelope(env, rules: tuple[str, ...] = ("angular_rate", "joint_speed", "joint_position"),
+             settle_s: float = 0.0) -> torch.Tensor:
+    """The robot's safety envelope (its ``envelope.yaml``, as deploy stops on it): the
+    torso's angular rate, a joint faster than its motor's limit (``env.rule_speed()``) or
+    past its range by the envelope's margin. Off unless listed in ``TaskConfig.
+    terminations``; ``rules`` picks which (the free-fall rule needs the accelerometer's
+    filtered history and is eval's and deploy's only). Not before ``settle_s``."""
+    e = _envelope(envelope_path(env.robot))
+    out = torch.zeros(env.num_envs, dtype=torch.bool)
+    if "angular_rate" in rules:
+        out |= env.ang_vel_b.norm(dim=-1) > e["angular_rate"].threshold
+    if "joint_speed" in rules:
+        out |= (env.rule_speed() > e["joint_speed"].threshold * env.qd_limit).any(dim=1)
+    if "joint_position" in rules:
+        margin = e["joint_position"].threshold
+        lower = torch.as_tensor(env.robot.lower, dtype=env.q.dtype) - margin
+        upper = torch.as_tensor(env.robot.upper, dtype=env.q.dtype) + margin
+        out |= ((env.q < lower) | (env.q > upper)).any(dim=1)
+    return _settled(env, settle_s) & out
 
 
 def time_out(env) -> torch.Tensor:

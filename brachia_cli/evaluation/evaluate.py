@@ -24,9 +24,16 @@ Definitions (per episode):
   motors: the end (s) of the first policy period in which a joint passed its limit, and
   which joint. A kick between two policy steps shows here and not in *overspeed*.
 - *tilt*: the torso's largest tilt from upright over the trial (degrees, at the policy
-  steps), and the first time (s) it passed deploy's limit (75 degrees,
-  ``deploy.safety.MAX_TILT_DEG``), where deploy's IMU rule would have stopped the robot;
-  None if never.
+  steps), and the first time (s) it passed 75 degrees (``UPRIGHT_TILT_DEG``), an
+  upright-torso limit deploy no longer stops on (a swinging torso passes it in almost every
+  trial); None if never. Reported for comparison only.
+- *envelope*: the robot's safety envelope (:mod:`brachia_cli.envelope`) computed from what
+  the robot itself has: the torso's angular rate and orientation, its specific force (the
+  accelerometer's reading, here from the torso's velocity change over a policy step), and
+  the joints' q and 200 Hz peak q-dot, the hooks' heights (forward kinematics). Per rule
+  the first time (s) it fired (``envelope_<rule>_s``); ``envelope_stop_s`` and
+  ``envelope_stop_rule``, the first of them, where deploy would have stopped the robot;
+  ``envelope_stop_depth_m``, the torso's depth below its support bar then. None if never.
 """
 
 from __future__ import annotations
@@ -39,7 +46,7 @@ import torch
 
 from brachia_cli.course.io import dump_course_text
 from brachia_cli.course.model import Course
-from brachia_cli.deploy.safety import MAX_TILT_DEG as DEPLOY_MAX_TILT_DEG
+from brachia_cli.envelope import GRAVITY, RULES, EnvelopeMonitor, envelope_path, load_envelope
 from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.kinematics import solve_hanging
 from brachia_cli.task.config import TaskConfig
@@ -50,6 +57,8 @@ ATTEMPT_RADIUS = 0.08  # m
 ATTEMPT_EXIT = 0.12  # m
 START = (0, 0, 1)  # left bar, right bar, phase (1: the right hand reaches first)
 HANDS = ("left", "right")  # hand index = the phase in which that hand reaches
+#: the upright-torso tilt limit deploy used to stop on, degrees: reported, not a rule
+UPRIGHT_TILT_DEG = 75.0
 
 
 @dataclass
@@ -77,6 +86,14 @@ class EpisodeMetrics:
     overspeed_peak_joint: str | None = None
     tilt_max_deg: float | None = None
     tilt_s: float | None = None
+    envelope_stop_s: float | None = None
+    envelope_stop_rule: str | None = None
+    envelope_stop_depth_m: float | None = None
+    envelope_support_lost_s: float | None = None
+    envelope_free_fall_s: float | None = None
+    envelope_angular_rate_s: float | None = None
+    envelope_joint_speed_s: float | None = None
+    envelope_joint_position_s: float | None = None
 
 
 def _rate(successes: int, attempts: int) -> float | None:
@@ -163,12 +180,13 @@ def watch_trials(policy, robot, course: Course, episodes: int, seconds: float, r
 
 def run_episodes(env, policy, course: Course, max_steps: int | None = None,
                  traces: bool = False, actions_fn=None, on_step=None,
-                 max_tilt_deg: float = DEPLOY_MAX_TILT_DEG) -> dict:
+                 max_tilt_deg: float = UPRIGHT_TILT_DEG, envelope=None) -> dict:
     """Step every env until its episode ends; returns per-episode metrics (and traces).
 
     ``on_step(step, max_steps, episodes_done, bars_so_far)``, if given, is called after
     every step (for progress). ``max_tilt_deg``: the torso tilt from upright past which a
-    trial's ``tilt_s`` is recorded (deploy's rule, unless told)."""
+    trial's ``tilt_s`` is recorded. ``envelope``: the safety envelope to judge the trials
+    by (default: the robot's, :func:`brachia_cli.envelope.load_envelope`)."""
     n = env.num_envs
     max_steps = max_steps or env.max_episode_length
     distances = torch.as_tensor(_course_distances(course), dtype=torch.float32)
@@ -192,6 +210,12 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
     peak_joint = torch.full((n,), -1, dtype=torch.long)
     tilt_max = torch.zeros(n)
     tilt_step = torch.full((n,), -1, dtype=torch.long)
+    robot = env.robot
+    monitor = EnvelopeMonitor(envelope or load_envelope(envelope_path(robot)), n,
+                              robot.velocity_limit, robot.lower, robot.upper)
+    rule_step = np.full((n, len(RULES)), -1)  # (N, rules) the step each rule first fired
+    stop_depth = np.full(n, np.nan)
+    last_vel = None
     record: list[dict] = []
     obs = env.get_observations()
     for step in range(max_steps):
@@ -234,6 +258,24 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         tilt_max = torch.where(live, torch.maximum(tilt_max, tilt), tilt_max)
         first = live & (tilt_step < 0) & (tilt > max_tilt_deg)
         tilt_step = torch.where(first, steps, tilt_step)
+        # the envelope, from the robot's own sensors: the IMU's specific force is the
+        # torso's acceleration less gravity (none at the first step: no velocity before);
+        # the hooks' heights are what the robot's estimate (forward kinematics turned by
+        # the IMU, plus the accelerometer's integral over the window) gives noise-free
+        vel = env.base_lin_vel.numpy().astype(float)
+        accel = None if last_vel is None else (vel - last_vel) / env.dt + [0.0, 0.0, GRAVITY]
+        last_vel = vel
+        fired = monitor.update(env.dt, env.base_quat.numpy(), env.ang_vel_b.numpy(),
+                               env.q.numpy(), env.qd_peak.numpy(), accel,
+                               env.hook_pos[:, :, 2].numpy())
+        alive = live.numpy()
+        stopped = (rule_step >= 0).any(axis=1)
+        for r, name in enumerate(RULES):
+            first = alive & (rule_step[:, r] < 0) & fired[name]
+            rule_step[first, r] = int(step)
+        now = alive & ~stopped & (rule_step >= 0).any(axis=1)
+        bar_z = env.bar_centre[rows, env.support_bar, 2]
+        stop_depth[now] = (bar_z - env.base_pos[:, 2]).numpy()[now]
         steps += live.long()
         final_bar = torch.where(live, env.support_bar, final_bar)
         if traces:
@@ -277,11 +319,46 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
                          "overspeed_peak"),
             tilt_max_deg=round(float(tilt_max[e]), 2),
             tilt_s=round((int(tilt_step[e]) + 1) * dt, 6) if tilt_step[e] >= 0 else None,
+            **_envelope_metrics(rule_step[e], float(stop_depth[e]), dt),
         ))
     out = {"episodes": episodes}
     if traces:
         out["traces"] = record
     return out
+
+
+def _envelope_metrics(rule_step: np.ndarray, depth: float, dt: float) -> dict:
+    """The envelope's fields of one trial: each rule's first time, and the stop."""
+    out = {f"envelope_{name}_s": round((int(s) + 1) * dt, 6) if s >= 0 else None
+           for name, s in zip(RULES, rule_step, strict=True)}
+    fired = [(int(s), r) for r, s in enumerate(rule_step) if s >= 0]
+    if fired:
+        s, r = min(fired)  # the first to fire; on a tie, the first in RULES
+        out.update(envelope_stop_s=round((s + 1) * dt, 6), envelope_stop_rule=RULES[r],
+                   envelope_stop_depth_m=round(depth, 4))
+    return out
+
+
+def envelope_totals(episodes: list[EpisodeMetrics]) -> dict:
+    """The envelope judged on the trials: how many it stops, how many fell, the falls it
+    stops while the trial still runs (the torso then less than ``fall_drop``, 1.3 m, below
+    the support bar: 0.3 m deeper than any good trial's torso goes), the non-falling trials
+    it stops, and the trials each rule stops first."""
+    stopped = [e for e in episodes if e.envelope_stop_s is not None]
+    falls = [e for e in episodes if e.fell]
+    caught = [e for e in falls if e.envelope_stop_s is not None
+              and e.envelope_stop_s < e.duration_s]
+    good = [e for e in episodes if not e.fell]
+    good_stopped = [e for e in good if e.envelope_stop_s is not None]
+    return {
+        "envelope_stopped": len(stopped),
+        "envelope_falls": len(falls),
+        "envelope_falls_stopped_before_drop": len(caught),
+        "envelope_non_falling": len(good),
+        "envelope_non_falling_stopped": len(good_stopped),
+        **{f"envelope_stopped_by_{name}": sum(e.envelope_stop_rule == name for e in stopped)
+           for name in RULES},
+    }
 
 
 def _overspeed(step: int, joint: int, dt: float, names, key: str = "overspeed") -> dict:
@@ -319,6 +396,7 @@ def summarize(episodes: list[EpisodeMetrics]) -> dict:
         "overspeeds": sum(e.overspeed_s is not None for e in episodes),
         "overspeeds_peak": sum(e.overspeed_peak_s is not None for e in episodes),
         "tilts": sum(e.tilt_s is not None for e in episodes),
+        **envelope_totals(episodes),
     }
 
 
@@ -370,4 +448,4 @@ def write_traces(record, course: Course, engine: str, dt: float, out: Path,
 
 
 __all__ = ["evaluate", "summarize", "run_episodes", "make_eval_env", "EpisodeMetrics",
-           "eval_engine_config"]
+           "eval_engine_config", "envelope_totals", "UPRIGHT_TILT_DEG"]

@@ -188,7 +188,8 @@ class TaskConfig:
     overspeed_ratio: float = 0.0
     #: The torso tilted from upright more than this many degrees ends the episode as a
     #: failure with the termination penalty (training only; logged as ``Episode/tilts``),
-    #: as deploy's IMU rule stops the robot (its limit: 75, ``deploy.safety.MAX_TILT_DEG``).
+    #: as deploy's IMU rule once stopped the robot at 75 (deploy no longer does: the
+    #: envelope, robots/<robot>/envelope.yaml, replaced it; docs/deploy.md).
     #: Not while a reset settles, as ``overspeed_ratio``. 0 = off.
     tilt_limit_deg: float = 0.0
     #: The joint speed the task's velocity rules read (``overspeed_ratio`` and the

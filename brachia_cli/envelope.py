@@ -1,0 +1,199 @@
+"""The safety envelope: the rules that say whether the robot is still brachiating safely,
+defined once, in the robot's ``envelope.yaml``, and read by eval (would deploy stop this
+trial, when, by which rule), training (:mod:`brachia_cli.builtin.terminations`) and deploy
+(:mod:`brachia_cli.deploy.safety`).
+
+Every rule reads only what the real robot has: the torso IMU (angular rate, specific force,
+orientation) and the motors' encoders (q, q-dot). The hooks' heights are the forward
+kinematics of q, turned by the IMU's orientation, plus the torso's own height change over
+the rule's short window (the accelerometer integrated from a supported start). Each
+rule in the file states its threshold, unit, source and the fault it catches; a rule
+without a source or with a threshold that is not a positive number is a one-line error
+naming the file and the rule.
+
+:class:`EnvelopeMonitor` evaluates the rules on a batch, one call per sample, at any rate:
+arrays are ``(N, ...)``, ``N`` robots (eval's trials; deploy's one robot).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from brachia_cli.errors import BrachiaError, read_yaml
+
+GRAVITY = 9.81  # m/s^2
+
+#: the rules a file must define, in the order eval reports them
+RULES = ("support_lost", "free_fall", "angular_rate", "joint_speed", "joint_position")
+
+#: the IMU's ranges a reading must lie in (``imu_range`` in the file)
+IMU_RANGES = ("gyro", "accel", "quat_norm_error")
+
+
+@dataclass(frozen=True)
+class Rule:
+    name: str
+    threshold: float
+    unit: str
+    source: str
+    fault: str
+    window_s: float = 0.0  # the rule's time window or filter constant, where it has one
+
+
+@dataclass(frozen=True)
+class Envelope:
+    path: Path
+    rules: dict[str, Rule]
+    imu_range: dict[str, float]
+
+    def __getitem__(self, name: str) -> Rule:
+        return self.rules[name]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.rules)
+
+
+def envelope_path(robot=None) -> Path:
+    """The robot's ``envelope.yaml``, beside its URDF (the default robot's if None)."""
+    if robot is None:
+        from brachia_cli import DEFAULT_ROBOT
+
+        return Path(DEFAULT_ROBOT).parent / "envelope.yaml"
+    return Path(robot.urdf_path).parent / "envelope.yaml"
+
+
+def _positive(path: Path, where: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or value <= 0:
+        raise BrachiaError(f"{path}: {where}: threshold must be a positive number, "
+                           f"got {value!r}")
+    return float(value)
+
+
+def load_envelope(path: str | Path | None = None) -> Envelope:
+    """The envelope in ``path`` (default: the default robot's), checked."""
+    path = Path(path) if path is not None else envelope_path()
+    data = read_yaml(path, "envelope file")
+    if not isinstance(data, dict) or data.get("format") != "brachia-envelope":
+        raise BrachiaError(f"{path}: not a brachia envelope file "
+                           "(expected 'format: brachia-envelope')")
+    raw = data.get("rules")
+    if not isinstance(raw, dict):
+        raise BrachiaError(f"{path}: 'rules' must be a mapping of rule name to rule")
+    unknown = sorted(set(raw) - set(RULES))
+    missing = [r for r in RULES if r not in raw]
+    if unknown or missing:
+        raise BrachiaError(f"{path}: rules must be {', '.join(RULES)}"
+                           + (f"; unknown: {', '.join(unknown)}" if unknown else "")
+                           + (f"; missing: {', '.join(missing)}" if missing else ""))
+    rules = {}
+    for name in RULES:
+        spec = raw[name]
+        if not isinstance(spec, dict):
+            raise BrachiaError(f"{path}: rule {name!r}: must be a mapping")
+        for key in ("source", "fault", "unit"):
+            if not isinstance(spec.get(key), str) or not spec[key].strip():
+                raise BrachiaError(f"{path}: rule {name!r}: needs a {key!r} (text)")
+        extra = sorted(set(spec) - {"threshold", "unit", "source", "fault", "window_s"})
+        if extra:
+            raise BrachiaError(f"{path}: rule {name!r}: unknown field(s) {', '.join(extra)}")
+        window = spec.get("window_s", 0.0)
+        if name in ("free_fall", "support_lost"):
+            window = _positive(path, f"rule {name!r} window_s", window)
+        rules[name] = Rule(name, _positive(path, f"rule {name!r}", spec.get("threshold")),
+                           spec["unit"].strip(), spec["source"].strip(),
+                           spec["fault"].strip(), float(window))
+    ranges = data.get("imu_range")
+    if not isinstance(ranges, dict) or sorted(ranges) != sorted(IMU_RANGES):
+        raise BrachiaError(f"{path}: 'imu_range' must give {', '.join(IMU_RANGES)}")
+    imu_range = {k: _positive(path, f"imu_range {k!r}", ranges[k]) for k in IMU_RANGES}
+    return Envelope(path, rules, imu_range)
+
+
+def tilt_from_upright_deg(quat: np.ndarray) -> np.ndarray:
+    """(N,) the torso's tilt from upright (reported, not a rule: a swinging torso passes
+    any upright-torso limit)."""
+    x, y = np.asarray(quat, dtype=float)[..., 1], np.asarray(quat, dtype=float)[..., 2]
+    return np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1.0, 1.0)))
+
+
+class EnvelopeMonitor:
+    """The envelope's rules on ``n`` robots, one :meth:`update` per sample.
+
+    ``velocity_limit`` (J,) rad/s and ``lower``/``upper`` (J,) rad are the robot files'
+    motor speed and joint limits."""
+
+    def __init__(self, envelope: Envelope, n: int, velocity_limit, lower, upper):
+        self.env = envelope
+        self.velocity_limit = np.asarray(velocity_limit, dtype=float)
+        self.lower, self.upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        self.force = np.full(n, GRAVITY)  # the low-passed specific force, m/s^2
+        self.hook_z: list[np.ndarray] = []  # (N, 2) the hooks' heights, newest last
+
+    def update(self, dt: float, quat, ang_vel, q, qd, accel=None,
+               hook_z=None) -> dict[str, np.ndarray]:
+        """Each rule's (N,) bool: broken at this sample. ``quat`` (N, 4) w-x-y-z,
+        ``ang_vel`` (N, 3) rad/s (torso frame), ``q``/``qd`` (N, J), ``accel`` (N, 3) the
+        accelerometer's specific force (m/s^2), ``hook_z`` (N, 2) the hooks' heights (m);
+        without ``accel`` the free-fall rule, without ``hook_z`` the support rule cannot
+        fire."""
+        e = self.env
+        quat = np.asarray(quat, dtype=float)
+        out = {}
+        sl = e["support_lost"]
+        if hook_z is None:
+            out["support_lost"] = np.zeros(len(quat), dtype=bool)
+        else:
+            # both hooks lower than ``window_s`` ago by more than the threshold: neither
+            # holds a bar (a swing moves the support hook a few cm about its bar)
+            self.hook_z.append(np.asarray(hook_z, dtype=float))
+            del self.hook_z[:-(max(1, round(sl.window_s / dt)) + 1)]
+            drop = (self.hook_z[0] - self.hook_z[-1]).min(axis=-1)
+            out["support_lost"] = drop > sl.threshold
+        ff = e["free_fall"]
+        if accel is None:
+            out["free_fall"] = np.zeros(len(quat), dtype=bool)
+        else:
+            a = min(1.0, dt / ff.window_s)
+            self.force += a * (np.linalg.norm(accel, axis=-1) - self.force)
+            out["free_fall"] = self.force < ff.threshold
+        out["angular_rate"] = np.linalg.norm(ang_vel, axis=-1) > e["angular_rate"].threshold
+        speed = np.abs(np.asarray(qd, dtype=float)) / self.velocity_limit
+        out["joint_speed"] = (speed > e["joint_speed"].threshold).any(axis=-1)
+        q = np.asarray(q, dtype=float)
+        margin = e["joint_position"].threshold
+        out["joint_position"] = ((q < self.lower - margin) | (q > self.upper + margin)).any(-1)
+        return out
+
+
+def check_imu_values(envelope: Envelope, quat, ang_vel, accel=None) -> str | None:
+    """Why one IMU reading cannot be trusted (non-finite, out of the sensor's range, a
+    quaternion far from unit norm), or None."""
+    r = envelope.imu_range
+    quat, ang_vel = np.asarray(quat, dtype=float), np.asarray(ang_vel, dtype=float)
+    parts = [("quaternion", quat), ("angular rate", ang_vel)]
+    if accel is not None:
+        parts.append(("acceleration", np.asarray(accel, dtype=float)))
+    for what, value in parts:
+        if not np.isfinite(value).all():
+            return f"{what} not finite ({np.array2string(value, precision=3)})"
+    norm = float(np.linalg.norm(quat))
+    if abs(norm - 1.0) > r["quat_norm_error"]:
+        return f"quaternion norm {norm:.3f} (1 within {r['quat_norm_error']})"
+    rate = float(np.abs(ang_vel).max())
+    if rate > r["gyro"]:
+        return f"angular rate {rate:.1f} rad/s beyond the gyro's range {r['gyro']}"
+    if accel is not None:
+        acc = float(np.abs(np.asarray(accel, dtype=float)).max())
+        if acc > r["accel"]:
+            return f"acceleration {acc:.1f} m/s^2 beyond the sensor's range {r['accel']}"
+    return None
+
+
+__all__ = ["Envelope", "EnvelopeMonitor", "Rule", "RULES", "load_envelope", "envelope_path",
+           "check_imu_values", "tilt_from_upright_deg"]
