@@ -173,7 +173,6 @@ def test_preflight_refuses_a_pose_far_from_hanging(robot, tmp_path):
     ("wrong_id", "wrong-id reply", EXIT_NOT_DISABLED),
     ("hot", "motor temperature", EXIT_SAFETY_STOP),
     ("imu_stale", "IMU stale or missing", EXIT_SAFETY_STOP),
-    ("tilt", "excessive tilt", EXIT_SAFETY_STOP),
     ("velocity", "velocity limit", EXIT_SAFETY_STOP),
     ("torque", "torque limit", EXIT_SAFETY_STOP),
 ])
@@ -188,8 +187,6 @@ def test_each_runtime_fault_damps_then_disables(robot, hil, tmp_path, fault, rul
             f.hot_motors.add(7)
         elif fault == "imu_stale":
             f.imu_frozen = True
-        elif fault == "tilt":
-            f.imu_tilt_deg = 85.0
         elif fault == "velocity":
             f.fake_velocity[7] = 30.0
         elif fault == "torque":
@@ -198,7 +195,7 @@ def test_each_runtime_fault_damps_then_disables(robot, hil, tmp_path, fault, rul
     code, loop, records = deploy(robot, hil, tmp_path, hooks={"before_cycle": after(20, inject)})
     assert_safe_stop(code, loop, records, hil, rule, exit_code=exit_code)
     # the IMU fault shows in the next physics step's sample
-    expected_cycle = {"silent": 22, "wrong_id": 22, "imu_stale": 40, "tilt": 21}.get(fault, 20)
+    expected_cycle = {"silent": 22, "wrong_id": 22, "imu_stale": 40}.get(fault, 20)
     assert events(records, "safety")[0]["cycle"] == expected_cycle  # lock-step: exact
 
 

@@ -201,13 +201,6 @@ def test_each_observation_is_the_true_state_it_measured_within_the_codec(run):
           {name: float(worst[sl].max()) for name, sl in FIELDS.items()})
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "deploy/loop.py reads the IMU at the start of each cycle but q and q-dot from the "
-    "replies to the previous cycle's command, so in every observation the torso rate and "
-    "gravity are one physics step (5 ms) newer than q and q-dot; training's engine reports "
-    "all of them at one instant. Measured on the default: up to 1.3 rad/s in the torso "
-    "rate and 0.03 in gravity. The fix is in the loop (pair the IMU sample with the replies "
-    "it builds the observation from)."))
 def test_the_imu_and_the_encoders_are_read_at_one_instant(run):
     """Training pairs the torso rate and gravity with q and q-dot of the same instant."""
     states = run.record.states

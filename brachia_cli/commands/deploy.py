@@ -7,6 +7,7 @@ import threading
 
 import click
 from rich.console import Console
+from rich.markup import escape
 
 from brachia_cli.deploy.setup import (
     HIL_DEFAULT_DURATION_S,
@@ -92,7 +93,7 @@ def deploy(ports, policy, imu_name, imu_port, hil, realtime, course, phase_mode,
     except Exception as exc:  # noqa: BLE001 - a crash is exit 4, not a safety stop's 1
         from brachia_cli.deploy.safety import EXIT_INTERNAL_ERROR
 
-        console.print(f"[bold red]internal error:[/] {type(exc).__name__}: {exc}",
+        console.print(f"[bold red]internal error:[/] {type(exc).__name__}: {escape(str(exc))}",
                       soft_wrap=True)
         sys.exit(EXIT_INTERNAL_ERROR)
     if code:
@@ -153,12 +154,14 @@ def _report(loop, code: int, log_path) -> None:
         names = [loop.robot.joint_names[i] for i in range(len(confirmed)) if not confirmed[i]]
         ending = f"[bold red]no disable confirmation from {', '.join(names)}: cut the power[/]"
     if loop.outcome == "finished":
-        console.print(f"stopped: {loop.stop_reason}; {ending}; log {log_path}", soft_wrap=True)
+        console.print(f"stopped: {escape(loop.stop_reason)}; {ending}; log "
+                      f"{escape(str(log_path))}", soft_wrap=True)
     else:
         title = {"safety stop": "safety stop", "operator stop": "operator stop",
                  "internal error": "internal error"}[loop.outcome]
-        console.print(f"[bold red]{title}:[/] {loop.fault} ({ending}); see {log_path}",
-                      soft_wrap=True)
+        # a fault's detail quotes readings ("[nan ...]"): never rich markup
+        console.print(f"[bold red]{title}:[/] {escape(str(loop.fault))} ({ending}); "
+                      f"see {escape(str(log_path))}", soft_wrap=True)
     if code == EXIT_NOT_DISABLED:
         console.print(f"exit {code}: a motor did not confirm its disable", soft_wrap=True)
 
@@ -170,8 +173,8 @@ def _summary(dep) -> None:
         lines = _summary_lines(dep)
     except Exception as exc:  # noqa: BLE001 - the exit code is the run's, not the summary's
         lines = [f"no summary: {exc}"]
-    for line in lines:
-        console.print(line, soft_wrap=True)
+    for line in lines:  # plain text: a rule's name or an error may hold "[...]"
+        console.print(escape(line), soft_wrap=True)
 
 
 def _summary_lines(dep) -> list[str]:

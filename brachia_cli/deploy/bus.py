@@ -13,7 +13,14 @@ Every frame read is sorted, none is dropped unseen:
   state (``kind="reply"``), another one in the same round, or a second answer to the
   previous round read at the start of this one, is a ``"duplicate"``, the answer of a
   motor that missed its previous round's window is ``"late"``. All of them go to
-  ``replies`` for the safety rules to check;
+  ``replies`` for the safety rules to check; only a ``"reply"`` is the motor's state;
+* a reply belongs to the round it answers. MIT replies carry no sequence number, so a
+  motor that missed its window is *owed* one reply: before the next round's frames go
+  out the bus waits one more reply window for it (a reply that comes then is late), and
+  a motor owed a reply after two silent rounds has its next reply counted late too, as
+  it cannot be told from the late answer to the round before. A late reply is never the
+  motor's state, and its round counts as missing (``late_streak`` says which were late):
+  a motor whose every reply comes after its window is a fault, not a stale state;
 * a frame with another arbitration id, an extended id or a remote request is
   ``foreign``; one of the wrong length ``malformed``; a reply-shaped frame whose id byte
   names no motor of that port ``wrong_id``; error frames and send/receive errors are
@@ -62,6 +69,7 @@ class BusStats:
     malformed: int = 0  # frames of the wrong length (last round)
     foreign: int = 0  # frames with another arbitration id, extended or remote (last round)
     late: int = 0  # replies after their round's window (last round; not a fault)
+    late_streak: np.ndarray = None  # (10,) late replies since each motor's last good one
     totals: dict = field(default_factory=dict)  # kind -> count over the whole run
     last_error: str = ""  # the newest bus error
     last_frame: dict = field(default_factory=dict)  # kind -> the newest such frame, described
@@ -117,7 +125,7 @@ class MotorBus:
         self.states = MotorStates(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
                                   np.zeros(n, dtype=int), np.full(n, np.nan),
                                   np.zeros(n, dtype=bool))
-        self.stats = BusStats(missing=np.zeros(n, dtype=int),
+        self.stats = BusStats(missing=np.zeros(n, dtype=int), late_streak=np.zeros(n, dtype=int),
                               totals=dict.fromkeys((*BAD_FRAME_KINDS, "late", "bus_errors",
                                                     "missing"), 0))
         self.replies: list[Reply] = []  # every reply read in the last round
@@ -125,6 +133,8 @@ class MotorBus:
         self._by_port_id = {(m.port, m.can_id): m for m in self.motors}
         self._answered: set[tuple[str, int]] = set()
         self._answered_before: set[tuple[str, int]] = set()
+        self._owed: set[tuple[str, int]] = set()  # missed their window, reply not yet read
+        self._disabled: set[int] = set()  # joints sent DISABLE in the last disable round
 
     # ------------------------------------------------------------------ frames
     def _count(self, kind: str, detail: str = "") -> None:
@@ -164,7 +174,10 @@ class MotorBus:
         if motor is None:
             self._count("wrong_id", what)
             return
-        if expected is not None and key in expected and key not in self._answered:
+        if key in self._owed:  # the answer to a round whose window closed
+            kind = "late"
+            self._owed.discard(key)
+        elif expected is not None and key in expected and key not in self._answered:
             kind = "reply"
         elif key in self._answered or key in self._answered_before:
             kind = "duplicate"
@@ -184,7 +197,9 @@ class MotorBus:
             self._answered.add(key)
         else:
             if kind == "late":
-                self._answered_before.add(key)  # a second late answer is a duplicate
+                self.stats.late_streak[i] += 1
+                if expected is None:
+                    self._answered_before.add(key)  # a second late answer is a duplicate
             self._count(kind, what)
 
     def _read_available(self, expected: set | None) -> int:
@@ -205,12 +220,14 @@ class MotorBus:
 
     def _round(self, frames: dict[int, bytes], count_missing: bool = True) -> MotorStates:
         """Send ``frames`` (joint index -> data), collect the replies."""
+        self._disabled = set()  # set again by disable(): only a DISABLE round's counts
         st = self.stats
         for kind in (*BAD_FRAME_KINDS, "late", "bus_errors"):
             setattr(st, kind, 0)
         self.replies = []
         self._answered = set()
         self._read_available(None)  # what came in since the last round's window closed
+        self._wait_for_stragglers()
         expected = set()
         for index, data in frames.items():
             motor = self.motors[index]
@@ -224,14 +241,56 @@ class MotorBus:
         self.answered[:] = False
         for index in frames:
             motor = self.motors[index]
-            if (motor.port, motor.can_id) in self._answered:
+            key = (motor.port, motor.can_id)
+            if key in self._answered:
                 self.answered[index] = True
                 st.missing[index] = 0
+                st.late_streak[index] = 0
             elif count_missing:
                 st.missing[index] += 1
                 st.totals["missing"] += 1
+                self._owed.add(key)
         self._answered_before = self._answered
         return self.states
+
+    def _wait_for_stragglers(self) -> None:
+        """One more reply window for the motors that missed only their last one, before
+        anything new is sent to them: a reply that comes now is late, not this round's.
+        A motor still silent after it is written off (its reply was lost) and may answer
+        the next frame; after two silent rounds nothing is waited for (a silent motor
+        must not slow every round), and its next reply counts late."""
+        first_miss = {key for key in self._owed
+                      if self.stats.missing[self._by_port_id[key].index] == 1}
+        if not first_miss:
+            return
+        deadline = self.clock.now() + self.reply_timeout
+        while first_miss & self._owed and self.clock.now() < deadline:
+            if not self._read_available(None):
+                self.clock.wait(deadline)
+        self._owed -= first_miss
+
+    def listen(self, seconds: float) -> list[str]:
+        """Read the bus for ``seconds`` (the bus's clock) without sending anything; each
+        frame seen, described. The motors speak only when spoken to, so any frame before
+        this controller's first one is another node's: a second controller, most likely."""
+        seen: list[str] = []
+        deadline = self.clock.now() + seconds
+        while True:
+            for port, bus in self.buses.items():
+                while True:
+                    try:
+                        msg = bus.recv(timeout=0.0)
+                    except can.CanError as exc:
+                        seen.append(f"{port}: receive error {exc}")
+                        break
+                    if msg is None:
+                        break
+                    data = bytes(msg.data)
+                    seen.append(f"{port}: id 0x{msg.arbitration_id:X} [{len(data)}] "
+                                f"{data.hex(' ')}")
+            if self.clock.now() >= deadline:
+                return seen
+            self.clock.wait(deadline)
 
     # ------------------------------------------------------------------ API
     def clear(self) -> MotorStates:
@@ -246,9 +305,16 @@ class MotorBus:
 
     def disable(self, only=None) -> MotorStates:
         """DISABLE to every motor (or the joint indices ``only``); ``answered`` says which
-        motors replied to it."""
-        indices = range(len(self.motors)) if only is None else only
-        return self._round({i: DISABLE for i in indices})
+        motors replied to it. A late reply answers the round before: if that round sent
+        the motor DISABLE too, the reply confirms it (a motor whose replies come late)."""
+        indices = list(range(len(self.motors)) if only is None else only)
+        disabled_before = self._disabled
+        states = self._round({i: DISABLE for i in indices})
+        for rep in self.replies:
+            if rep.kind == "late" and rep.index in disabled_before:
+                self.answered[rep.index] = True
+        self._disabled = set(indices)
+        return states
 
     def command(self, q, qd, kp, kd, tau, count_missing: bool = True) -> MotorStates:
         """One MIT command per motor, joint-space arrays (10,); returns the replies."""

@@ -4,7 +4,8 @@ It is not a switch inside the HIL: like a faulty motor, a second controller or a
 cable on a real bus, it can only see the frames on the wire and add its own. It records
 every frame it sees (``wire``, with the clock's time), and on cue — the n-th command round
 it sees — sends the frames it was given (forged replies, frames of the wrong length or
-with foreign ids), once or every round. In lock-step it is a device of the
+with foreign ids), once or every round; or, as a second controller would, on a period
+of its own from a given time (:meth:`FaultInjector.every`). In lock-step it is a device of the
 :class:`~brachia_cli.deploy.clock.SimClock`, so it acts at exact simulated times.
 """
 
@@ -50,6 +51,7 @@ class FaultInjector:
         self.last_reply: dict[int, bytes] = {}  # motor id byte -> its newest reply seen
         self._cues: list[_Cue] = []
         self._due: list[tuple[float, can.Message]] = []
+        self._periodic: list[list] = []  # [next time, period, frames]
 
     # ------------------------------------------------------------ frames to send
     def reply(self, joint: int, q: float = 0.0, qd: float = 0.0, tau: float = 0.0,
@@ -88,6 +90,12 @@ class FaultInjector:
         self._cues.append(_Cue(n, list(frames), delay, every_round))
         return self
 
+    def every(self, period: float, *frames, start: float = 0.0):
+        """Send ``frames`` every ``period`` s of the clock from ``start`` on, whatever the
+        bus does (another controller's command cycle)."""
+        self._periodic.append([start, period, list(frames)])
+        return self
+
     # ------------------------------------------------------------------ device
     def poll(self, now: float) -> None:
         first_id = self.motors[0].can_id
@@ -104,12 +112,18 @@ class FaultInjector:
                         cue.count += 1
                         self._due.extend((now + cue.delay, f) for f in cue.frames)
                 self._due.sort(key=lambda d: d[0])
+        for job in self._periodic:
+            while job[0] <= now:
+                self._due.extend((job[0], f) for f in job[2])
+                job[0] += job[1]
+        self._due.sort(key=lambda d: d[0])
         while self._due and self._due[0][0] <= now:
             _, msg = self._due.pop(0)
             self.bus.send(msg() if callable(msg) else msg)
 
     def next_event(self) -> float:
-        return self._due[0][0] if self._due else math.inf
+        due = self._due[0][0] if self._due else math.inf
+        return min([due, *(job[0] for job in self._periodic)])
 
     def start(self) -> FaultInjector:
         self.clock.attach(self)

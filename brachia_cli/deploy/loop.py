@@ -29,8 +29,9 @@ import torch
 
 from brachia_cli.deploy.clock import RealClock
 from brachia_cli.deploy.safety import (
+    ENVELOPE,
     EXIT_NOT_DISABLED,
-    MAX_TILT_DEG,
+    MAX_ANGULAR_RATE,
     OUTCOME_EXIT,
     FrameWatch,
     OperatorStop,
@@ -59,14 +60,16 @@ class DeployConfig:
     start_temperature_max_c: float = 50.0
     pose_tolerance: float = 0.6  # rad, pre-flight: |q - default pose|
     limit_margin: float = 0.02  # rad, pre-flight: inside the joint limits by this
-    position_margin: float = 0.15  # rad, every reply: inside the limits widened by this
+    # rad, every reply: inside the limits widened by this (the envelope's joint_position)
+    position_margin: float = ENVELOPE["joint_position"].threshold
     jump_ratio: float = 2.0  # every reply: |dq| <= ratio * speed limit * dt + slack
     jump_slack: float = 0.05  # rad
-    velocity_ratio: float = 1.0  # fault above ratio * motor speed limit
+    # fault above ratio * motor speed limit (the envelope's joint_speed)
+    velocity_ratio: float = ENVELOPE["joint_speed"].threshold
     torque_ratio: float = 1.0  # fault above ratio * motor torque limit (measured)
     torque_clip_margin: float = 5.0  # N m: a saturated reading the command asked for
     imu_timeout_s: float = 0.1
-    max_tilt_deg: float = MAX_TILT_DEG
+    max_angular_rate: float = MAX_ANGULAR_RATE  # rad/s, the envelope's (envelope.yaml)
     max_missing_replies: int = 3  # consecutive cycles without a reply from one motor
     max_bus_errors: int = 3  # in one cycle
     max_bad_frames: int = 3  # wrong-id, duplicate, malformed or foreign frames (each kind)
@@ -368,6 +371,10 @@ class DeployLoop:
         policy_started = None
         last_auto = None
         zeros = np.zeros(len(r.joints))
+        # the observation pairs the motors' replies with the IMU sample read as they came
+        # in, so every field of it is from one instant, as in training (the HIL parity test)
+        imu = self._read_imu()
+        check_imu(imu, clock.now(), c)
         while True:
             cycle_start = clock.now()
             self._doing = "a test hook"
@@ -375,8 +382,6 @@ class DeployLoop:
                 self.hooks["before_cycle"](self)
             self._doing = "the operator keys"
             self._check_keys_and_signals()
-            imu = self._read_imu()
-            check_imu(imu, clock.now(), c)
             t = cycle_start - t0
             ramp = min(1.0, t / c.soft_start_s) if c.soft_start_s > 0 else 1.0
             if ramp < 1.0:  # soft start: gains ramp up, the pose blends to the default
@@ -400,6 +405,8 @@ class DeployLoop:
             target = np.clip(self.q_target, r.lower, r.upper)
             self._doing = "the bus (command)"
             states = self.bus.command(target, zeros, self.kp_cmd, self.kd_cmd, zeros)
+            imu = self._read_imu()
+            check_imu(imu, clock.now(), c)
             elapsed = clock.now() - cycle_start
             self._log_cycle(self._stage, states, imu, cycle_ms=elapsed * 1000)
             self._doing = "the safety checks"

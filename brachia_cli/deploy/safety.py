@@ -6,11 +6,13 @@ zeroes and disables the motors (docs/deploy.md). The rules read the loop's confi
 
 * :class:`ReplyCheck` — every reply of every round: the motor's error byte, position
   inside the limits plus a margin, no jump faster than the joint can move, temperature,
-  velocity and torque (on a threshold the reply's 12-bit field can report);
+  velocity and torque (on a threshold the reply's 12-bit field can report), and an
+  encoder that follows its commands (the stale-encoder rule);
 * :class:`FrameWatch` — wrong-id, duplicate, malformed and foreign frames, counted over a
   window of cycles: one stray frame is logged, frames that persist are a fault; missing
-  replies; bus errors;
-* :func:`check_imu` — a stale or missing IMU sample, excessive tilt.
+  or late replies; bus errors;
+* :func:`check_imu` — a stale or missing IMU sample; a reading that is not finite or out of
+  the sensor's range; the envelope's torso angular rate (:mod:`brachia_cli.envelope`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from collections import deque
 import numpy as np
 
 from brachia_cli.deploy.mit import T_BITS, step
+from brachia_cli.envelope import check_imu_values, load_envelope
 
 # Exit codes of `brachia deploy` (docs/deploy.md). 2 is the CLI's setup error
 # (BrachiaError): raised before any motor is enabled.
@@ -34,9 +37,10 @@ EXIT_NOT_DISABLED = 5  # the stop ran, but a motor never confirmed its disable: 
 OUTCOME_EXIT = {"finished": EXIT_OK, "safety stop": EXIT_SAFETY_STOP,
                 "operator stop": EXIT_OPERATOR_STOP, "internal error": EXIT_INTERNAL_ERROR}
 
-#: the IMU rule's limit: the torso's tilt from upright, degrees (``DeployConfig.max_tilt_deg``;
-#: ``brachia eval`` records when a trial passes it)
-MAX_TILT_DEG = 75.0
+#: the default robot's safety envelope (robots/mevita_dual_arm/envelope.yaml): the
+#: defaults of ``DeployConfig``'s angular-rate, velocity and position rules
+ENVELOPE = load_envelope()
+MAX_ANGULAR_RATE = ENVELOPE["angular_rate"].threshold  # rad/s
 
 FRAME_RULES = {"wrong_id": "wrong-id reply", "duplicate": "duplicate replies",
                "malformed": "malformed frames", "foreign": "foreign frames"}
@@ -60,7 +64,24 @@ class OperatorStop(SafetyFault):
 
 
 class ReplyCheck:
-    """Checks every decoded reply against the robot's limits and the previous reply."""
+    """Checks every decoded reply against the robot's limits and the previous reply.
+
+    The stale-encoder rule: a motor's position reads bit-identical while its commanded
+    target (gains on) travels more than ``STALE_ENCODER_TRAVEL_RAD`` in total, over at
+    least ``STALE_ENCODER_CYCLES`` cycles: a frozen encoder, or a joint that is blocked.
+    Source: the largest target travel during a bit-identical position run in a clean
+    HIL run of the shipped default (``brachia deploy --hil --course hw4 --policy default
+    --phase auto --duration 7.5``, 2026-12-24) is 0.26 rad (the elbows, 24-26 cycles;
+    the shoulder roll and yaw joints, which the HIL's hanging robot barely moves, read
+    one code for 570 cycles while their targets travel 0.24 rad); 0.261 rad in 48.8 s of
+    policy control of the same run made longer (stopped then by the velocity rule). The
+    bound is that with a 35 % margin. A tracking-error bound (|target - q|) is not used:
+    in the 7.5 s run the error passes 1.0 rad for 59 cycles in a row in a good swing
+    (1.23 rad at most).
+    """
+
+    STALE_ENCODER_TRAVEL_RAD = 0.35
+    STALE_ENCODER_CYCLES = 10  # 50 ms at 200 Hz: a single policy step never trips it
 
     def __init__(self, robot, motors, firmware, cfg):
         self.robot, self.motors, self.firmware, self.cfg = robot, motors, firmware, cfg
@@ -87,6 +108,10 @@ class ReplyCheck:
         self.last_q = np.full(n, np.nan)
         self.last_t = np.full(n, np.nan)
         self.last_command = None  # the previous round's (q target, kp, kd)
+        # the stale-encoder rule: cycles each position has read the same, and how far
+        # its target has travelled meanwhile
+        self.same_q_cycles = np.zeros(n, dtype=int)
+        self.target_travel = np.zeros(n)
 
     def _name(self, i: int) -> str:
         return f"{self.robot.joint_names[i]} (CAN id {self.motors[i].can_id})"
@@ -146,10 +171,39 @@ class ReplyCheck:
                                      ", the reply's full scale; the command asked for "
                                      f"{asked(i, rep):.1f}, the one before "
                                      f"{asked(i, rep, self.last_command):.1f}") + ")")
+        self._check_stale_encoders(replies, command)
         for rep in replies:
             if rep.kind == "reply":
                 self.last_q[rep.index], self.last_t[rep.index] = rep.q, rep.stamp
         self.last_command = command
+
+    def _check_stale_encoders(self, replies, command) -> None:
+        """The stale-encoder rule (class docstring); reads the replies before
+        ``last_q`` is updated."""
+        if command is None:
+            self.same_q_cycles[:] = 0
+            self.target_travel[:] = 0.0
+            return
+        target, kp, _ = command
+        moved = (np.zeros_like(self.target_travel) if self.last_command is None
+                 else np.abs(np.asarray(target) - np.asarray(self.last_command[0])))
+        for rep in replies:
+            if rep.kind != "reply":
+                continue
+            i = rep.index
+            if rep.q != self.last_q[i] or kp[i] <= 0:
+                self.same_q_cycles[i] = 0
+                self.target_travel[i] = 0.0
+                continue
+            self.same_q_cycles[i] += 1
+            self.target_travel[i] += moved[i]
+            if (self.same_q_cycles[i] >= self.STALE_ENCODER_CYCLES
+                    and self.target_travel[i] > self.STALE_ENCODER_TRAVEL_RAD):
+                raise SafetyFault("stale encoder",
+                                  f"{self._name(i)} reads {rep.q:+.4f} rad for "
+                                  f"{self.same_q_cycles[i]} cycles while its target "
+                                  f"travelled {self.target_travel[i]:.2f} rad (at most "
+                                  f"{self.STALE_ENCODER_TRAVEL_RAD} rad)")
 
 
 class FrameWatch:
@@ -172,17 +226,28 @@ class FrameWatch:
                                   f"newest: {stats.last_frame.get(kind, '?')}")
         worst = int(stats.missing.argmax())
         if stats.missing[worst] >= c.max_missing_replies:
+            late = stats.late_streak[worst] if stats.late_streak is not None else 0
+            if late:  # it answers, but after its window: stale data, never used
+                raise SafetyFault("late replies", f"{self.robot.joint_names[worst]}: no reply "
+                                  f"within its window for {stats.missing[worst]} cycles, "
+                                  f"{late} of them late")
             raise SafetyFault("missing replies", f"{self.robot.joint_names[worst]} silent for "
                               f"{stats.missing[worst]} cycles")
 
 
-def check_imu(imu, now: float, cfg) -> None:
+def check_imu(imu, now: float, cfg, envelope=None) -> None:
+    """A stale or missing sample; a reading the IMU cannot have made (``envelope``'s
+    ``imu_range``, the default robot's if None); a torso angular rate beyond the envelope's
+    (``cfg.max_angular_rate``)."""
     if imu is None or now - imu.stamp > cfg.imu_timeout_s:
         age = "no sample" if imu is None else f"{now - imu.stamp:.3f} s old"
         raise SafetyFault("IMU stale or missing", f"{age} (limit {cfg.imu_timeout_s} s)")
-    w, x, y, z = imu.quat
-    up_z = 1 - 2 * (x * x + y * y)  # torso z axis, world z component
-    tilt = math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
-    if tilt > cfg.max_tilt_deg:
-        raise SafetyFault("excessive tilt", f"torso {tilt:.0f} deg from upright "
-                          f"(limit {cfg.max_tilt_deg:.0f})")
+    bad = check_imu_values(envelope or ENVELOPE, imu.quat, imu.ang_vel,
+                           getattr(imu, "accel", None))
+    if bad:
+        raise SafetyFault("IMU reading invalid", f"IMU {bad}")
+    rate = float(np.linalg.norm(imu.ang_vel))
+    if rate > cfg.max_angular_rate:
+        raise SafetyFault("torso angular rate", f"{rate:.1f} rad/s (limit "
+                          f"{cfg.max_angular_rate:.1f}, the envelope's)")
+

@@ -5,7 +5,11 @@ name, found by :func:`brachia_cli.runs.resolve_checkpoint` (which owns the run l
 name is the shipped default policy.
 Checkpoints are read with ``torch.load(weights_only=True)``
 (no pickled code runs) and checked against the robot: joint names and order, and the
-observation layout, must match, or loading stops with one line saying what differs.
+observation layout, must match, every weight and the observation normaliser's statistics
+must be finite, or loading stops with one line saying what differs. An exported model's
+input and output shapes are checked against its sidecar and the robot, and one zero
+observation is run through every policy deploy loads (:func:`check_runs`), so a bad
+model is a setup error (exit 2) before any motor is enabled.
 """
 
 from __future__ import annotations
@@ -175,6 +179,37 @@ def load_checkpoint(path: Path) -> dict:
     return ckpt
 
 
+def check_finite(path: Path, tensors) -> None:
+    """Raise :class:`BrachiaError` naming the first (name, tensor) of ``tensors`` with a
+    value that is not finite (NaN or infinite): a damaged or diverged policy."""
+    for name, value in tensors:
+        if not isinstance(value, torch.Tensor) or not value.is_floating_point():
+            continue
+        bad = int((~torch.isfinite(value)).sum())
+        if bad:
+            raise BrachiaError(f"{path}: tensor {name} has {bad} of {value.numel()} values "
+                               "that are not finite (NaN or inf): a damaged policy, refused")
+
+
+def check_runs(policy, robot) -> None:
+    """One zero observation through ``policy``: it must run and give one finite action per
+    joint, or :class:`BrachiaError` (one line) before anything is enabled."""
+    try:
+        action = policy.act(torch.zeros(1, ACTOR_DIM))
+    except Exception as exc:  # noqa: BLE001 - a model that cannot run is a setup error
+        first = (str(exc).strip().splitlines() or [""])[0]
+        raise BrachiaError(f"{policy.path}: does not run on a zero observation of "
+                           f"{ACTOR_DIM} numbers ({type(exc).__name__}: {first})") from exc
+    action = torch.as_tensor(action)
+    if tuple(action.shape) != (1, len(robot.joints)):
+        raise BrachiaError(f"{policy.path}: gives actions of shape {tuple(action.shape)} for "
+                           f"one observation; robot {robot.name!r} needs "
+                           f"(1, {len(robot.joints)})")
+    if not bool(torch.isfinite(action).all()):
+        raise BrachiaError(f"{policy.path}: a zero observation gives actions that are not "
+                           "finite (NaN or inf): a damaged policy, refused")
+
+
 def load_policy(policy: str | Path | None, robot, runs_dir: str | Path | None = None) -> Policy:
     """Load the actor of a brachia checkpoint for ``robot`` (None: the shipped default)."""
     from rsl_rl.models import MLPModel
@@ -205,8 +240,9 @@ def load_policy(policy: str | Path | None, robot, runs_dir: str | Path | None = 
                           "init_std": ppo.get("init_std", 0.5)},
     )
     try:
+        check_finite(path, ckpt["actor_state_dict"].items())
         actor.load_state_dict(ckpt["actor_state_dict"])
-    except (KeyError, RuntimeError) as exc:
+    except (KeyError, RuntimeError, AttributeError) as exc:
         first = str(exc).strip().splitlines()[0]
         raise BrachiaError(f"{path}: actor weights do not fit the network: {first}") from exc
     actor.eval()
@@ -248,6 +284,12 @@ def load_exported_policy(path: Path, robot) -> ExportedPolicy:
         raise BrachiaError(f"{side}: not valid JSON ({exc.msg})") from exc
     if list(sidecar.get("joint_names", [])) != list(robot.joint_names):
         raise BrachiaError(f"{path}: exported for other joints than robot {robot.name!r}")
+    for key, size in (("input", ACTOR_DIM), ("output", len(robot.joints))):
+        shape = (sidecar.get(key) or {}).get("shape")
+        if not isinstance(shape, list) or len(shape) != 2 or shape[1] != size:
+            what = "observation" if key == "input" else "action"
+            raise BrachiaError(f"{side}: {key} shape {shape}, but robot {robot.name!r} has "
+                               f"{size} {what}s per step ([None, {size}])")
     if sidecar.get("format") == "onnx":
         try:
             import onnxruntime
@@ -265,6 +307,7 @@ def load_exported_policy(path: Path, robot) -> ExportedPolicy:
         except Exception as exc:  # noqa: BLE001 - any failure means "not a TorchScript model"
             raise BrachiaError(f"{path}: not a TorchScript model ({type(exc).__name__})") from exc
         model.eval()
+        check_finite(path, [*model.named_parameters(), *model.named_buffers()])
         run = model
     return ExportedPolicy(path, sidecar, run)
 
@@ -274,5 +317,8 @@ def load_deploy_policy(policy: str | Path, robot, runs_dir: str | Path | None = 
     export`` (recognised by its ``<model>.json`` sidecar)."""
     path = Path(policy)
     if path.is_file() and path.with_name(path.name + ".json").is_file():
-        return load_exported_policy(path, robot)
-    return load_policy(policy, robot, runs_dir)
+        loaded = load_exported_policy(path, robot)
+    else:
+        loaded = load_policy(policy, robot, runs_dir)
+    check_runs(loaded, robot)
+    return loaded
