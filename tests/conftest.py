@@ -1,5 +1,8 @@
 import pytest
 
+from brachia_cli.course.resolve import resolve_course
+from brachia_cli.deploy.hil import HilRobot
+from brachia_cli.deploy.inject import FaultInjector
 from brachia_cli.robot.model import load_robot
 
 ENGINES = ["pybullet", "mujoco"]
@@ -8,6 +11,22 @@ ENGINES = ["pybullet", "mujoco"]
 @pytest.fixture(scope="session")
 def robot():
     return load_robot()
+
+
+@pytest.fixture
+def hil(robot):
+    """The HIL simulator on hw4 (lock-step simulated time), stopped after the test."""
+    sim = HilRobot(robot, resolve_course("hw4")).start()
+    yield sim
+    sim.stop()
+
+
+@pytest.fixture
+def injector(robot, hil):
+    """A fault injector: its own node on the HIL's virtual bus, outside the deploy loop."""
+    inj = FaultInjector(robot, hil.clock).start()
+    yield inj
+    inj.stop()
 
 
 def start_scripted_reach(env, robot):

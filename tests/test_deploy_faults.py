@@ -13,28 +13,11 @@ from dataclasses import replace
 import pytest
 from test_deploy import FAST, assert_safe_stop, cycles, deploy, events
 
-from brachia_cli.course.resolve import resolve_course
-from brachia_cli.deploy.hil import HilRobot
-from brachia_cli.deploy.inject import FaultInjector
 from brachia_cli.deploy.mit import MitRanges, decode_reply, encode_reply
 from brachia_cli.deploy.safety import EXIT_OK, EXIT_SAFETY_STOP
 
 ELBOW, WRIST = 3, 4  # l_elbow_pitch (AK10-9, CAN id 4), l_wrist_pitch (AK70-10, id 5)
 POLICY_ROUND = 5 + 80  # rounds: clear, enable, zero, 0.3 s soft start (60), 20 of policy
-
-
-@pytest.fixture
-def hil(robot):
-    sim = HilRobot(robot, resolve_course("hw4")).start()
-    yield sim
-    sim.stop()
-
-
-@pytest.fixture
-def injector(robot, hil):
-    inj = FaultInjector(robot, hil.clock).start()
-    yield inj
-    inj.stop()
 
 
 def wire_sequence(injector, joint):

@@ -20,8 +20,6 @@ from test_deploy import assert_safe_stop, cycles, deploy, events
 from test_deploy_faults import POLICY_ROUND, assert_stopped_on_the_wire
 
 from brachia_cli.cli import cli
-from brachia_cli.course.resolve import resolve_course
-from brachia_cli.deploy.hil import HilRobot
 from brachia_cli.deploy.imu import ImuReading, SimImu
 from brachia_cli.deploy.inject import FaultInjector
 from brachia_cli.deploy.safety import ReplyCheck, SafetyFault, check_imu
@@ -31,20 +29,6 @@ from brachia_cli.policy.runs import policies_dir
 ELBOW = 3  # l_elbow_pitch, CAN id 4
 FAULT_CYCLE = POLICY_ROUND - 5  # the loop cycle of the injector's POLICY_ROUND-th round
 DEFAULT = policies_dir() / "default"
-
-
-@pytest.fixture
-def hil(robot):
-    sim = HilRobot(robot, resolve_course("hw4")).start()
-    yield sim
-    sim.stop()
-
-
-@pytest.fixture
-def injector(robot, hil):
-    inj = FaultInjector(robot, hil.clock).start()
-    yield inj
-    inj.stop()
 
 
 def sweeping_elbow(obs):
