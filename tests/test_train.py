@@ -421,3 +421,20 @@ def test_a_run_saved_before_the_waypoint_critic_and_std_fields_resumes_as_it_was
     assert ckpt["iter"] == 1 and ckpt["infos"]["obs_layout"]["critic"] == 183
     row = metrics(tmp_path / "old")[-1]
     assert len(row["waypoint_pass_rate"]) == len(row["waypoint_pass_rate_now"]) == 5
+
+
+def test_a_stop_waits_for_the_block_that_records_an_iteration():
+    """Ctrl-C or SIGTERM inside ``_signals_held`` arrives as the block ends, never in it:
+    an iteration's checkpoint number and its metrics line always agree."""
+    from brachia_cli.train.run import _signals_held
+
+    seen = []
+    before = signal.signal(signal.SIGTERM, lambda signum, frame: seen.append("signal"))
+    try:
+        with _signals_held():
+            os.kill(os.getpid(), signal.SIGTERM)
+            seen.append("block ran to its end")
+        seen.append("after the block")
+    finally:
+        signal.signal(signal.SIGTERM, before)
+    assert seen == ["block ran to its end", "signal", "after the block"]

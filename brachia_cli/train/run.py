@@ -153,6 +153,18 @@ def run_dir(cfg: TrainConfig) -> Path:
     return Path(cfg.runs_dir) / cfg.run_name
 
 
+@contextlib.contextmanager
+def _signals_held():
+    """Ctrl-C and SIGTERM wait while the block runs, and arrive as it ends: an iteration's
+    checkpoint number and its metrics line then always agree."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
+
+
 def _atomic_torch_save(obj, path: Path) -> None:
     runs.write_atomically(path, lambda tmp: torch.save(obj, tmp))
 
@@ -479,7 +491,16 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
 
     bound = bounds.install(runner.alg.actor, *bounds.robot_action_bounds(env.robot, cfg.task),
                            cfg.ppo.bound_coef, cfg.ppo.bound_margin)
-    state = {"completed": -1, "start": time.time(), "saved": None, "best": None}
+    # "pending": the metrics line of the last completed iteration until it is written
+    state = {"completed": -1, "start": time.time(), "saved": None, "best": None,
+             "pending": None}
+
+    def write_pending() -> None:
+        with _signals_held():
+            if metrics_file is not None and state["pending"] is not None:
+                metrics_file.write(json.dumps(state["pending"]) + "\n")
+                metrics_file.flush()
+            state["pending"] = None
 
     def save() -> None:
         if not writes:  # every rank holds the same policy; rank 0 keeps it
@@ -544,11 +565,33 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
                                every=log_every, quiet=quiet)
 
     def log(it, start_it, total_it, collect_time, learn_time, **kwargs):
+        with _signals_held():  # the iteration is complete once its line is pending
+            record = make_record(it, start_it, total_it, collect_time, learn_time, **kwargs)
+            state["completed"], state["pending"] = it, record
+        try:
+            if writes and cfg.eval_every and (it + 1) % cfg.eval_every == 0:
+                record["start_eval"] = evaluate_start(it)
+        finally:  # a stop during the evaluation still logs the iteration it trained
+            write_pending()
+        stage, sps, bars_now = record["stage"], record["samples_per_s"], record["bars_reached"]
+        rates = record["waypoint_pass_rate"]
+        reward = record["mean_reward"]
+        reporter.update(it + 1, {
+            "stage": str(stage), "samples/s": f"{sps:.0f}",
+            "reward": "-" if reward is None else f"{reward:.2f}",
+            "bars": f"{bars_now:.2f}",
+            "pass w1-w5": " ".join(f"{r:.2f}" for r in rates),
+        })
+        if it + 1 == stage1:
+            env.set_stage(2)
+        if (it + 1) % cfg.save_interval == 0 and state["saved"] != it:  # not twice
+            save()
+
+    def make_record(it, start_it, total_it, collect_time, learn_time, **kwargs) -> dict:
         episode = _episode_means(runner.logger.ep_extras)  # rsl-rl's log clears them
         with contextlib.redirect_stdout(io.StringIO()):
             original_log(it=it, start_it=start_it, total_it=total_it, collect_time=collect_time,
                          learn_time=learn_time, **kwargs)
-        state["completed"] = it
         stage = env.reward_manager.stage
         # over all ranks (as rsl-rl counts); the other numbers are rank 0's envs
         sps = (cfg.num_envs * ranks.world_size * cfg.ppo.num_steps_per_env
@@ -576,24 +619,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             # the episodes that ended this iteration, as tensorboard's Episode/* scalars
             "episode": episode,
         }
-        try:
-            if writes and cfg.eval_every and (it + 1) % cfg.eval_every == 0:
-                record["start_eval"] = evaluate_start(it)
-        finally:  # a stop during the evaluation still logs the iteration it trained
-            if metrics_file is not None:
-                metrics_file.write(json.dumps(record) + "\n")
-                metrics_file.flush()
-        reward = record["mean_reward"]
-        reporter.update(it + 1, {
-            "stage": str(stage), "samples/s": f"{sps:.0f}",
-            "reward": "-" if reward is None else f"{reward:.2f}",
-            "bars": f"{bars_now:.2f}",
-            "pass w1-w5": " ".join(f"{r:.2f}" for r in rates),
-        })
-        if it + 1 == stage1:
-            env.set_stage(2)
-        if (it + 1) % cfg.save_interval == 0 and state["saved"] != it:  # not twice
-            save()
+        return record
 
     def init_once():
         if runner.logger.writer is None:
@@ -620,6 +646,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        write_pending()  # a stop right as an iteration completed: its line first
         if state["completed"] >= 0:  # nothing to save before the first iteration
             save()
         if metrics_file is not None:
