@@ -314,7 +314,7 @@ def test_a_failing_figure_step_is_one_line_naming_it(tmp_path, fake_brachia, mon
 # ------------------------------------------------------------------ the HIL row
 def test_the_hil_row_runs_deploy_and_reads_its_log(tmp_path, fake_brachia, monkeypatch, robot):
     settings = _settings(tmp_path)
-    hil = paper_table.run_hil(settings, "policies/default/checkpoints/latest.pt", robot, QUIET)
+    hil = paper_table.run_hil(settings, POLICY, robot, QUIET)
     argv = fake_brachia()[0]["argv"]
     assert argv[:4] == ["deploy", "--hil", "--course", "hw4"]
     assert argv[argv.index("--duration") + 1] == "7.5"  # three phases of 2.5 s
@@ -323,11 +323,12 @@ def test_the_hil_row_runs_deploy_and_reads_its_log(tmp_path, fake_brachia, monke
     assert (settings.json_dir / "hil_hw4.jsonl.gz").is_file()
     assert not (settings.json_dir / "hil_hw4.jsonl").exists()
     assert json.loads((settings.json_dir / "hil_hw4.json").read_text()) == hil
+    assert hil["policy"] == str(POLICY.path) and "commit" in hil  # stamped as every report
     monkeypatch.setenv("FAKE_FAIL", "deploy")
     monkeypatch.setenv("FAKE_EXIT", "2")  # a setup error: no row to read
     with pytest.raises(paper_table.CommandFailed, match=r"^`brachia deploy --hil .* failed "
                        r"\(exit 2\)"):
-        paper_table.run_hil(settings, "x.pt", robot, QUIET)
+        paper_table.run_hil(settings, POLICY, robot, QUIET)
 
 
 # ------------------------------------------------------------------ the command
@@ -366,7 +367,9 @@ def fake_trials(monkeypatch):
         ran.append((name, engine, episodes, seconds))
         report = _report(name, engine, [40] if name == "flat400" else [3], (2, 2), (1, 2))
         report.pop("shown")
-        return {**report, "lost_support_s": 0.5}
+        # as run_experiment marks its report (brachia_cli/evaluation/experiments.py)
+        return {**report, "lost_support_s": 0.5, "policy": str(POLICY.path),
+                "as_paper": episodes is None and seconds is None}
 
     monkeypatch.setattr(paper_table, "run_experiment", experiment)
     monkeypatch.setattr(paper_table, "load_policy", lambda policy, robot, runs_dir: POLICY)
@@ -412,6 +415,19 @@ def test_reuse_keeps_the_reports_already_there_and_quick_says_so(tmp_path, fake_
     assert _rows(out.read_text()) == _rows(first)
     assert first.startswith("> **QUICK (not the paper's trial counts)**")
     assert "--episodes 1 --seconds 0.5" in _row(_rows(first), "hw4 in simulation")
+
+
+def test_reuse_measures_again_what_was_made_for_other_trial_counts(tmp_path, fake_trials):
+    """A --quick report is not kept for a run at the paper's trial counts."""
+    out = tmp_path / "paper.md"
+    args = ["experiment", "all", "--engine", "mujoco", "--no-hil", "--no-figures",
+            "--out", str(out)]
+    assert run(*args, "--quick").exit_code == 0
+    result = run(*args, "--reuse")
+    assert result.exit_code == 0 and result.output.count("not reusing ") == 5
+    assert fake_trials[5:] == [(name, "mujoco", None, None)
+                               for name in paper_table.EXPERIMENT_ORDER]
+    assert not out.read_text().startswith("> **QUICK")
 
 
 def test_the_header_command_asks_for_the_same_run(tmp_path, monkeypatch):

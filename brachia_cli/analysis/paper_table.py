@@ -66,12 +66,14 @@ from brachia_cli.policy.runs import results_dir
 from brachia_cli.progress import report_progress
 from brachia_cli.provenance import commit, machine, write_report
 from brachia_cli.robot.model import load_robot
+from brachia_cli.task.config import TaskConfig
 
-ENGINES = PAPER_ENGINES  # the table's two columns
 ENGINE_TITLES = {"mujoco": "MuJoCo", "pybullet": "PyBullet"}
 EXPERIMENT_ORDER = tuple(EXPERIMENTS)  # the order of the rows
 QUICK_EPISODES, QUICK_SECONDS = 1, 0.5  # --quick: per experiment
 QUICK_HIL_DURATION_S = 0.5
+#: how long the hook holds the bar for a reach to count, s (the task's, at its policy rate)
+HOLD_S = TaskConfig().reach_hold_steps * EngineConfig().policy_dt
 HIL_PHASES = 3  # the paper's hardware run: three reaching phases on hw4 (4 bars)
 #: the deploy exits the HIL row reads: a normal stop, a safety stop, a disable not confirmed
 HIL_RESULT_CODES = (EXIT_OK, EXIT_SAFETY_STOP, EXIT_NOT_DISABLED)
@@ -98,7 +100,7 @@ class PaperTableSettings:
     json_path: Path  # the page's data
     json_dir: Path  # every report, log and figure
     policy: str | None = None  # as --policy: None is the shipped default
-    engines: tuple[str, ...] = ENGINES
+    engines: tuple[str, ...] = PAPER_ENGINES
     threads: int = 0
     runs_dir: str | None = None
     hil: bool = True
@@ -224,6 +226,22 @@ def _read_json(path: Path, shown: str) -> dict:
         raise CommandFailed(f"`{shown}` left no readable report at {path} ({exc})") from exc
 
 
+def _reusable(path: Path, shown: str, settings: PaperTableSettings, policy,
+              console: Console) -> dict | None:
+    """With ``--reuse``, the report already at ``path`` if it was made for this policy and
+    with these trial counts (the paper's, or ``--quick``'s); None: measure again."""
+    if not (settings.reuse and path.is_file()):
+        return None
+    report = _read_json(path, shown)
+    if (report.get("policy") != str(policy.path)
+            or report.get("as_paper") != (not settings.quick)):
+        console.print(f"not reusing {path}: made for another policy or trial count",
+                      highlight=False, soft_wrap=True)
+        return None
+    console.print(f"reusing {path}", highlight=False, soft_wrap=True)
+    return report
+
+
 # ------------------------------------------------------------------ experiments
 def experiment_argv(name: str, engine: str, settings: PaperTableSettings,
                     json_path: Path) -> list[str]:
@@ -251,10 +269,8 @@ def run_experiments(settings: PaperTableSettings, policy, robot,
         for name in EXPERIMENT_ORDER:
             path = settings.json_dir / f"experiment_{name}_{engine}.json"
             shown = _shown(experiment_argv(name, engine, settings, path))
-            if settings.reuse and path.is_file():
-                console.print(f"reusing {path}", highlight=False, soft_wrap=True)
-                report = _read_json(path, shown)
-            else:
+            report = _reusable(path, shown, settings, policy, console)
+            if report is None:
                 n, length = trials(name, episodes, seconds)
                 start = time.monotonic()
                 with _in_process(shown, console), _trial_progress(
@@ -276,16 +292,16 @@ def hil_argv(checkpoint: str, log_path: Path, quick: bool) -> list[str]:
             "--duration", f"{duration:g}", "--yes", "--log", str(log_path)]
 
 
-def run_hil(settings: PaperTableSettings, checkpoint: str, robot, console: Console) -> dict:
+def run_hil(settings: PaperTableSettings, policy, robot, console: Console) -> dict:
     """The HIL row: deploy in its own process, then the phases read from its log (which is
     gzipped beside the report)."""
     report_path = settings.json_dir / "hil_hw4.json"
-    if settings.reuse and report_path.is_file():
-        console.print(f"reusing {report_path}", highlight=False, soft_wrap=True)
-        return json.loads(report_path.read_text())
     log = settings.json_dir / "hil_hw4.jsonl"
+    argv = hil_argv(_relative(str(policy.path)), log, settings.quick)
+    reused = _reusable(report_path, _shown(argv), settings, policy, console)
+    if reused is not None:
+        return reused
     log.parent.mkdir(parents=True, exist_ok=True)
-    argv = hil_argv(checkpoint, log, settings.quick)
     code, last, wall = run_command(argv, settings.json_dir / "hil_hw4.txt", console,
                                    ok_codes=HIL_RESULT_CODES)
     try:
@@ -297,11 +313,10 @@ def run_hil(settings: PaperTableSettings, checkpoint: str, robot, console: Conso
     with log.open("rb") as src, gzip.open(gz, "wb") as dst:
         shutil.copyfileobj(src, dst)
     log.unlink()
-    report = {"command": _shown(argv), "exit_code": code, "last_line": last,
-              "wall_s": wall, "log": str(gz), "phases_paper": HIL_PHASES,
-              **summary.as_dict()}
-    report_path.write_text(json.dumps(report, indent=2) + "\n")
-    return report
+    report = {"exit_code": code, "last_line": last, "wall_s": wall, "log": str(gz),
+              "phases_paper": HIL_PHASES, "policy": str(policy.path),
+              "as_paper": not settings.quick, **summary.as_dict()}
+    return write_report(report_path, report, _shown(argv))
 
 
 # ---------------------------------------------------------------------- figures
@@ -346,7 +361,7 @@ def figure_seconds(quick: bool) -> float:
 
 
 def figure_steps(policy: str | None, paths: FigurePaths, quick: bool,
-                 threads: int = 0) -> dict[str, FigureStep]:
+                 threads: int = 0, runs_dir: str | None = None) -> dict[str, FigureStep]:
     """The three steps, in order: eval (the trace), plot trace, render."""
     eval_argv = ["eval"] + (["--policy", policy] if policy is not None else []) + [
         "--course", FIGURE_COURSE, "--engine", FIGURE_ENGINE, "--episodes", "1",
@@ -354,6 +369,8 @@ def figure_steps(policy: str | None, paths: FigurePaths, quick: bool,
         "--json", str(paths.eval_json)]
     if threads:
         eval_argv += ["--threads", str(threads)]
+    if runs_dir:
+        eval_argv += ["--runs-dir", runs_dir]
     return {
         "eval": FigureStep(tuple(eval_argv), (paths.eval_json, paths.trace)),
         "plot": FigureStep(("plot", "trace", str(paths.trace), "-o", str(paths.torso)),
@@ -391,7 +408,8 @@ def run_figures(settings: PaperTableSettings, policy, robot, console: Console) -
     With ``reuse`` a step whose outputs all exist is kept, until one step has to run: the
     steps after it then run too, since they read what it writes."""
     paths = FigurePaths.under(settings.json_dir)
-    steps = figure_steps(settings.policy, paths, settings.quick, settings.threads)
+    steps = figure_steps(settings.policy, paths, settings.quick, settings.threads,
+                         settings.runs_dir)
     seconds = figure_seconds(settings.quick)
     stale = not settings.reuse
     for name, step in steps.items():
@@ -571,7 +589,7 @@ class Row:
 
     figure: str
     paper: str
-    cells: tuple[Cell, ...]  # one per ENGINES column
+    cells: tuple[Cell, ...]  # one per PAPER_ENGINES column
     commands: tuple[str, ...] = ()
     note: str = ""
 
@@ -580,13 +598,13 @@ def table_rows(reports: dict[tuple[str, str], dict], hil: dict | None) -> list[R
     """The rows, in order: the experiments, the HIL, then hands, falls and time per bar."""
     def by_engine(cell: Callable[[dict], Cell], name: str) -> tuple[Cell, ...]:
         return tuple(cell(reports[name, e]) if (name, e) in reports else NOT_RUN
-                     for e in ENGINES)
+                     for e in PAPER_ENGINES)
 
     def commands(name: str) -> tuple[str, ...]:
-        return tuple(reports[name, e]["shown"] for e in ENGINES if (name, e) in reports)
+        return tuple(reports[name, e]["shown"] for e in PAPER_ENGINES if (name, e) in reports)
 
     def trials_of(name: str) -> str:
-        r = next(reports[name, e] for e in ENGINES if (name, e) in reports)
+        r = next(reports[name, e] for e in PAPER_ENGINES if (name, e) in reports)
         return f"{r['total']['episodes']} × {r['seconds']:g} s"
 
     rows = [
@@ -612,10 +630,10 @@ def table_rows(reports: dict[tuple[str, str], dict], hil: dict | None) -> list[R
                         (cell_hil(hil), Cell("not available (the HIL simulator runs MuJoCo)")),
                         (hil["command"],)))
     per_engine = {e: {n: reports[n, e] for n in EXPERIMENT_ORDER if (n, e) in reports}
-                  for e in ENGINES}
+                  for e in PAPER_ENGINES}
 
     def over_experiments(cell: Callable[[dict[str, dict]], Cell]) -> tuple[Cell, ...]:
-        return tuple(cell(per_engine[e]) if per_engine[e] else NOT_RUN for e in ENGINES)
+        return tuple(cell(per_engine[e]) if per_engine[e] else NOT_RUN for e in PAPER_ENGINES)
 
     rows += [
         Row("left- vs right-hand reach success (all experiments above)",
@@ -658,14 +676,14 @@ def table_data(reports: dict[tuple[str, str], dict], hil: dict | None, meta: dic
     return {
         "title": "The paper's results beside ours", "quick": quick, "meta": meta,
         "policy": policy_line(reports),
-        "columns": [ENGINE_TITLES[e] for e in ENGINES],
+        "columns": [ENGINE_TITLES[e] for e in PAPER_ENGINES],
         "rows": [{"figure": row.figure, "paper": row.paper,
                   "cells": {e: {"text": c.text, "reached": c.reached}
-                            for e, c in zip(ENGINES, row.cells, strict=True)},
+                            for e, c in zip(PAPER_ENGINES, row.cells, strict=True)},
                   "commands": list(row.commands), "note": row.note}
                  for row in table_rows(reports, hil)],
         "hil": hil, "figures": figures,
-        "experiments": {name: {e: reports[name, e].get("report") for e in ENGINES
+        "experiments": {name: {e: reports[name, e].get("report") for e in PAPER_ENGINES
                                if (name, e) in reports} for name in EXPERIMENT_ORDER},
     }
 
@@ -702,11 +720,11 @@ def render_markdown(data: dict) -> str:
         lines.append("| " + " | ".join([row["figure"], row["paper"], *cells, source]) + " |")
     lines += [
         "",
-        "A reach attempt is the reaching hook coming within 8 cm of the target bar's axis; "
-        "it succeeds when the reach counts (the hook holds the bar 0.2 s) "
-        "(brachia_cli/evaluation/evaluate.py). A HIL phase counts as completed when its "
-        "reaching hook ends it within 8 cm of the next bar's axis, estimated from the deploy "
-        "log (brachia_cli/deploy/summary.py).",
+        f"A reach attempt is the reaching hook coming within {ATTEMPT_RADIUS * 100:g} cm of "
+        "the target bar's axis; it succeeds when the reach counts (the hook holds the bar "
+        f"{HOLD_S:g} s) (brachia_cli/evaluation/evaluate.py). A HIL phase counts as "
+        f"completed when its reaching hook ends it within {ATTEMPT_RADIUS * 100:g} cm of the "
+        "next bar's axis, estimated from the deploy log (brachia_cli/deploy/summary.py).",
         "",
     ]
     if data["figures"] is not None:
@@ -749,7 +767,7 @@ def make_paper_table(settings: PaperTableSettings, console: Console | None = Non
             "commit": commit(), "machine": machine_line(), "json_dir": str(settings.json_dir),
             "out_dir": str(settings.out.parent)}
     reports = run_experiments(settings, policy, robot, console)
-    hil = (run_hil(settings, _relative(str(policy.path)), robot, console) if settings.hil
+    hil = (run_hil(settings, policy, robot, console) if settings.hil
            else None)
     figures = run_figures(settings, policy, robot, console) if settings.figures else None
     meta["wall_min"] = (clock() - start) / 60

@@ -117,8 +117,8 @@ def all_(policy, engines, out, json_path, json_dir, threads, runs_dir, no_hil, n
     with the command that measured it: one Markdown page (--out) and its data as one JSON
     (--json), the reports behind it in --json-dir.
 
-    With the paper's trial counts it took 5.7 min on two cores (2026-12-22); --reuse
-    resumes after a failure or Ctrl-C."""
+    --reuse resumes after a failure or Ctrl-C: a report already there is kept when it
+    was made for the same policy and trial counts."""
     from brachia_cli.analysis.paper_table import (
         PaperTableSettings,
         make_paper_table,
