@@ -3,16 +3,18 @@ defined once, in the robot's ``envelope.yaml``, and read by eval (would deploy s
 trial, when, by which rule), training (:mod:`brachia_cli.builtin.terminations`) and deploy
 (:mod:`brachia_cli.deploy.safety`).
 
-Every rule reads only what the real robot has: the torso IMU (angular rate, specific force,
-orientation) and the motors' encoders (q, q-dot). The hooks' heights are the forward
-kinematics of q, turned by the IMU's orientation, plus the torso's own height change over
-the rule's short window (the accelerometer integrated from a supported start). Each
-rule in the file states its threshold, unit, source and the fault it catches; a rule
-without a source or with a threshold that is not a positive number is a one-line error
-naming the file and the rule.
+Every rule is meant to read only what the real robot has: the torso IMU (angular rate,
+specific force, orientation), the motors' encoders (q, q-dot) and the hooks' heights. Two
+inputs have no estimate on the robot yet: deploy's IMU reading carries no acceleration and
+deploy estimates no hook height, so ``free_fall`` and ``support_lost`` fire in eval (which
+passes the simulator's torso acceleration and hook heights) and not in deploy
+(docs/deploy.md). Each rule in the file states its threshold, unit, source and the fault
+it catches; a rule without a source or with a threshold that is not a positive number is
+a one-line error naming the file and the rule.
 
 :class:`EnvelopeMonitor` evaluates the rules on a batch, one call per sample, at any rate:
-arrays are ``(N, ...)``, ``N`` robots (eval's trials; deploy's one robot).
+arrays are ``(N, ...)``, ``N`` robots (eval's trials). Deploy applies the same thresholds
+through :func:`brachia_cli.deploy.safety.check_imu` and its reply check.
 """
 
 from __future__ import annotations
@@ -115,13 +117,6 @@ def load_envelope(path: str | Path | None = None) -> Envelope:
     return Envelope(path, rules, imu_range)
 
 
-def tilt_from_upright_deg(quat: np.ndarray) -> np.ndarray:
-    """(N,) the torso's tilt from upright (reported, not a rule: a swinging torso passes
-    any upright-torso limit)."""
-    x, y = np.asarray(quat, dtype=float)[..., 1], np.asarray(quat, dtype=float)[..., 2]
-    return np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1.0, 1.0)))
-
-
 class EnvelopeMonitor:
     """The envelope's rules on ``n`` robots, one :meth:`update` per sample.
 
@@ -196,4 +191,4 @@ def check_imu_values(envelope: Envelope, quat, ang_vel, accel=None) -> str | Non
 
 
 __all__ = ["Envelope", "EnvelopeMonitor", "Rule", "RULES", "load_envelope", "envelope_path",
-           "check_imu_values", "tilt_from_upright_deg"]
+           "check_imu_values"]

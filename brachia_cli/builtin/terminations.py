@@ -59,9 +59,9 @@ def overspeed(env, ratio: float, settle_s: float = 0.0) -> torch.Tensor:
 
 
 def tilt(env, limit_deg: float, settle_s: float = 0.0) -> torch.Tensor:
-    """The torso tilted from upright by more than ``limit_deg`` degrees, as deploy's IMU
-    rule stops the robot (``TaskConfig.tilt_limit_deg``). Not before the episode is
-    ``settle_s`` old."""
+    """The torso tilted from upright by more than ``limit_deg`` degrees
+    (``TaskConfig.tilt_limit_deg``; the upright limit deploy used to stop on). Not before
+    the episode is ``settle_s`` old."""
     return _settled(env, settle_s) & (env.torso_tilt_deg() > limit_deg)
 
 

@@ -22,9 +22,7 @@ console = Console()
 #: the task and reward files bundled with brachia (beside the default, wgrl.yaml)
 TASK_CONFIGS = PACKAGE_DIR / "task" / "configs"
 #: ``brachia train --quick``: the first stage of the shipped default's recipe at small
-#: scale (docs/wgrl.md). Measured 2026-12-24 on 2 shared cores, seeds 0-2: 138-178 s, and
-#: from the first 5 iterations to the last 5 the w2 and w3 pass rates went 0.22-0.44 ->
-#: 0.72-0.86, their thresholds 0.3 -> 0.6 (the cap). A command-line option wins.
+#: scale; what it measured, and when, is in docs/training.md. A command-line option wins.
 QUICK = {
     "engine": "mujoco", "num_envs": 128, "iterations": 150,
     "task_config": str(TASK_CONFIGS / "quickstart_task.yaml"),

@@ -29,8 +29,8 @@ Definitions (per episode):
   trial); None if never. Reported for comparison only.
 - *envelope*: the robot's safety envelope (:mod:`brachia_cli.envelope`) computed from what
   the robot itself has: the torso's angular rate and orientation, its specific force (the
-  accelerometer's reading, here from the torso's velocity change over a policy step), and
-  the joints' q and 200 Hz peak q-dot, the hooks' heights (forward kinematics). Per rule
+  accelerometer's reading, here from the torso's velocity change over a policy step), the
+  joints' q and 200 Hz peak q-dot, and the hooks' heights (the simulator's). Per rule
   the first time (s) it fired (``envelope_<rule>_s``); ``envelope_stop_s`` and
   ``envelope_stop_rule``, the first of them, where deploy would have stopped the robot;
   ``envelope_stop_depth_m``, the torso's depth below its support bar then. None if never.
@@ -258,10 +258,10 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         tilt_max = torch.where(live, torch.maximum(tilt_max, tilt), tilt_max)
         first = live & (tilt_step < 0) & (tilt > max_tilt_deg)
         tilt_step = torch.where(first, steps, tilt_step)
-        # the envelope, from the robot's own sensors: the IMU's specific force is the
-        # torso's acceleration less gravity (none at the first step: no velocity before);
-        # the hooks' heights are what the robot's estimate (forward kinematics turned by
-        # the IMU, plus the accelerometer's integral over the window) gives noise-free
+        # the envelope: the IMU's specific force is the torso's acceleration less gravity
+        # (none at the first step: no velocity before); the hooks' heights are the
+        # simulator's, noise-free, where the robot would need an estimate (it has none
+        # yet, so deploy cannot apply support_lost: docs/deploy.md)
         vel = env.base_lin_vel.numpy().astype(float)
         accel = None if last_vel is None else (vel - last_vel) / env.dt + [0.0, 0.0, GRAVITY]
         last_vel = vel

@@ -563,7 +563,7 @@ class BrachiationEnv(VecEnv):
 
     def torso_tilt_deg(self) -> torch.Tensor:
         """(N,) the torso's tilt from upright in degrees: the angle of its z axis from the
-        world's, as deploy's IMU rule reads it (brachia_cli/deploy/safety.py)."""
+        world's (eval reports it; deploy no longer stops on it: docs/deploy.md)."""
         return torch.rad2deg(torch.acos(self.base_rot[:, 2, 2].clamp(-1.0, 1.0)))
 
     # ---------------------------------------------------------------- critic
