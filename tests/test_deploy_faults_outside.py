@@ -22,7 +22,7 @@ from test_deploy_faults import POLICY_ROUND, assert_stopped_on_the_wire
 from brachia_cli.cli import cli
 from brachia_cli.deploy.imu import ImuReading, SimImu
 from brachia_cli.deploy.inject import FaultInjector
-from brachia_cli.deploy.safety import ReplyCheck, SafetyFault, check_imu
+from brachia_cli.deploy.safety import ReplyCheck, SafetyFault
 from brachia_cli.errors import BrachiaError
 from brachia_cli.policy.runs import policies_dir
 
@@ -108,17 +108,28 @@ def test_one_late_reply_is_counted_late_not_used_and_not_a_fault(robot, hil, inj
     assert all(r["q"][ELBOW] != pytest.approx(-1.0, abs=1e-3) for r in cycles(records))
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "after two silent rounds the bus no longer waits for the motor before sending to it, "
+    "so its next reply cannot be told from a late one; it is counted late, the motor owed "
+    "again, and 'late replies' stops the run. Waiting for every owed motor fixes it but "
+    "slows the damping of a motor whose replies are all late (docs/deploy.md)"))
+def test_a_motor_silent_for_two_cycles_recovers(robot, hil, tmp_path):
+    """Two lost replies in a row (under the 3-cycle missing rule): the first reply after
+    them cannot be told from a late one and is not used, the next one is the state again."""
+    motor = robot.joints[ELBOW].can_id
+
+    def silence(loop):
+        if loop.cycle == FAULT_CYCLE:
+            hil.faults.silent_motors.add(motor)
+        elif loop.cycle == FAULT_CYCLE + 2:
+            hil.faults.silent_motors.discard(motor)
+    code, loop, records = deploy(robot, hil, tmp_path, hooks={"before_cycle": silence})
+    assert code == 0, loop.fault
+    rows = [r for r in cycles(records) if r["cycle"] >= FAULT_CYCLE + 4]
+    assert rows and all(r["missing"][ELBOW] == 0 for r in rows)
+
+
 # ------------------------------------------------------------- IMU NaN, holding
-def _imu_nan_is_checked() -> bool:
-    from brachia_cli.deploy.loop import DeployConfig
-
-    try:
-        check_imu(ImuReading([math.nan] * 4, [0.0] * 3, 0.0), 0.0, DeployConfig())
-    except SafetyFault:
-        return True
-    return False
-
-
 class NanImu(SimImu):
     """The torso IMU's driver, sending NaN from ``after`` s of the clock on."""
 
@@ -133,9 +144,6 @@ class NanImu(SimImu):
         return ImuReading([math.nan] * 4, [math.nan] * 3, reading.stamp)
 
 
-@pytest.mark.skipif(not _imu_nan_is_checked(),
-                    reason="check_imu (the envelope's IMU rule) does not check that IMU "
-                    "values are finite yet")
 def test_an_imu_sending_nan_while_holding_stops(robot, hil, tmp_path):
     imu = NanImu(hil, after=hil.clock.now() + 0.5)  # during the hold, no policy
     imu.open()

@@ -39,6 +39,7 @@ from brachia_cli.deploy.safety import (
     SafetyFault,
     check_imu,
 )
+from brachia_cli.envelope import envelope_path, load_envelope
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import ACTOR_DIM, actor_observation
 from brachia_cli.task.targets import bound_target_step, max_target_step
@@ -107,6 +108,8 @@ class DeployLoop:
                  log_path: str | Path | None = None, keys: KeySource | None = None,
                  dry_run: bool = False, hooks=None, clock=None):
         self.robot, self.policy, self.bus, self.imu = robot, policy, bus, imu
+        #: this robot's safety envelope (its envelope.yaml): the IMU's ranges
+        self.envelope = load_envelope(envelope_path(robot))
         self.cfg = cfg or DeployConfig()
         self.clock = clock or getattr(bus, "clock", None) or RealClock()
         self.keys = keys or KeySource()
@@ -229,7 +232,7 @@ class DeployLoop:
             raise SafetyFault("pre-flight: not in the hanging pose",
                               f"{r.joint_names[i]} {off[i]:.2f} rad from it "
                               f"(tolerance {c.pose_tolerance})")
-        check_imu(imu, self.clock.now(), c)
+        check_imu(imu, self.clock.now(), c, self.envelope)
 
     # --------------------------------------------------------------- policy
     def _observation(self, states, imu) -> torch.Tensor:
@@ -374,7 +377,7 @@ class DeployLoop:
         # the observation pairs the motors' replies with the IMU sample read as they came
         # in, so every field of it is from one instant, as in training (the HIL parity test)
         imu = self._read_imu()
-        check_imu(imu, clock.now(), c)
+        check_imu(imu, clock.now(), c, self.envelope)
         while True:
             cycle_start = clock.now()
             self._doing = "a test hook"
@@ -406,7 +409,7 @@ class DeployLoop:
             self._doing = "the bus (command)"
             states = self.bus.command(target, zeros, self.kp_cmd, self.kd_cmd, zeros)
             imu = self._read_imu()
-            check_imu(imu, clock.now(), c)
+            check_imu(imu, clock.now(), c, self.envelope)
             elapsed = clock.now() - cycle_start
             self._log_cycle(self._stage, states, imu, cycle_ms=elapsed * 1000)
             self._doing = "the safety checks"
@@ -521,7 +524,7 @@ class DeployLoop:
         for _ in range(self.cfg.decimation * 10):
             self._check_keys_and_signals()
             imu = self._read_imu()
-            check_imu(imu, self.clock.now(), self.cfg)
+            check_imu(imu, self.clock.now(), self.cfg, self.envelope)
             self.q_target = self._policy_targets(states, imu)
             self._log_cycle("dry run", states, imu)
             self.cycle += 1
