@@ -334,3 +334,33 @@ def test_the_torsos_tilt_is_reported_as_deploys_imu_rule_reads_it(robot):
         first = int(torch.nonzero(tilt[:, e] > low)[0])
         assert metrics.tilt_s == pytest.approx((first + 1) * env.dt)
     assert summarize(again["episodes"])["tilts"] == 2
+
+
+def test_the_energy_error_is_the_torsos_energy_less_the_reference_over_the_live_steps(robot):
+    """Stage 2's energy term reads e - e_ref: eval reports its mean and RMS per trial and
+    its percentiles over every live step; a trial that ended early counts only its steps."""
+    from brachia_cli.evaluation.evaluate import energy_error_totals
+
+    course = resolve_course("hw4")
+    env = make_eval_env(None, robot, course, "mujoco", 2, 1.0, 0, False)
+    out = run_episodes(env, None, course, max_steps=20, traces=True,
+                       actions_fn=lambda env: torch.full((2, 10), 1.0))
+    e_ref = env.energy_reference
+    env.close()
+    energy = torch.stack([r["energy"] for r in out["traces"]]).numpy()  # (steps, 2)
+    error = energy - e_ref
+    for e, metrics in enumerate(out["episodes"]):
+        assert metrics.energy_error_mean_j == pytest.approx(float(error[:, e].mean()), abs=1e-3)
+        rms = float(np.sqrt(np.mean(error[:, e] ** 2)))
+        assert metrics.energy_error_rms_j == pytest.approx(rms, abs=1e-3)
+    totals = energy_error_totals(out["energy_errors"])
+    assert totals["energy_error_p50_j"] == pytest.approx(float(np.median(error)), abs=1e-3)
+    assert totals["energy_error_p5_j"] <= totals["energy_error_p50_j"] <= totals[
+        "energy_error_p95_j"]
+    # NaN marks the steps after a trial ended: they are left out
+    from brachia_cli.evaluation.evaluate import _energy_error
+
+    assert _energy_error(np.array([1.0, 3.0, np.nan])) == {"energy_error_mean_j": 2.0,
+                                                           "energy_error_rms_j": 2.236}
+    assert _energy_error(np.array([np.nan]))["energy_error_mean_j"] is None
+    assert energy_error_totals(np.array([]))["energy_error_p50_j"] is None

@@ -27,6 +27,9 @@ Definitions (per episode):
   steps), and the first time (s) it passed 75 degrees (``UPRIGHT_TILT_DEG``), an
   upright-torso limit deploy no longer stops on (a swinging torso passes it in almost every
   trial); None if never. Reported for comparison only.
+- *energy error*: the torso's mechanical energy e less the reference e_ref (the paper's
+  stage-2 energy term, J) at the policy steps: its mean and RMS over the trial; the report's
+  totals give its 5th, 50th and 95th percentiles over every step of every trial.
 - *envelope*: the robot's safety envelope (:mod:`brachia_cli.envelope`) computed from what
   the robot itself has: the torso's angular rate and orientation, its specific force (the
   accelerometer's reading, here from the torso's velocity change over a policy step), the
@@ -89,6 +92,9 @@ class EpisodeMetrics:
     #: the trial's fastest joint: its largest |q-dot| at any physics step (rad/s)
     joint_speed_max: float | None = None
     joint_speed_max_joint: str | None = None
+    #: e - e_ref over the trial's policy steps (J): mean and root mean square
+    energy_error_mean_j: float | None = None
+    energy_error_rms_j: float | None = None
     envelope_stop_s: float | None = None
     envelope_stop_rule: str | None = None
     envelope_stop_depth_m: float | None = None
@@ -231,6 +237,7 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
     tilt_max = torch.zeros(n)
     speed_max = torch.zeros(n, len(env.robot.joints))  # (n, J) rad/s
     tilt_step = torch.full((n,), -1, dtype=torch.long)
+    energy_errors: list[np.ndarray] = []  # per step: (n,) e - e_ref, NaN once finished
     robot = env.robot
     monitor = EnvelopeMonitor(envelope or load_envelope(envelope_path(robot)), n,
                               robot.velocity_limit, robot.lower, robot.upper)
@@ -280,6 +287,8 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         tilt_max = torch.where(live, torch.maximum(tilt_max, tilt), tilt_max)
         first = live & (tilt_step < 0) & (tilt > max_tilt_deg)
         tilt_step = torch.where(first, steps, tilt_step)
+        error = (env.torso_energy - env.energy_reference).numpy().astype(float)
+        energy_errors.append(np.where(live.numpy(), error, np.nan))
         # the envelope: the IMU's specific force is the torso's acceleration less gravity
         # (none at the first step: no velocity before); the hooks' heights are the
         # simulator's, noise-free, where the robot would need an estimate (it has none
@@ -315,6 +324,7 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         if finished.all():
             break
     dt = env.dt
+    errors = np.stack(energy_errors, axis=1) if energy_errors else np.full((n, 0), np.nan)
     episodes = []
     for e in range(n):
         bars = int(env.bars_reached[e])
@@ -343,9 +353,10 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
             joint_speed_max=round(float(speed_max[e].max()), 3),
             joint_speed_max_joint=env.robot.joint_names[int(speed_max[e].argmax())],
             tilt_s=round((int(tilt_step[e]) + 1) * dt, 6) if tilt_step[e] >= 0 else None,
+            **_energy_error(errors[e]),
             **_envelope_metrics(rule_step[e], float(stop_depth[e]), dt),
         ))
-    out = {"episodes": episodes}
+    out = {"episodes": episodes, "energy_errors": errors[np.isfinite(errors)]}
     if traces:
         out["traces"] = record
     return out
@@ -420,9 +431,32 @@ def summarize(episodes: list[EpisodeMetrics]) -> dict:
         "overspeeds": sum(e.overspeed_s is not None for e in episodes),
         "overspeeds_peak": sum(e.overspeed_peak_s is not None for e in episodes),
         "tilts": sum(e.tilt_s is not None for e in episodes),
+        "tilt_max_deg_median": _median([e.tilt_max_deg for e in episodes]),
         **_speed_totals(episodes),
         **envelope_totals(episodes),
     }
+
+
+def _median(values) -> float | None:
+    values = [v for v in values if v is not None]
+    return round(float(np.median(values)), 2) if values else None
+
+
+def _energy_error(errors: np.ndarray) -> dict:
+    """One trial's e - e_ref (J, NaN after it ended): mean and RMS over its steps."""
+    errors = errors[np.isfinite(errors)]
+    if errors.size == 0:
+        return {"energy_error_mean_j": None, "energy_error_rms_j": None}
+    return {"energy_error_mean_j": round(float(errors.mean()), 3),
+            "energy_error_rms_j": round(float(np.sqrt(np.mean(errors ** 2))), 3)}
+
+
+def energy_error_totals(errors: np.ndarray) -> dict:
+    """The distribution of e - e_ref (J) over every step of every trial: percentiles."""
+    if errors.size == 0:
+        return {f"energy_error_p{q}_j": None for q in (5, 50, 95)}
+    return {f"energy_error_p{q}_j": round(float(np.percentile(errors, q)), 3)
+            for q in (5, 50, 95)}
 
 
 def _speed_totals(episodes) -> dict:
@@ -457,7 +491,8 @@ def evaluate(policy, robot, course: Course, engine: str = "mujoco", episodes: in
               "supply_voltage_range": (env.task_cfg.randomization.supply_voltage
                                        if motors.torque_speed and randomize else None),
               "per_episode": [asdict(e) for e in result["episodes"]],
-              "total": summarize(result["episodes"])}
+              "total": {**summarize(result["episodes"]),
+                        **energy_error_totals(result["energy_errors"])}}
     if trace_dir is not None:
         report["traces"] = write_traces(result["traces"], course, engine, env.dt, trace_dir,
                                         robot.energy_reference)
