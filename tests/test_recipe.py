@@ -102,8 +102,14 @@ def test_the_default_recipe_is_the_shipped_defaults_seven_runs_then_the_papers_s
     assert [s.iterations for s in default.stages] == [850, 2650, 1700, 2500, 1066, 1000,
                                                       1500, 9000]
     last = default.stages[-1]
-    assert last.rewards == yaml.safe_load(DEFAULT_REWARDS.read_text()) and \
-        last.reward_stage == 2 and last.iterations == 9000
+    assert last.reward_stage == 2 and last.iterations == 9000
+    # stage 8: stages 4-7's file with one change, the energy term's scale (10 J -> 30 J)
+    refine, seven = last.rewards["terms"], default.stages[3].rewards["terms"]
+    assert refine["mechanical_energy"]["params"] == {"scale": 30.0}
+    assert seven["mechanical_energy"]["params"] == {"scale": 10.0}
+    assert {k: v for k, v in refine.items() if k != "mechanical_energy"} == \
+        {k: v for k, v in seven.items() if k != "mechanical_energy"}
+    assert refine["mechanical_energy"]["weight"] == seven["mechanical_energy"]["weight"]
     lineage = ["wgrl14-scratch-s0", "wgrl14-ft-s0", "wgrl15-swap-s3", "wgrl15-vel5lr-s0",
                "wgrl16-bound05-s0", "wgrl17-lr2e4-s1", "wgrl17-stop-s3"]
     if CHECKOUT is None or not (CHECKOUT / "lab" / "runs" / lineage[0]).is_dir():
@@ -237,7 +243,7 @@ def test_info_recipes_lists_each_recipe_its_stages_and_total_iterations():
     result = brachia("info", "recipes")
     assert result.exit_code == 0, result.output
     out = " ".join(result.output.split())
-    for words in ("paper", "default", "stage1", "stage2", "scratch", "paper-stage2",
+    for words in ("paper", "default", "stage1", "stage2", "scratch", "refine",
                   "13000", "20266", "wgrl"):
         assert words in out, words
 

@@ -2,8 +2,9 @@
 # made by seven brachia train runs, each started (--init-from) from a checkpoint of the one
 # before (lab/README.md, "The shipped default's lineage"; docs/training.md): stages 1 to 7
 # are those runs, with the iterations each one gave the next. Stage 8 is the paper's
-# stage 2 (Table III's second column, 9 000 iterations), which the shipped default never
-# trained: its every metrics line is stage 1.
+# stage 2 (9 000 iterations: the second column of stages 4-7's reward file, the energy
+# term's scale at 30 J), which the shipped default never trained: its every metrics line
+# is stage 1.
 #
 # What differs from the seven runs:
 # - Runs 1 and 2 were stopped by hand at 849 and 2649; here they are counts (850, 2 650).
@@ -12,10 +13,15 @@
 #   (they predate both). The task files here take the task defaults for them, on since
 #   2026-12-24 (docs/motors.md): the shipped default, evaluated with both, gave 19.28
 #   bars per 60 s flat400 trial against 24.93 without (policies/default/README.md).
-# - Stage 8 is new. The one stage-2 fine-tune measured from the default
-#   (wgrl17-stage2-s3, 500 iterations with rewards_seat_vel5.yaml's second column) lost
-#   the hardware start: 1.79 bars per trial (lab/long17/README.md). Stage 8 as printed
-#   here has not been run.
+# - Stage 8 is new. It trains the second column of stages 4-7's reward file with the
+#   energy term's scale at 30 J (default/rewards_refine.yaml). Chosen by
+#   fine-tuning the shipped default for 300 iterations each way with the motors' line
+#   and the delay on, and evaluating on flat400 (4 x 30 x 60 s; lab/stage2/README.md,
+#   2026-12-24): Table III's second column as printed (wgrl.yaml) lost the hardware
+#   start (training bars 2.4 -> 0.3 by iteration 260), as did that column with scale 30
+#   and the support hook's speed only (1.73 bars per trial), and the file's second
+#   column at scale 10 (wgrl17-stage2-s3: 1.79). At scale 30 the file's second column
+#   gave 22.57 +- 1.11 bars and 7 falls, against the default's 19.53 and 7 on seed 0.
 #
 # Departures from the paper are marked "paper:" beside the value, here and in the stage
 # files (default/*.yaml). The paper's PPO is brachia's default: learning rate 1e-3 with
@@ -24,7 +30,7 @@ format: brachia-recipe
 version: 1
 description: >-
   The shipped default's seven runs as stages from scratch (11 266 iterations), then the
-  paper's stage 2 (9 000).
+  paper's stage 2 (9 000) with the seven runs' reward file.
 defaults:
   engine: mujoco         # paper: Isaac Gym; the seven runs' engine
   num_envs: 256          # paper: 4096; the seven runs'
@@ -97,10 +103,10 @@ stages:
     init_std: 0.1                            # paper: no cap
     entropy_coef: 0.0                        # paper: 0.01
     carry: [networks, normalizers, optimizer, curriculum]
-  # the paper's stage 2: Table III's second column, for 9 000 iterations
-  - name: paper-stage2
+  # the paper's stage 2 (9 000 iterations): stages 4-7's second column, energy at 30 J
+  - name: refine
     task: default/task_stop.yaml            # the deploy rules stay; paper: the task defaults
-    rewards: wgrl                            # task/configs/wgrl.yaml: Table III as printed
+    rewards: default/rewards_refine.yaml     # paper: Table III's second column (wgrl.yaml); see above
     reward_stage: 2
     iterations: 9000
     learning_rate: 0.0002                    # paper: stage 2 goes on with stage 1's PPO
