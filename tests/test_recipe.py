@@ -186,6 +186,11 @@ BAD_STAGES = [
     ({1: {"carry": ["optimizer"]}}, "carry networks too"),
     ({1: {"carry": ["curriculum"], "reset_std": True}}, "field 'reset_std'"),
     ({1: {"entropy": 0.0}}, "unknown field(s) entropy"),
+    ({1: {"keep_best": 100}}, "field 'keep_best': must be a mapping with 'every'"),
+    ({1: {"keep_best": {"episodes": 3}}}, "field 'keep_best': must be a mapping with 'every'"),
+    ({1: {"keep_best": {"every": 0}}}, "field 'keep_best.every'"),
+    ({1: {"keep_best": {"every": 5, "seconds": -1}}}, "field 'keep_best.seconds'"),
+    ({1: {"keep_best": {"every": 5, "trials": 3}}}, "unknown field(s) trials"),
 ]
 
 
@@ -335,6 +340,38 @@ def test_a_two_stage_recipe_trains_in_one_run_folder_naming_each_stage(tmp_path,
             assert torch.equal(actor[key], before[key]), key
     assert start["alg"]["optimizer_state_dict"]["state"] == {}  # a fresh Adam
     assert same_tensors(start["curriculum"], first["infos"]["env"]["waypoints"])
+
+
+def test_a_stage_that_keeps_its_best_evaluates_the_hardware_start_in_that_stage_only(
+        tmp_path):
+    """``keep_best`` evaluates the stage's checkpoints from the hardware start every
+    ``every`` iterations, logs each as ``start_eval`` and keeps the best as best.pt; the
+    stage before it evaluates nothing. The run's record and a written recipe keep it."""
+    data = copy.deepcopy(TWO_STAGES)
+    data["stages"][1]["keep_best"] = {"every": 2, "episodes": 1, "seconds": 0.5,
+                                      "course": "hw4"}
+    recipe_file = write(tmp_path / "best.yaml", data)
+    assert recipes.load_recipe(recipe_file).stages[1].keep_best == {
+        "every": 2, "episodes": 1, "seconds": 0.5, "course": "hw4"}
+    assert recipes.load_recipe(recipe_file).stages[0].keep_best is None
+    result = train(tmp_path, "best", recipe_file)
+    assert result.exit_code == 0, result.output
+    run = tmp_path / "runs" / "best"
+    evaluated = [(r["iteration"], r["stage_name"]) for r in metrics(run) if "start_eval" in r]
+    assert evaluated == [(3, "second"), (5, "second")]  # (it + 1) % 2 == 0, stage 2 only
+    rows = {r["iteration"]: r["start_eval"] for r in metrics(run) if "start_eval" in r}
+    assert all(e["course"] == "hw4" and e["episodes"] == 1 and e["seconds"] == 0.5
+               for e in rows.values())
+    best = json.loads((run / "checkpoints" / "best.json").read_text())
+    assert best["iteration"] in (3, 5)
+    assert checkpoint(run / "checkpoints" / "best.pt")["iter"] == best["iteration"]
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    assert config["recipe"]["stages"][1]["keep_best"]["every"] == 2
+    assert "keep_best" not in config["recipe"]["stages"][0]
+    again = recipes.Recipe.from_dict(config["recipe"])
+    assert again.same_training(recipes.load_recipe(recipe_file))
+    written = recipes.load_recipe(recipes.write_recipe(tmp_path / "out", again))
+    assert written.stages[1].keep_best == again.stages[1].keep_best
 
 
 def test_the_stage_boundary_carried_weights_and_curriculum_survive_a_stop_and_resume(

@@ -45,8 +45,13 @@ PPO_FIELDS = {"learning_rate": "learning_rate", "lr_schedule": "schedule",
 LR_SCHEDULES = ("adaptive", "fixed")
 RECIPE_FIELDS = ("format", "version", "description", "defaults", "stages")
 STAGE_FIELDS = ("name", "task", "rewards", "reward_stage", "iterations", "until",
-                "max_iterations", *PPO_FIELDS, "reset_std", "carry")
+                "max_iterations", *PPO_FIELDS, "reset_std", "carry", "keep_best")
 UNTIL_FIELDS = ("metric", "at_least", "over")
+#: a stage's ``keep_best``: evaluate the hardware start every ``every`` iterations
+#: (``episodes`` trials of ``seconds`` on ``course``) and keep the best checkpoint as
+#: ``checkpoints/best.pt`` (brachia_cli/train/start_eval.py); the defaults of the others
+KEEP_BEST_DEFAULTS = {"episodes": 10, "seconds": 30.0, "course": "flat400"}
+KEEP_BEST_FIELDS = ("every", *KEEP_BEST_DEFAULTS)
 #: the metrics.jsonl keys a stop rule may read: a number, a list of the five waypoints'
 #: numbers (``waypoint_pass_rate.w3``), or a mapping (``episode.bars_reached``,
 #: ``start_eval.bars_reached_mean``)
@@ -111,6 +116,9 @@ class Stage:
     #: with carried networks, set the action noise std to ``init_std`` (else capped there)
     reset_std: bool = False
     carry: tuple[str, ...] = ()
+    #: evaluate the hardware start during the stage and keep the best checkpoint
+    #: (KEEP_BEST_FIELDS, every one given); None: the run's --eval-every, if any
+    keep_best: dict | None = None
     task_file: str | None = None  # as the recipe names them; None: the defaults
     rewards_file: str | None = None
     #: where the reward file was found (a run's config.yaml names it as reward_config)
@@ -133,6 +141,8 @@ class Stage:
                "reward_stage": self.reward_stage}
         out.update(_length_spec(self))
         out.update(ppo=dict(self.ppo), reset_std=self.reset_std, carry=list(self.carry))
+        if self.keep_best is not None:  # absent otherwise: runs recorded before the field
+            out["keep_best"] = dict(self.keep_best)
         return out
 
     @classmethod
@@ -146,7 +156,9 @@ class Stage:
                                   int(until["over"])) if until else None,
                    max_iterations=data.get("max_iterations"), ppo=dict(data.get("ppo") or {}),
                    reset_std=bool(data.get("reset_std", False)),
-                   carry=tuple(data.get("carry") or ()), task_file=data.get("task_file"),
+                   carry=tuple(data.get("carry") or ()),
+                   keep_best=dict(data["keep_best"]) if data.get("keep_best") else None,
+                   task_file=data.get("task_file"),
                    rewards_file=data.get("rewards_file"),
                    rewards_path=data.get("rewards_path"))
 
@@ -380,9 +392,27 @@ def _parse_stage(spec, i: int, before: list[Stage], fail, folder: Path) -> Stage
     if reset_std and "networks" not in carry:
         fail(f"{where}: field 'reset_std': only with carried networks (fresh ones start "
              "at init_std)")
+    keep_best = None
+    if "keep_best" in spec:
+        given = spec["keep_best"]
+        if not isinstance(given, dict) or "every" not in given:
+            fail(f"{where}: field 'keep_best': must be a mapping with 'every' (and "
+                 f"optionally {', '.join(KEEP_BEST_DEFAULTS)}), got {given!r}")
+        unknown = sorted(set(given) - set(KEEP_BEST_FIELDS), key=str)
+        if unknown:
+            fail(f"{where}: field 'keep_best': unknown field(s) {', '.join(map(str, unknown))}"
+                 f"; choices: {', '.join(KEEP_BEST_FIELDS)}")
+        keep_best = {**KEEP_BEST_DEFAULTS, **given}
+        keep_best["every"] = whole("keep_best.every", keep_best["every"])
+        keep_best["episodes"] = whole("keep_best.episodes", keep_best["episodes"])
+        keep_best["seconds"] = number("keep_best.seconds", keep_best["seconds"], positive=True)
+        if not isinstance(keep_best["course"], str) or not keep_best["course"]:
+            fail(f"{where}: field 'keep_best.course': {keep_best['course']!r} must be a "
+                 "course's name or file")
     return Stage(name=name, task=task, rewards=rewards, reward_stage=reward_stage,
                  iterations=iterations, until=until, max_iterations=most, ppo=ppo,
                  reset_std=reset_std, carry=tuple(c for c in CARRY if c in carry),
+                 keep_best=keep_best,
                  task_file=task_file, rewards_file=rewards_file,
                  rewards_path=str(rewards_path))
 
@@ -441,6 +471,8 @@ def write_recipe(folder: Path, recipe: Recipe) -> Path:
             spec["reset_std"] = True
         if k > 1:
             spec["carry"] = list(stage.carry)
+        if stage.keep_best is not None:
+            spec["keep_best"] = dict(stage.keep_best)
         stages.append(spec)
     path = folder / "recipe.yaml"
     body = {"format": FORMAT, "version": VERSION, "description": recipe.description,

@@ -498,8 +498,13 @@ def stage_config(cfg: TrainConfig, stage: Stage) -> TrainConfig:
     defaults = PPOConfig()
     ppo = replace(cfg.ppo, **{name: getattr(defaults, name) for name in STAGE_PPO_FIELDS})
     ppo = replace(ppo, **{PPO_FIELDS[key]: value for key, value in stage.ppo.items()})
-    return replace(cfg, task=stage.task, ppo=ppo, reward_config=stage.rewards_path,
+    scfg = replace(cfg, task=stage.task, ppo=ppo, reward_config=stage.rewards_path,
                    stage1_iterations=None)
+    if stage.keep_best is not None:  # the stage's own hardware-start evaluation
+        best = stage.keep_best
+        scfg = replace(scfg, eval_every=best["every"], eval_course=best["course"],
+                       eval_episodes=best["episodes"], eval_seconds=best["seconds"])
+    return scfg
 
 
 def stage_rewards(cfg: TrainConfig, stage: Stage):
@@ -698,10 +703,13 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             k = progress["index"]
             advance(progress, start_it)
             mode = "resume" if in_place(cfg, stages[k], stages[k + 1]) else "enter"
-    if writes and cfg.eval_every:
+    evaluated_courses = {c.eval_course for c in (stage_config(cfg, st) for st in stages)
+                         if c.eval_every}
+    if writes and evaluated_courses:
         from brachia_cli.train import start_eval
 
-        start_eval.check_course(cfg.eval_course)
+        for course in sorted(evaluated_courses):
+            start_eval.check_course(course)
     if writes:
         ckpt_dir.mkdir(parents=True, exist_ok=True)
 
@@ -766,9 +774,10 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         """The hardware start's evaluation of iteration ``it`` (saved first)."""
         if state["saved"] != it:
             save()
+        scfg = now["cfg"]  # the stage's settings (a recipe stage's keep_best)
         result = start_eval.evaluate_checkpoint(
-            runs.iteration_checkpoint(out, it), cfg.engine, cfg.eval_course,
-            cfg.eval_episodes, cfg.eval_seconds, threads=cfg.threads)
+            runs.iteration_checkpoint(out, it), cfg.engine, scfg.eval_course,
+            scfg.eval_episodes, scfg.eval_seconds, threads=cfg.threads)
         state["best"] = start_eval.keep_if_best(result, runs.iteration_checkpoint(out, it),
                                                 ckpt_dir, state["best"])
         if not quiet:
@@ -893,7 +902,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         with _signals_held():  # the iteration is complete once its line is pending
             record = make_record(it, start_it, total_it, collect_time, learn_time, **kwargs)
             state["completed"], state["pending"] = it, record
-        evaluated = writes and cfg.eval_every and (it + 1) % cfg.eval_every == 0
+        every = now["cfg"].eval_every
+        evaluated = writes and every and (it + 1) % every == 0
         try:
             if evaluated:
                 record["start_eval"] = evaluate_start(it)
@@ -951,7 +961,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
         }
         return record
 
-    if writes and cfg.eval_every:
+    if writes and evaluated_courses:
         from brachia_cli.train import start_eval
 
         state["best"] = start_eval.read_best(ckpt_dir)

@@ -14,7 +14,9 @@ Writes `lab/runs/NAME/` (or `--out DIR/NAME`):
   actor weights, and the observation layout, joint names and train config that
   `brachia eval --policy` needs), about a tenth of the full file;
 - `model_N.pt` for each `--full N`, and `latest.pt` with `--latest`: the full checkpoint
-  (critic and optimizer too), for `--init-optimizer` and `brachia train --resume`.
+  (critic and optimizer too), for `--init-optimizer` and `brachia train --resume`;
+- `best.pt` with `--best`: the run's best checkpoint by its hardware-start evaluations
+  (`--eval-every` or a recipe stage's `keep_best`), beside `best.json`.
 
 A `latest.pt` that another kept run started from (its `config.yaml`'s `init_from`) is
 not replaced: the record of that run would then name another checkpoint. Keep the new
@@ -87,7 +89,8 @@ def started_from(latest: Path) -> list[str]:
     return named
 
 
-def keep(run: Path, out: Path, actors=(), fulls=(), latest=False, window=250) -> list[Path]:
+def keep(run: Path, out: Path, actors=(), fulls=(), latest=False, window=250,
+         best=False) -> list[Path]:
     """Copy the run's record into `out` (created); returns the files written."""
     ckpts = run / "checkpoints"
     if latest and (out / "latest.pt").is_file() and (users := started_from(out / "latest.pt")):
@@ -96,6 +99,8 @@ def keep(run: Path, out: Path, actors=(), fulls=(), latest=False, window=250) ->
     wanted = [ckpts / f"model_{n}.pt" for n in (*actors, *fulls)]
     if latest:
         wanted.append(ckpts / "latest.pt")
+    if best:
+        wanted.append(ckpts / "best.pt")
     for path in [run / name for name in RECORD_FILES] + wanted:
         if not path.is_file():
             raise SystemExit(f"{path}: no such file")
@@ -124,6 +129,9 @@ def keep(run: Path, out: Path, actors=(), fulls=(), latest=False, window=250) ->
     if latest:
         _copy(ckpts / "latest.pt", out / "latest.pt")
         written.append(out / "latest.pt")
+    if best:
+        _copy(ckpts / "best.pt", out / "best.pt")
+        written.append(out / "best.pt")
     return written
 
 
@@ -138,13 +146,15 @@ def main(argv=None) -> int:
                         help="an iteration to keep whole (repeatable)")
     parser.add_argument("--latest", action="store_true",
                         help="keep latest.pt whole, for --resume")
+    parser.add_argument("--best", action="store_true",
+                        help="keep best.pt (the best hardware-start evaluation's checkpoint)")
     parser.add_argument("--window", type=int, default=250,
                         help="iterations per window in episode_stats.txt")
     args = parser.parse_args(argv)
     if not (args.run / "config.yaml").is_file():
         raise SystemExit(f"{args.run}: not a run directory (no config.yaml)")
     written = keep(args.run, args.out / args.run.name, args.actor, args.full,
-                   args.latest, args.window)
+                   args.latest, args.window, args.best)
     for path in written:
         print(path)
     return 0

@@ -5,7 +5,9 @@
     brachia train --resume NAME --runs-dir runs
 
 Copies ``config.yaml`` and ``git/``, decompresses ``metrics.jsonl.gz`` into
-``metrics.jsonl`` and puts ``latest.pt`` at ``checkpoints/latest.pt``. The notebook's
+``metrics.jsonl``, and puts ``latest.pt`` at ``checkpoints/latest.pt`` and, where the
+record has them, ``best.json`` and ``best.pt`` beside it (the run's best hardware-start
+evaluation so far, which a ``keep_best`` stage goes on comparing against). The notebook's
 runs are read-only to ``brachia train`` (``--resume`` refuses them), so a long run lives
 in ``runs/`` while it trains and ``keep_run.py`` copies its record back. An existing
 ``runs/NAME`` is not overwritten unless it is older than the kept record (``--force``
@@ -52,6 +54,10 @@ def restore(kept: Path, out: Path, force: bool = False) -> Path:
     write_atomically(out / "metrics.jsonl", lambda tmp: Path(tmp).write_text(text))
     write_atomically(out / "checkpoints" / "latest.pt",
                      lambda tmp: shutil.copyfile(kept / "latest.pt", tmp))
+    if (kept / "best.json").is_file() and (kept / "best.pt").is_file():
+        for name in ("best.pt", "best.json"):
+            write_atomically(out / "checkpoints" / name,
+                             lambda tmp, name=name: shutil.copyfile(kept / name, tmp))
     return out
 
 

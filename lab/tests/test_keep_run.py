@@ -82,3 +82,29 @@ def test_a_latest_that_another_run_started_from_is_not_replaced(run, tmp_path):
     assert (out / run.name / "latest.pt").read_bytes() == before
     keep.main([str(run), "--out", str(out), "--full", "999"])  # under its iteration: kept
     assert (out / run.name / "model_999.pt").is_file()
+
+
+def test_a_kept_run_goes_back_under_runs_with_its_best_and_resumes_from_latest(run, tmp_path):
+    """keep_run.py --latest --best, then resume_run.py: the run folder training resumes
+    from, its metrics plain again, latest.pt and the best so far in checkpoints/."""
+    ckpts = run / "checkpoints"
+    shutil.copyfile(ckpts / "model_999.pt", ckpts / "best.pt")
+    (ckpts / "best.json").write_text(json.dumps({"iteration": 999, "bars_reached_mean": 3.0}))
+    keep, resume = load_script("keep_run"), load_script("resume_run")
+    out = tmp_path / "kept"
+    assert keep.main([str(run), "--out", str(out), "--latest", "--best"]) == 0
+    kept = out / "demo-s0"
+    assert (kept / "best.pt").read_bytes() == (ckpts / "best.pt").read_bytes()
+    back = resume.restore(kept, tmp_path / "again" / "demo-s0")
+    assert (back / "metrics.jsonl").read_bytes() == (run / "metrics.jsonl").read_bytes()
+    for name in ("latest.pt", "best.pt", "best.json"):
+        assert (back / "checkpoints" / name).read_bytes() == (ckpts / name).read_bytes()
+    assert resume.iteration_of(back) == 3
+    # an existing run folder as far along is not replaced, unless forced
+    with pytest.raises(SystemExit, match="already at iteration 3"):
+        resume.restore(kept, back)
+    assert resume.restore(kept, back, force=True) == back
+    # a record kept without latest.pt cannot be resumed: one line naming the file
+    (kept / "latest.pt").unlink()
+    with pytest.raises(SystemExit, match="latest.pt: no such file"):
+        resume.restore(kept, tmp_path / "third" / "demo-s0")

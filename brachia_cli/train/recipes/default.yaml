@@ -114,3 +114,7 @@ stages:
     init_std: 0.1                            # paper: no cap
     entropy_coef: 0.0                        # paper: 0.01
     carry: [networks, normalizers, optimizer, curriculum]
+    # paper: the last checkpoint. Stage 2's checkpoints swing between keeping the start and
+    # hanging (lab/stage2/README.md: 22.57, 6.88, 22.25 and 19.81 bars per trial at 299,
+    # 499, 699 and 999): keep the best by the hardware start, 10 x 60 s every 250.
+    keep_best: {every: 250, episodes: 10, seconds: 60}
