@@ -255,10 +255,7 @@ def parse_recipe(data, source: str, folder: Path, name: str) -> Recipe:
     if data.get("version") != VERSION:
         fail(f"field 'version': {data.get('version')!r} is not supported (supported: "
              f"{VERSION})")
-    unknown = sorted(set(data) - set(RECIPE_FIELDS), key=str)
-    if unknown:
-        fail(f"unknown field(s) {', '.join(map(str, unknown))}; choices: "
-             f"{', '.join(RECIPE_FIELDS)}")
+    _refuse_unknown(data, RECIPE_FIELDS, "", fail)
     description = data.get("description", "")
     if not isinstance(description, str):
         fail("field 'description': must be text")
@@ -287,10 +284,7 @@ def _parse_stage(spec, i: int, before: list[Stage], fail, folder: Path) -> Stage
     where = f"stage {i + 1}"
     if not isinstance(spec, dict):
         fail(f"{where}: must be a mapping with name, rewards and iterations (or until)")
-    unknown = sorted(set(spec) - set(STAGE_FIELDS), key=str)
-    if unknown:
-        fail(f"{where}: unknown field(s) {', '.join(map(str, unknown))}; choices: "
-             f"{', '.join(STAGE_FIELDS)}")
+    _refuse_unknown(spec, STAGE_FIELDS, f"{where}: ", fail)
     name = spec.get("name")
     if not isinstance(name, str) or not STAGE_NAME.fullmatch(name):
         fail(f"{where}: field 'name': {name!r} must be a name of letters, digits, '-', "
@@ -398,10 +392,7 @@ def _parse_stage(spec, i: int, before: list[Stage], fail, folder: Path) -> Stage
         if not isinstance(given, dict) or "every" not in given:
             fail(f"{where}: field 'keep_best': must be a mapping with 'every' (and "
                  f"optionally {', '.join(KEEP_BEST_DEFAULTS)}), got {given!r}")
-        unknown = sorted(set(given) - set(KEEP_BEST_FIELDS), key=str)
-        if unknown:
-            fail(f"{where}: field 'keep_best': unknown field(s) {', '.join(map(str, unknown))}"
-                 f"; choices: {', '.join(KEEP_BEST_FIELDS)}")
+        _refuse_unknown(given, KEEP_BEST_FIELDS, f"{where}: field 'keep_best': ", fail)
         keep_best = {**KEEP_BEST_DEFAULTS, **given}
         keep_best["every"] = whole("keep_best.every", keep_best["every"])
         keep_best["episodes"] = whole("keep_best.episodes", keep_best["episodes"])
@@ -415,6 +406,14 @@ def _parse_stage(spec, i: int, before: list[Stage], fail, folder: Path) -> Stage
                  keep_best=keep_best,
                  task_file=task_file, rewards_file=rewards_file,
                  rewards_path=str(rewards_path))
+
+
+def _refuse_unknown(given: dict, allowed, prefix: str, fail) -> None:
+    """One line naming the fields of ``given`` that are not ``allowed``, if any."""
+    unknown = sorted(set(given) - set(allowed), key=str)
+    if unknown:
+        fail(f"{prefix}unknown field(s) {', '.join(map(str, unknown))}; choices: "
+             f"{', '.join(allowed)}")
 
 
 def _known_metric(metric: str) -> bool:
