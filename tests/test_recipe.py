@@ -249,7 +249,8 @@ def test_info_recipes_lists_each_recipe_its_stages_and_total_iterations():
     assert result.exit_code == 0, result.output
     out = " ".join(result.output.split())
     for words in ("paper", "default", "stage1", "stage2", "scratch", "refine",
-                  "13000", "20266", "wgrl"):
+                  "13000", "20266", "wgrl",
+                  "stage 8 (refine) keeps its best checkpoint: 10 x 60 s on flat400 every 250"):
         assert words in out, words
 
 

@@ -83,7 +83,7 @@ def info_courses() -> None:
 def info_recipes() -> None:
     """The bundled training recipes (brachia train --recipe NAME): each stage's length
     (iterations), task and reward files, the reward column it trains and what it carries
-    from the stage before."""
+    from the stage before; under it, the stages that keep their best checkpoint."""
     from pathlib import Path
 
     from brachia_cli.train.recipe import CARRY, RECIPES_DIR, bundled_recipes, resolve_recipe
@@ -92,9 +92,14 @@ def info_recipes() -> None:
         recipe = resolve_recipe(name)
         most = recipe.most_iterations
         defaults = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in recipe.defaults.items())
+        kept = [f"stage {k} ({s.name}) keeps its best checkpoint: {s.keep_best['episodes']} "
+                f"x {s.keep_best['seconds']:g} s on {s.keep_best['course']} every "
+                f"{s.keep_best['every']} iterations"
+                for k, s in enumerate(recipe.stages, start=1) if s.keep_best]
         table = Table(title=f"{name}: {len(recipe.stages)} stages, {most} iterations"
                       + (f" ({defaults} unless given)" if defaults else ""),
-                      caption=recipe.description, caption_justify="left")
+                      caption="\n".join([recipe.description, *kept]),
+                      caption_justify="left")
         for col in ("#", "stage", "length", "task", "rewards", "col", "carried"):
             table.add_column(col, justify="right" if col in ("#", "length", "col")
                              else "left", no_wrap=col in ("stage", "task", "rewards"))
