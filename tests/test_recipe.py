@@ -191,6 +191,9 @@ BAD_STAGES = [
     ({1: {"keep_best": {"every": 0}}}, "field 'keep_best.every'"),
     ({1: {"keep_best": {"every": 5, "seconds": -1}}}, "field 'keep_best.seconds'"),
     ({1: {"keep_best": {"every": 5, "trials": 3}}}, "unknown field(s) trials"),
+    ({1: {"keep_best": {"every": 5, "engines": ["mujoco", "gazebo"]}}},
+     "field 'keep_best.engines'"),
+    ({1: {"keep_best": {"every": 5, "engines": "mujoco"}}}, "field 'keep_best.engines'"),
 ]
 
 
@@ -250,7 +253,8 @@ def test_info_recipes_lists_each_recipe_its_stages_and_total_iterations():
     out = " ".join(result.output.split())
     for words in ("paper", "default", "stage1", "stage2", "scratch", "refine",
                   "13000", "20266", "wgrl",
-                  "stage 8 (refine) keeps its best checkpoint: 10 x 60 s on flat400 every 250"):
+                  "stage 8 (refine) keeps its best checkpoint: 10 x 60 s on flat400 every 250",
+                  "in mujoco and pybullet (the worse counts)"):
         assert words in out, words
 
 
@@ -350,10 +354,11 @@ def test_a_stage_that_keeps_its_best_evaluates_the_hardware_start_in_that_stage_
     stage before it evaluates nothing. The run's record and a written recipe keep it."""
     data = copy.deepcopy(TWO_STAGES)
     data["stages"][1]["keep_best"] = {"every": 2, "episodes": 1, "seconds": 0.5,
-                                      "course": "hw4"}
+                                      "course": "hw4", "engines": ["mujoco", "pybullet"]}
     recipe_file = write(tmp_path / "best.yaml", data)
     assert recipes.load_recipe(recipe_file).stages[1].keep_best == {
-        "every": 2, "episodes": 1, "seconds": 0.5, "course": "hw4"}
+        "every": 2, "episodes": 1, "seconds": 0.5, "course": "hw4",
+        "engines": ["mujoco", "pybullet"]}
     assert recipes.load_recipe(recipe_file).stages[0].keep_best is None
     result = train(tmp_path, "best", recipe_file)
     assert result.exit_code == 0, result.output
@@ -363,6 +368,12 @@ def test_a_stage_that_keeps_its_best_evaluates_the_hardware_start_in_that_stage_
     rows = {r["iteration"]: r["start_eval"] for r in metrics(run) if "start_eval" in r}
     assert all(e["course"] == "hw4" and e["episodes"] == 1 and e["seconds"] == 0.5
                for e in rows.values())
+    # both engines ran the trials; the worse engine's bars count
+    for e in rows.values():
+        assert set(e["engines"]) == {"mujoco", "pybullet"} and e["engine"] == "mujoco+pybullet"
+        assert e["bars_reached_mean"] == min(r["bars_reached_mean"]
+                                             for r in e["engines"].values())
+        assert e["falls"] == sum(r["falls"] for r in e["engines"].values())
     best = json.loads((run / "checkpoints" / "best.json").read_text())
     assert best["iteration"] in (3, 5)
     assert checkpoint(run / "checkpoints" / "best.pt")["iter"] == best["iteration"]

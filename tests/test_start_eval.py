@@ -123,3 +123,22 @@ def test_a_stop_during_an_evaluation_still_logs_and_saves_the_iteration(tmp_path
     assert [r["iteration"] for r in rows(out)] == [0]
     assert "start_eval" not in rows(out)[0]
     assert torch.load(out / "checkpoints" / "latest.pt", weights_only=True)["iter"] == 0
+
+
+def test_several_engines_count_the_worse_ones_bars_and_every_fall():
+    from brachia_cli.train.start_eval import combined, score
+
+    mujoco = {"engine": "mujoco", "episodes": 2, "seconds": 60.0, "seed": 0,
+              "bars_reached_mean": 20.0, "bars_reached": [19, 21], "no_bar": 0, "falls": 1,
+              "overspeeds": 0, "overspeeds_peak": 1}
+    pybullet = dict(mujoco, engine="pybullet", bars_reached_mean=5.0, bars_reached=[1, 9],
+                    falls=0, overspeeds_peak=0)
+    both = combined({"mujoco": mujoco, "pybullet": pybullet})
+    assert both["engine"] == "mujoco+pybullet" and both["bars_reached_mean"] == 5.0
+    assert both["falls"] == 1 and both["overspeeds_peak"] == 1 and both["no_bar"] == 0
+    assert both["bars_reached"] == [19, 21, 1, 9]
+    assert both["engines"] == {"mujoco": mujoco, "pybullet": pybullet}
+    # a checkpoint good in one engine only loses to one fair in both
+    fair = combined({"mujoco": dict(mujoco, bars_reached_mean=12.0),
+                     "pybullet": dict(pybullet, bars_reached_mean=11.0)})
+    assert score(fair) > score(both)

@@ -95,6 +95,8 @@ def info_recipes() -> None:
         kept = [f"stage {k} ({s.name}) keeps its best checkpoint: {s.keep_best['episodes']} "
                 f"x {s.keep_best['seconds']:g} s on {s.keep_best['course']} every "
                 f"{s.keep_best['every']} iterations"
+                + (f", in {' and '.join(s.keep_best['engines'])} (the worse counts)"
+                   if s.keep_best.get("engines") else "")
                 for k, s in enumerate(recipe.stages, start=1) if s.keep_best]
         table = Table(title=f"{name}: {len(recipe.stages)} stages, {most} iterations"
                       + (f" ({defaults} unless given)" if defaults else ""),

@@ -51,7 +51,9 @@ UNTIL_FIELDS = ("metric", "at_least", "over")
 #: (``episodes`` trials of ``seconds`` on ``course``) and keep the best checkpoint as
 #: ``checkpoints/best.pt`` (brachia_cli/train/start_eval.py); the defaults of the others
 KEEP_BEST_DEFAULTS = {"episodes": 10, "seconds": 30.0, "course": "flat400"}
-KEEP_BEST_FIELDS = ("every", *KEEP_BEST_DEFAULTS)
+#: ``engines`` (optional): the engines the trials run in, the worst one's bars counting
+#: (default: the run's engine)
+KEEP_BEST_FIELDS = ("every", *KEEP_BEST_DEFAULTS, "engines")
 #: the metrics.jsonl keys a stop rule may read: a number, a list of the five waypoints'
 #: numbers (``waypoint_pass_rate.w3``), or a mapping (``episode.bars_reached``,
 #: ``start_eval.bars_reached_mean``)
@@ -400,6 +402,15 @@ def _parse_stage(spec, i: int, before: list[Stage], fail, folder: Path) -> Stage
         if not isinstance(keep_best["course"], str) or not keep_best["course"]:
             fail(f"{where}: field 'keep_best.course': {keep_best['course']!r} must be a "
                  "course's name or file")
+        if "engines" in keep_best:
+            from brachia_cli import plugins
+
+            known, engines = plugins.available("engines"), keep_best["engines"]
+            if not isinstance(engines, list) or not engines or \
+                    not all(isinstance(e, str) and e in known for e in engines) or \
+                    len(set(engines)) != len(engines):
+                fail(f"{where}: field 'keep_best.engines': {engines!r} must be a list of "
+                     f"engines, each once (choices: {', '.join(known)})")
     return Stage(name=name, task=task, rewards=rewards, reward_stage=reward_stage,
                  iterations=iterations, until=until, max_iterations=most, ppo=ppo,
                  reset_std=reset_std, carry=tuple(c for c in CARRY if c in carry),

@@ -131,6 +131,9 @@ class TrainConfig:
     eval_course: str = "flat400"
     eval_episodes: int = 10
     eval_seconds: float = 30.0
+    #: the engines the evaluation runs in (a recipe stage's keep_best); each runs the
+    #: trials and the worst one's bars count. None: the run's engine
+    eval_engines: list[str] | None = None
     ppo: PPOConfig = field(default_factory=PPOConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
     #: the recipe the run trains, resolved (recipe.Recipe.to_dict: every stage's task and
@@ -503,7 +506,8 @@ def stage_config(cfg: TrainConfig, stage: Stage) -> TrainConfig:
     if stage.keep_best is not None:  # the stage's own hardware-start evaluation
         best = stage.keep_best
         scfg = replace(scfg, eval_every=best["every"], eval_course=best["course"],
-                       eval_episodes=best["episodes"], eval_seconds=best["seconds"])
+                       eval_episodes=best["episodes"], eval_seconds=best["seconds"],
+                       eval_engines=best.get("engines"))
     return scfg
 
 
@@ -776,7 +780,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             save()
         scfg = now["cfg"]  # the stage's settings (a recipe stage's keep_best)
         result = start_eval.evaluate_checkpoint(
-            runs.iteration_checkpoint(out, it), cfg.engine, scfg.eval_course,
+            runs.iteration_checkpoint(out, it), scfg.eval_engines or cfg.engine,
+            scfg.eval_course,
             scfg.eval_episodes, scfg.eval_seconds, threads=cfg.threads)
         state["best"] = start_eval.keep_if_best(result, runs.iteration_checkpoint(out, it),
                                                 ckpt_dir, state["best"])

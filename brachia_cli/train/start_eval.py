@@ -35,18 +35,37 @@ def check_course(name: str) -> None:
     check_start(load_robot(), resolve_course(name))
 
 
-def evaluate_checkpoint(path: Path, engine: str, course: str, episodes: int,
+def evaluate_checkpoint(path: Path, engine: str | list[str], course: str, episodes: int,
                         seconds: float, threads: int = 0, seed: int = 0) -> dict:
     """``episodes`` trials of ``seconds`` of checkpoint ``path`` on ``course`` from the
-    hardware start, as ``brachia eval --policy PATH`` runs them; a short summary."""
+    hardware start, as ``brachia eval --policy PATH`` runs them; a short summary. Given
+    several engines, each runs the trials and the summary is the worst engine's bars
+    (``bars_reached_mean``: the least of their means) with the trials with no bar and the
+    falls of all of them; ``engines`` holds each one's summary."""
     from brachia_cli.policy.load import load_policy
     from brachia_cli.robot.model import load_robot
 
     robot = load_robot()
     policy = load_policy(path, robot)
-    result = evaluate_policy(policy, robot, resolve_course(course), engine, episodes,
-                             seconds, threads, seed)
-    return {"iteration": policy.iteration, "course": course, **result}
+    engines = [engine] if isinstance(engine, str) else list(engine)
+    results = {name: evaluate_policy(policy, robot, resolve_course(course), name, episodes,
+                                     seconds, threads, seed) for name in engines}
+    if len(results) == 1:
+        return {"iteration": policy.iteration, "course": course, **results[engines[0]]}
+    return {"iteration": policy.iteration, "course": course, **combined(results)}
+
+
+def combined(results: dict[str, dict]) -> dict:
+    """Several engines' summaries of the same trials as one: the worst engine's mean bars,
+    the sums of the counts, and each engine's own summary under ``engines``."""
+    first = next(iter(results.values()))
+    return {"engine": "+".join(results), "episodes": first["episodes"],
+            "seconds": first["seconds"], "seed": first["seed"],
+            "bars_reached_mean": min(r["bars_reached_mean"] for r in results.values()),
+            "bars_reached": [b for r in results.values() for b in r["bars_reached"]],
+            **{key: sum(r[key] for r in results.values())
+               for key in ("no_bar", "falls", "overspeeds", "overspeeds_peak")},
+            "engines": results}
 
 
 def evaluate_policy(policy, robot, course, engine: str, episodes: int, seconds: float,
@@ -105,8 +124,9 @@ def keep_if_best(result: dict, checkpoint: Path, ckpt_dir: Path,
 
 def describe(result: dict, best: dict) -> str:
     """One progress line for an evaluation."""
+    where = f" in {result['engine'].replace('+', ' and ')}" if "engines" in result else ""
     return (f"iteration {result['iteration']}: {result['course']} {result['episodes']} x "
-            f"{result['seconds']:g} s from the hardware start: "
-            f"{result['bars_reached_mean']:.2f} bars per trial, {result['no_bar']} with "
+            f"{result['seconds']:g} s from the hardware start{where}: "
+            f"{result['bars_reached_mean']:.2f} bars per trial{' (the worse)' if where else ''}, {result['no_bar']} with "
             f"none, {result['falls']} falls (best: iteration {best['iteration']}, "
             f"{best['bars_reached_mean']:.2f})")

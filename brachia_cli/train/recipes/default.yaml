@@ -116,7 +116,7 @@ stages:
     carry: [networks, normalizers, optimizer, curriculum]
     # paper: the last checkpoint. Stage 2's checkpoints swing between keeping the start and
     # hanging (lab/stage2/README.md: 22.57, 6.88, 22.25 and 19.81 bars per trial at 299,
-    # 499, 699 and 999): keep the best by the hardware start, 10 x 60 s every 250. In
-    # PyBullet those at 699 and 999 hang more (9.9 and 11.5 against the default's 21.8):
-    # judge the result in both engines.
-    keep_best: {every: 250, episodes: 10, seconds: 60}
+    # 499, 699 and 999), and in PyBullet those at 699 and 999 hang (9.9 and 11.5 against
+    # the default's 21.8): keep the best by the hardware start, 10 x 60 s every 250, in
+    # both engines, the worse one's bars counting.
+    keep_best: {every: 250, episodes: 10, seconds: 60, engines: [mujoco, pybullet]}
