@@ -124,9 +124,11 @@ def keep_if_best(result: dict, checkpoint: Path, ckpt_dir: Path,
 
 def describe(result: dict, best: dict) -> str:
     """One progress line for an evaluation."""
-    where = f" in {result['engine'].replace('+', ' and ')}" if "engines" in result else ""
+    several = "engines" in result
+    where = f" in {result['engine'].replace('+', ' and ')}" if several else ""
+    worse = " (the worse engine's)" if several else ""
     return (f"iteration {result['iteration']}: {result['course']} {result['episodes']} x "
             f"{result['seconds']:g} s from the hardware start{where}: "
-            f"{result['bars_reached_mean']:.2f} bars per trial{' (the worse)' if where else ''}, {result['no_bar']} with "
+            f"{result['bars_reached_mean']:.2f} bars per trial{worse}, {result['no_bar']} with "
             f"none, {result['falls']} falls (best: iteration {best['iteration']}, "
             f"{best['bars_reached_mean']:.2f})")
