@@ -48,8 +48,9 @@ def evaluate_checkpoint(path: Path, engine: str | list[str], course: str, episod
     robot = load_robot()
     policy = load_policy(path, robot)
     engines = [engine] if isinstance(engine, str) else list(engine)
-    results = {name: evaluate_policy(policy, robot, resolve_course(course), name, episodes,
-                                     seconds, threads, seed) for name in engines}
+    trials_course = resolve_course(course)
+    results = {name: evaluate_policy(policy, robot, trials_course, name, episodes, seconds,
+                                     threads, seed) for name in engines}
     if len(results) == 1:
         return {"iteration": policy.iteration, "course": course, **results[engines[0]]}
     return {"iteration": policy.iteration, "course": course, **combined(results)}

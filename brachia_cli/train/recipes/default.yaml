@@ -18,10 +18,11 @@
 #   fine-tuning the shipped default for 300 iterations each way with the motors' line
 #   and the delay on, and evaluating on flat400 (4 x 30 x 60 s; lab/stage2/README.md,
 #   2026-12-24): Table III's second column as printed (wgrl.yaml) lost the hardware
-#   start (training bars 2.4 -> 0.3 by iteration 260), as did that column with scale 30
-#   and the support hook's speed only (1.73 bars per trial), and the file's second
-#   column at scale 10 (wgrl17-stage2-s3: 1.79). At scale 30 the file's second column
-#   gave 22.57 +- 1.11 bars and 7 falls, against the default's 19.53 and 7 on seed 0.
+#   start (1.00 bars per trial at iteration 260), as did that column with scale 30 and
+#   the support hook's speed only (1.73), and the file's second column at scale 10
+#   (wgrl17-stage2-s3: 1.79). At scale 30 the file's second column gave 22.57 +- 1.11
+#   bars and 7 falls in 120, against the default's 19.28 +- 1.29 and 29 under the same
+#   conditions.
 #
 # Departures from the paper are marked "paper:" beside the value, here and in the stage
 # files (default/*.yaml). The paper's PPO is brachia's default: learning rate 1e-3 with
