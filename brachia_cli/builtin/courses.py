@@ -112,6 +112,11 @@ def _bar(x: float, y: float, z: float, yaw: float, length: float, diameter: floa
     )
 
 
+def _sinc(angle: float) -> float:
+    """sin(angle) / angle, 1 at 0."""
+    return math.sin(angle) / angle if angle else 1.0
+
+
 @_course_generator
 def straight(
     *,
@@ -248,3 +253,77 @@ def circular(
         f"along the path, counter-clockwise, at {height:g} m"
     )
     return Course(name=name, bars=tuple(bars), description=description)
+
+
+@_course_generator
+def varied(
+    *,
+    num_bars: int = 40,
+    spacing: float = 0.4,
+    height: float = 2.0,
+    turn: float = 0.0,
+    climb: float = 0.0,
+    spacing_noise: float = 0.0,
+    height_noise: float = 0.0,
+    yaw_noise: float = 0.0,
+    bar_diameter: float = _MODEL_BAR.diameter,
+    diameter_noise: float = 0.0,
+    bar_length: float = _MODEL_BAR.length,
+    seed: int = 0,
+    name: str = "varied",
+    description: str = "",
+) -> Course:
+    """A path that turns ``turn`` rad per bar (+ left) and climbs at the slope ``climb``
+    rad (+ up), its bars perturbed and of drawn diameters: one draw of a training
+    distribution over course geometry, seeded by ``seed`` (uniform draws).
+
+    Bar 0, the start bar, is at the origin heading +x at ``height``. Each interval is
+    ``spacing ± spacing_noise`` of horizontal path, along which the heading turns by
+    ``turn``: without noise the bars lie on a circle of radius ``spacing / turn`` with
+    each yaw the path heading there, as in :func:`circular` (``turn`` 2 pi / N). Between
+    two bars the path rises ``tan(climb)`` per metre of horizontal travel, as
+    :func:`incline`'s slope does. Each bar but the start is then lifted
+    ``± height_noise`` and turned ``± yaw_noise`` off the path, as :func:`perturbed`
+    does, and every bar is ``bar_diameter ± diameter_noise`` thick.
+    """
+    _check_common("varied", num_bars, spacing, height)
+    if not -math.pi / 2 <= turn <= math.pi / 2:
+        raise _invalid("varied", "turn", "must be within [-pi/2, pi/2] rad per bar", turn)
+    if not -math.pi / 4 < climb < math.pi / 4:
+        raise _invalid("varied", "climb", "must be within (-pi/4, pi/4) rad", climb)
+    for key, value in (("spacing_noise", spacing_noise), ("height_noise", height_noise),
+                       ("diameter_noise", diameter_noise)):
+        if value < 0:
+            raise _invalid("varied", key, "must not be negative (m)", value)
+    if spacing_noise >= spacing:
+        raise _invalid("varied", "spacing_noise", "must be smaller than spacing", spacing_noise)
+    if diameter_noise >= bar_diameter:
+        raise _invalid("varied", "diameter_noise", "must be smaller than bar_diameter",
+                       diameter_noise)
+    if not 0 <= yaw_noise <= math.pi:
+        raise _invalid("varied", "yaw_noise", "must be within [0, pi] rad", yaw_noise)
+    rng = random.Random(seed)  # Python's Mersenne Twister: same course on every platform
+    slope = math.tan(climb)
+    x = y = heading = 0.0
+    z = height
+    bars = [_bar(x, y, z, heading, bar_length,
+                 bar_diameter + rng.uniform(-diameter_noise, diameter_noise))]
+    for _ in range(1, num_bars):
+        step = spacing + rng.uniform(-spacing_noise, spacing_noise)  # along the path
+        chord = step * _sinc(0.5 * turn)  # the straight line of an arc turning ``turn``
+        x += chord * math.cos(heading + 0.5 * turn)
+        y += chord * math.sin(heading + 0.5 * turn)
+        z += chord * slope
+        heading += turn
+        lift = rng.uniform(-height_noise, height_noise)
+        yaw = heading + rng.uniform(-yaw_noise, yaw_noise)
+        diameter = bar_diameter + rng.uniform(-diameter_noise, diameter_noise)
+        bars.append(_bar(x, y, z + lift, yaw, bar_length, diameter))
+    description = description or (
+        f"{num_bars} bars {spacing:g} m ± {spacing_noise:g} m apart on a path turning "
+        f"{math.degrees(turn):.3g}° per bar and climbing at {math.degrees(climb):.3g}° from "
+        f"{height:g} m; height ± {height_noise:g} m, yaw ± {yaw_noise:g} rad, diameter "
+        f"{bar_diameter:g} ± {diameter_noise:g} m (seed {seed})"
+    )
+    return Course(name=name, bars=tuple(bars), description=description)
+

@@ -239,6 +239,13 @@ class Engine(ABC):
         uses it.
         """
 
+    def _write_courses(self, env_ids: np.ndarray, courses: list[Course]) -> None:
+        """Put the bars of ``courses`` (already checked by :meth:`set_courses`) into the
+        physics of ``env_ids``, one course per env; the base class updates its tables
+        afterwards. An adapter that cannot move bars after its build leaves this."""
+        raise BrachiaError(f"engine {self.name!r} cannot change an env's course after it is "
+                           "built (set_courses)")
+
     def set_link_inertials(self, env_ids, masses=None, coms=None) -> None:
         """Masses and centres of mass together (one rebuild where an engine needs one)."""
         if masses is not None:
@@ -374,6 +381,41 @@ class Engine(ABC):
         self.kp[env_ids] = kp
         self.kd[env_ids] = kd
 
+    def set_courses(self, env_ids, courses) -> None:
+        """Give the envs ``env_ids`` new courses (one :class:`Course` for all of them, or
+        one per env), between episodes: the engine moves (and where it can, resizes) each
+        env's bars and end caps, and the bar tables that classify contacts follow.
+
+        A course may have at most as many bars as the engine was built for (its longest
+        course at build); the bars it leaves over stay inert padding, as at build. Reset
+        these envs (``reset`` or ``reset_hanging``) before stepping them: their robots are
+        still where the old course held them.
+        """
+        env_ids = np.atleast_1d(np.asarray(env_ids, dtype=int))
+        if isinstance(courses, Course):
+            courses = [courses] * len(env_ids)
+        courses = list(courses)
+        if len(courses) != len(env_ids):
+            raise BrachiaError(f"set_courses: {len(courses)} courses given for "
+                               f"{len(env_ids)} environments")
+        if np.any((env_ids < 0) | (env_ids >= self.num_envs)):
+            raise BrachiaError(f"set_courses: env ids {env_ids.tolist()} outside "
+                               f"0-{self.num_envs - 1}")
+        most = self.bar_centre.shape[1]
+        for e, course in zip(env_ids, courses, strict=True):
+            if not isinstance(course, Course):
+                raise BrachiaError(f"set_courses: env {e}: {type(course).__name__} is not "
+                                   "a Course")
+            if not 1 <= len(course.bars) <= most:
+                raise BrachiaError(f"set_courses: env {e}: course {course.name!r} has "
+                                   f"{len(course.bars)} bars; this engine was built for "
+                                   f"1 to {most}")
+        self._write_courses(env_ids, courses)
+        for e, course in zip(env_ids, courses, strict=True):
+            self.courses[e] = course
+        self._fill_bar_rows(env_ids)
+        self._state = None
+
     @property
     def state(self) -> EngineState:
         if self._state is None:
@@ -389,12 +431,21 @@ class Engine(ABC):
         self.bar_axis = np.zeros((self.num_envs, nb, 3))
         self.bar_radius = np.zeros((self.num_envs, nb))
         self.bar_half_length = np.zeros((self.num_envs, nb))
-        for e, course in enumerate(self.courses):
-            for b, bar in enumerate(course.bars):
-                self.bar_centre[e, b] = bar.center
-                self.bar_axis[e, b] = bar.axis
-                self.bar_radius[e, b] = bar.radius
-                self.bar_half_length[e, b] = 0.5 * bar.length
+        self._fill_bar_rows(range(self.num_envs))
+
+    def _fill_bar_rows(self, env_ids) -> None:
+        """The bar tables' rows of ``env_ids`` from ``self.courses``; padding rows zero."""
+        for e in env_ids:
+            bars = self.courses[e].bars
+            rows = np.array([(*bar.center, *bar.axis, bar.radius, 0.5 * bar.length)
+                             for bar in bars], dtype=np.float64)  # (bars, 8)
+            for table in (self.bar_centre, self.bar_axis, self.bar_radius,
+                          self.bar_half_length):
+                table[e] = 0.0
+            self.bar_centre[e, :len(bars)] = rows[:, 0:3]
+            self.bar_axis[e, :len(bars)] = rows[:, 3:6]
+            self.bar_radius[e, :len(bars)] = rows[:, 6]
+            self.bar_half_length[e, :len(bars)] = rows[:, 7]
 
     def _compute_state(self) -> EngineState:
         n = self.num_envs

@@ -335,6 +335,11 @@ class MjxEngine(Engine):
         mask[env_ids] = True
         self._refresh_all(mask)
 
+    def _write_courses(self, env_ids, courses) -> None:
+        raise BrachiaError("engine mjx cannot change an env's course after it is built "
+                           "(set_courses is not supported); build it with those courses, "
+                           "or use --engine mujoco")
+
     def set_fixture(self, env_ids, enabled):
         ids_np = np.atleast_1d(np.asarray(env_ids, dtype=int))
         ids = self._jax.device_put(ids_np, self.device)

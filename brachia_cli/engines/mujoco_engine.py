@@ -190,6 +190,93 @@ def build_spec(robot: RobotModel, course: Course, config: EngineConfig,
     return spec
 
 
+#: MuJoCo's tolerance when its BVH builder compares lengths (mjEPS)
+_BVH_EPS = 1e-14
+
+
+def bar_geometry(courses: list[Course], num_bars: int) -> dict[str, np.ndarray]:
+    """The bar geoms ``build_spec`` compiles for each course (its C-engine variant), as
+    arrays: K courses, B = ``num_bars`` slots (padding: copies of the course's last bar,
+    ``real`` False), three geoms a slot (the capsule, cap 0, cap 1) in the frame of the
+    bar's body, which is the world's. What the compiler derives from ``fromto`` (position,
+    orientation, half length) and from the sizes (the local bounding box ``aabb`` and
+    sphere ``rbound`` the broadphase reads) is computed as MuJoCo's compiler does it;
+    tests/test_engine_set_courses.py checks every model field against a fresh compile."""
+    rows = [list(c.bars) + [c.bars[-1]] * (num_bars - len(c.bars)) for c in courses]
+    table = np.array([[(*bar.center, *bar.axis, bar.length, bar.diameter, bar.end_caps.diameter,
+                        bar.end_caps.thickness) for bar in row] for row in rows],
+                     dtype=np.float64).reshape(len(courses), num_bars, 10)  # (K, B, 10)
+    c, a = table[..., 0:3], table[..., 3:6]
+    half, thick = 0.5 * table[..., 6:7], table[..., 9:10]  # (K, B, 1)
+    radius = 0.5 * table[..., [7, 8, 8]]  # (K, B, 3): the capsule's, the caps'
+    # fromto of each geom, with build_spec's own arithmetic: (K, B, 3 geoms, 3)
+    ends = [c + sign * (half + 0.5 * thick) * a for sign in (-1.0, 1.0)]
+    start = np.stack([c - half * a, *(p - 0.5 * thick * a for p in ends)], 2)
+    stop = np.stack([c + half * a, *(p + 0.5 * thick * a for p in ends)], 2)
+    pos = 0.5 * (start + stop)
+    down = start - stop  # the compiler turns the geom's z onto from - to
+    length = np.linalg.norm(down, axis=-1)
+    axis = np.stack([-down[..., 1], down[..., 0], np.zeros_like(length)], -1) / length[..., None]
+    turn = np.arctan2(np.linalg.norm(axis, axis=-1), down[..., 2] / length)
+    quat = np.concatenate([np.cos(0.5 * turn)[..., None],
+                           axis * np.sin(0.5 * turn)[..., None]], -1)
+    hl = 0.5 * length  # (K, B, 3) half lengths
+    capsule = np.array([True, False, False])  # the bar; its caps are cylinders
+    size = np.stack([radius, hl, np.zeros_like(hl)], -1)
+    extent = np.where(capsule, hl + radius, hl)
+    aabb = np.concatenate([np.zeros_like(pos), np.stack([radius, radius, extent], -1)], -1)
+    rbound = np.where(capsule, radius + hl, np.sqrt(radius ** 2 + hl ** 2))
+    real = np.arange(num_bars)[None, :] < np.array([len(c.bars) for c in courses])[:, None]
+    return {"geom_pos": pos, "geom_quat": quat, "geom_size": size, "geom_aabb": aabb,
+            "geom_rbound": rbound, "real": real}
+
+
+def _box(pos, quat, aabb) -> np.ndarray:
+    """(..., 6) min and max corners, in the body frame, of geoms' local boxes (centred on
+    the geom: the reach of a turned box along each axis is |R| times its half sizes)."""
+    rot = quat_to_rot(quat.reshape(-1, 4)).reshape(*quat.shape[:-1], 3, 3)
+    reach = (np.abs(rot) * aabb[..., None, 3:]).sum(-1)
+    return np.concatenate([pos - reach, pos + reach], -1)
+
+
+def _longest(box) -> np.ndarray:
+    """The axis MuJoCo's BVH builder splits a box along: the longest edge, by mjEPS."""
+    edge = box[..., 3:] - box[..., :3]
+    axis = np.where(edge[..., 1] >= edge[..., 0] + _BVH_EPS, 1, 0)
+    pick = np.take_along_axis(edge, axis[..., None], -1)[..., 0]
+    return np.where(edge[..., 2] >= pick + _BVH_EPS, 2, axis)
+
+
+def bar_bvh(geometry: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Each bar body's bounding-volume hierarchy (MuJoCo's midphase) as its compiler
+    builds it over the three geoms: the root, the leaf lowest along the root's longest
+    axis, the node of the other two, their two leaves (pre-order). Returns the nodes'
+    boxes (K, B, 5, 6) as centre and half sizes, and which geom of the slot each leaf of
+    nodes 1, 3 and 4 holds (K, B, 3)."""
+    pos = geometry["geom_pos"]
+    box = _box(pos, geometry["geom_quat"], geometry["geom_aabb"])  # (K, B, 3, 6)
+
+    def union(boxes):
+        return np.concatenate([boxes[..., :3].min(-2), boxes[..., 3:].max(-2)], -1)
+
+    def along(axis, which):  # position of the geoms ``which`` (K, B, M) along ``axis``
+        picked = np.take_along_axis(pos, which[..., None], 2)  # (K, B, M, 3)
+        return np.take_along_axis(picked, axis[..., None, None], 3)[..., 0]
+
+    root = union(box)
+    order = np.argsort(along(_longest(root), np.broadcast_to([0, 1, 2], pos.shape[:3])), -1,
+                       kind="stable")
+    rest = order[..., 1:]  # (K, B, 2)
+    pair = union(np.take_along_axis(box, rest[..., None], 2))
+    rest = np.take_along_axis(rest, np.argsort(along(_longest(pair), rest), -1,
+                                               kind="stable"), -1)
+    leaves = np.concatenate([order[..., :1], rest], -1)  # nodes 1, 3, 4
+    leaf = np.take_along_axis(box, leaves[..., None], 2)
+    nodes = np.stack([root, leaf[..., 0, :], pair, leaf[..., 1, :], leaf[..., 2, :]], 2)
+    low, high = nodes[..., :3], nodes[..., 3:]
+    return np.concatenate([0.5 * (high + low), 0.5 * (high - low)], -1), leaves
+
+
 def _add_sensors(spec: mujoco.MjSpec, robot: RobotModel, contact: bool = True) -> None:
     """What the engine path reads back: hand frames, hook-bar and forearm-bar contacts
     (bars as the ``course`` subtree, so forces are those of the bars on the robot; left
@@ -581,6 +668,38 @@ class MujocoEngine(Engine):
         model.actuator_gainprm[self._servo, 0] = on * np.asarray(kp)
         model.actuator_biasprm[self._servo, 1] = -on * np.asarray(kp)
         model.actuator_biasprm[self._servo, 2] = -on * np.asarray(kd)
+
+    def _write_courses(self, env_ids, courses) -> None:
+        """Every env has its own MjModel: its bar geoms are moved and resized in place,
+        with what MuJoCo's compiler derives from them (bounding boxes and spheres, the bar
+        bodies' BVH and collision bits); padding slots are made inert as ``build_spec``
+        makes them. A slot that was padding at build has no BVH: MuJoCo then tests its
+        three geoms pair by pair, which finds the same contacts."""
+        m = self.models[0]
+        nb = self.bar_centre.shape[1]
+        gids = self._bar_geoms.reshape(nb, 3)  # (B, 3): capsule, cap 0, cap 1 of each slot
+        bodies = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"bar{b}")
+                           for b in range(nb)])
+        geometry = bar_geometry(courses, nb)
+        nodes, leaves = bar_bvh(geometry)
+        real = geometry["real"]  # (K, B)
+        for k, e in enumerate(env_ids):
+            model = self.models[e]
+            for name in ("geom_pos", "geom_quat", "geom_size", "geom_aabb", "geom_rbound"):
+                getattr(model, name)[gids] = geometry[name][k]
+            on = real[k][:, None]  # (B, 1): the slot's geoms collide, and show
+            model.geom_contype[gids] = np.where(on, WORLD_GROUP, 0)
+            model.geom_conaffinity[gids] = np.where(on, ROBOT_GROUP, 0)
+            model.geom_rgba[gids, 3] = np.where(on, 1.0, 0.0)
+            model.body_contype[bodies] = np.where(real[k], WORLD_GROUP, 0)
+            model.body_conaffinity[bodies] = np.where(real[k], ROBOT_GROUP, 0)
+            tree = model.body_bvhadr[bodies] >= 0  # the slots real at build
+            adr = model.body_bvhadr[bodies[tree]][:, None]
+            model.bvh_aabb[adr + np.arange(5)] = nodes[k, tree]
+            model.bvh_nodeid[adr + np.array([1, 3, 4])] = np.take_along_axis(
+                gids[tree], leaves[k, tree], 1)
+        if self._batched:
+            self._bar_valid[env_ids] = real
 
     def set_friction(self, env_ids, friction):
         for e, mu in zip(np.atleast_1d(env_ids), np.atleast_1d(friction), strict=True):

@@ -77,6 +77,14 @@ _FLOOR_HALF = (50.0, 50.0, 0.5)
 MAX_ENVS_PER_CLIENT = 32
 #: the floor collides with every env's group
 _ALL_GROUPS = -1
+#: where a bar slot a new course leaves over waits (``set_courses``): below the floor
+#: slab, where no robot reaches (static bodies never collide with each other)
+_PARKED = (0.0, 0.0, -100.0)
+
+
+def _bar_size(bar) -> tuple[float, float, float, float]:
+    """What a bar body's collision shapes are made of: diameter, length, end caps."""
+    return bar.diameter, bar.length, bar.end_caps.diameter, bar.end_caps.thickness
 
 
 def _group_bit(slot: int) -> int:
@@ -174,7 +182,8 @@ class PyBulletEngine(Engine):
         self._step_cids: list[int] = []  # every client once
         self._own_clients: list[BulletClient] = []
         self.robots: list[int] = []
-        self._bar_bodies: list[list[int]] = []
+        self._bar_bodies: list[list[int]] = []  # per env: capsule, cap, cap of each slot
+        self._bar_sizes: list[list[tuple]] = []  # per env: the shapes' sizes of each slot
         self._base_com = np.zeros((n, 3))
         self._masses = np.tile([link.mass for link in self.robot.links], (n, 1))
         self._coms = np.tile(np.stack([link.com for link in self.robot.links]), (n, 1, 1))
@@ -189,6 +198,7 @@ class PyBulletEngine(Engine):
             self.clients.append(self._own_clients[-1])
             self._cids.append(self._own_clients[-1]._client)
             self._bar_bodies.append([])
+            self._bar_sizes.append([])
             for b, bar in enumerate(course.bars):
                 self._add_bar(e, b, bar, bar_of_body[-1])
             self.robots.append(-1)
@@ -251,23 +261,29 @@ class PyBulletEngine(Engine):
                 c.setCollisionFilterGroupMask(floor, -1, _ALL_GROUPS, _ALL_GROUPS)
         return c
 
+    @staticmethod
+    def _bar_poses(bar) -> tuple[list, list]:
+        """The orientation of a bar's bodies and the positions of the capsule and its
+        two caps. Shapes lie along z: z is turned onto the bar axis (x by -90 deg, then
+        yaw)."""
+        orn = pb.getQuaternionFromEuler([-math.pi / 2, 0.0, bar.yaw])
+        axis = np.asarray(bar.axis)
+        reach = 0.5 * bar.length + 0.5 * bar.end_caps.thickness
+        caps = [list(np.asarray(bar.center) + sign * reach * axis) for sign in (-1.0, 1.0)]
+        return orn, [bar.center, *caps]
+
     def _add_bar(self, e: int, b: int, bar, bar_of_body: dict[int, int]) -> None:
         c = self.clients[e]
-        # shapes lie along z: turn z onto the bar axis (x by -90 deg, then yaw)
-        orn = c.getQuaternionFromEuler([-math.pi / 2, 0.0, bar.yaw])
+        orn, positions = self._bar_poses(bar)
         shape = c.createCollisionShape(pb.GEOM_CAPSULE, radius=bar.radius, height=bar.length)
-        body = c.createMultiBody(0, shape, basePosition=bar.center, baseOrientation=orn)
-        bar_of_body[body] = b
-        self._bar_bodies[e].append(body)
-        axis = np.asarray(bar.axis)
         caps = bar.end_caps
         cap_shape = c.createCollisionShape(pb.GEOM_CYLINDER, radius=0.5 * caps.diameter,
                                            height=caps.thickness)
-        for sign in (-1.0, 1.0):
-            pos = np.asarray(bar.center) + sign * (0.5 * bar.length + 0.5 * caps.thickness) * axis
-            cap = c.createMultiBody(0, cap_shape, basePosition=list(pos), baseOrientation=orn)
-            bar_of_body[cap] = b
-            self._bar_bodies[e].append(cap)
+        for pos, kind in zip(positions, (shape, cap_shape, cap_shape), strict=True):
+            body = c.createMultiBody(0, kind, basePosition=pos, baseOrientation=orn)
+            bar_of_body[body] = b
+            self._bar_bodies[e].append(body)
+        self._bar_sizes[e].append(_bar_size(bar))
         for body_id in self._bar_bodies[e][-3:]:
             # PyBullet multiplies the two bodies' coefficients: bars carry 1, hooks carry mu
             c.changeDynamics(body_id, -1, lateralFriction=1.0)
@@ -440,6 +456,48 @@ class PyBulletEngine(Engine):
             pb.resetBasePositionAndOrientation(body, p, o, physicsClientId=c)
             pb.resetBaseVelocity(body, v, w, physicsClientId=c)
             pb.resetJointStatesMultiDof(body, jidx, qe, qde, physicsClientId=c)
+
+    def _write_courses(self, env_ids, courses) -> None:
+        """Each slot's bodies are moved to the new bar (PyBullet resets a static body's
+        pose in ~6 us). A slot the env has no bodies for yet gets them, once; a slot the
+        course leaves over is parked below the floor. PyBullet cannot resize a shape: a
+        new size would cost a new body (~0.3 ms each, measured) and a shape PyBullet never
+        frees once a body has used it, so a bar of another size is refused."""
+        for e, course in zip(env_ids, courses, strict=True):
+            for b, bar in enumerate(course.bars[:len(self._bar_sizes[e])]):
+                if _bar_size(bar) != self._bar_sizes[e][b]:
+                    have = "/".join(f"{v:g}" for v in self._bar_sizes[e][b])
+                    want = "/".join(f"{v:g}" for v in _bar_size(bar))
+                    raise BrachiaError(
+                        f"engine pybullet: env {e} bar {b}: course {course.name!r} has a bar "
+                        f"of {want} m (diameter/length/cap diameter/cap thickness) where the "
+                        f"engine's is {have} m; PyBullet cannot resize a bar, so build the "
+                        "engine with these sizes or use --engine mujoco")
+        for e, course in zip(env_ids, courses, strict=True):
+            cid, slots = self._cids[e], len(self._bar_sizes[e])
+            for b, bar in enumerate(course.bars):
+                if b >= slots:
+                    added: dict[int, int] = {}
+                    self._add_bar(e, b, bar, added)
+                    self._index_bar_bodies(e, added)
+                    continue
+                orn, positions = self._bar_poses(bar)
+                for body, pos in zip(self._bar_bodies[e][3 * b:3 * b + 3], positions,
+                                     strict=True):
+                    pb.resetBasePositionAndOrientation(body, pos, orn, physicsClientId=cid)
+            for body in self._bar_bodies[e][3 * len(course.bars):]:
+                pb.resetBasePositionAndOrientation(body, _PARKED, (0.0, 0.0, 0.0, 1.0),
+                                                   physicsClientId=cid)
+
+    def _index_bar_bodies(self, e: int, bar_of_body: dict[int, int]) -> None:
+        """Enter new bar bodies of env ``e`` in the body -> bar table of its client."""
+        width = 1 + max(bar_of_body)
+        if width > self._bar_of_body.shape[1]:
+            grown = np.full((len(self._bar_of_body), width), -1, dtype=np.int64)
+            grown[:, :self._bar_of_body.shape[1]] = self._bar_of_body
+            self._bar_of_body = grown
+        for body, b in bar_of_body.items():
+            self._bar_of_body[self._client_of_env[e], body] = b
 
     def set_fixture(self, env_ids, enabled):
         for e in np.atleast_1d(env_ids):

@@ -9,7 +9,8 @@ Per policy step nothing is pickled: the targets and gains live in shared memory 
 workers' engines use *as* their ``q_target``, ``kp`` and ``kd``; each worker writes every
 field of its :class:`EngineState` into shared arrays after every command; the parent
 sends a one-byte "step" to each worker and waits for a one-byte answer. The rare
-operations (reset, friction, inertials, fixture, close) go through the same pipe, pickled.
+operations (reset, courses, friction, inertials, fixture, close) go through the same
+pipe, pickled.
 
 Start method: ``spawn``. The training process has imported torch (OpenMP and intra-op
 thread pools, possibly a CUDA context); a ``fork`` copies a process whose other threads
@@ -407,6 +408,14 @@ class WorkerEngine(Engine):
 
     def set_fixture(self, env_ids, enabled: bool) -> None:
         self._scatter("set_fixture", env_ids, enabled=bool(enabled))
+
+    def _write_courses(self, env_ids, courses) -> None:
+        """Each worker's engine takes its envs' courses (pickled, like a reset); the
+        parent's tables follow in :meth:`Engine.set_courses`."""
+        calls = {}
+        for w, (rows, local) in self._split(env_ids).items():
+            calls[w] = ((local, [courses[r] for r in rows]), {})
+        self._call("set_courses", calls)
 
     def close(self) -> None:
         if self._conns:
