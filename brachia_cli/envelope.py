@@ -3,22 +3,22 @@ defined once, in the robot's ``envelope.yaml``, and read by eval (would deploy s
 trial, when, by which rule), training (:mod:`brachia_cli.builtin.terminations`) and deploy
 (:mod:`brachia_cli.deploy.safety`).
 
-Every rule is meant to read only what the real robot has: the torso IMU (angular rate,
-specific force, orientation), the motors' encoders (q, q-dot) and the hooks' heights. One
-input has no estimate on the robot yet: the robot has no estimate of its hooks' world
-height (forward kinematics places them relative to the torso, and nothing on the robot
-measures the torso's own height), so ``support_lost`` fires in eval (which passes the
-simulator's hook heights) and not in deploy (docs/deploy.md). ``free_fall`` fires in
-both: eval passes the simulator's torso acceleration, deploy the IMU's accelerometer.
-Each rule in the file states its threshold, unit, source and the fault it catches; a rule
-without a source or with a threshold that is not a positive number is a one-line error
-naming the file and the rule.
+Every rule reads only what the real robot has: the torso IMU (angular rate, specific
+force, orientation) and the motors' encoders (q, q-dot). ``support_lost`` needs the hooks'
+world heights, which nothing on the robot measures: :class:`HookHeightEstimate` estimates
+them from the IMU and forward kinematics (the torso's vertical velocity integrated from
+the accelerometer, pulled towards what the slower hook's kinematics says it is if that hook
+holds its bar), and eval and deploy both apply the rule to that estimate. ``free_fall``
+reads the accelerometer in both: eval passes the simulator's torso acceleration, deploy the
+IMU's. Each rule in the file states its threshold, unit, source and the fault it catches;
+a rule without a source or with a threshold that is not a positive number is a one-line
+error naming the file and the rule.
 
 :class:`EnvelopeMonitor` evaluates the rules on a batch, one call per sample, at any rate:
 arrays are ``(N, ...)``, ``N`` robots (eval's trials). Deploy applies the same thresholds
-through :func:`brachia_cli.deploy.safety.check_imu`, its reply check and its free-fall
-check, which filters the IMU's specific force with :func:`low_pass_specific_force`, the
-function the monitor uses.
+through :func:`brachia_cli.deploy.safety.check_imu`, its reply check, its free-fall check
+(:func:`low_pass_specific_force`, the function the monitor uses) and its support check
+(:class:`HookHeightEstimate` and :class:`SupportLostWindow`, the monitor's own).
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from brachia_cli.errors import BrachiaError, read_yaml
+from brachia_cli.robot.rotations import quat_to_rot
 
 GRAVITY = 9.81  # m/s^2
 
@@ -48,6 +49,9 @@ class Rule:
     source: str
     fault: str
     window_s: float = 0.0  # the rule's time window or filter constant, where it has one
+    #: support_lost only: the time constant that pulls :class:`HookHeightEstimate`'s
+    #: integrated torso velocity towards the supporting hook's kinematics
+    estimator_tau_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -105,15 +109,21 @@ def load_envelope(path: str | Path | None = None) -> Envelope:
         for key in ("source", "fault", "unit"):
             if not isinstance(spec.get(key), str) or not spec[key].strip():
                 raise BrachiaError(f"{path}: rule {name!r}: needs a {key!r} (text)")
-        extra = sorted(set(spec) - {"threshold", "unit", "source", "fault", "window_s"})
+        allowed = {"threshold", "unit", "source", "fault", "window_s"}
+        if name == "support_lost":
+            allowed.add("estimator_tau_s")
+        extra = sorted(set(spec) - allowed)
         if extra:
             raise BrachiaError(f"{path}: rule {name!r}: unknown field(s) {', '.join(extra)}")
         window = spec.get("window_s", 0.0)
         if name in ("free_fall", "support_lost"):
             window = _positive(path, f"rule {name!r} window_s", window)
+        tau = 0.0
+        if name == "support_lost":
+            tau = _positive(path, f"rule {name!r} estimator_tau_s", spec.get("estimator_tau_s"))
         rules[name] = Rule(name, _positive(path, f"rule {name!r}", spec.get("threshold")),
                            spec["unit"].strip(), spec["source"].strip(),
-                           spec["fault"].strip(), float(window))
+                           spec["fault"].strip(), float(window), tau)
     ranges = data.get("imu_range")
     if not isinstance(ranges, dict) or sorted(ranges) != sorted(IMU_RANGES):
         raise BrachiaError(f"{path}: 'imu_range' must give {', '.join(IMU_RANGES)}")
@@ -135,6 +145,74 @@ def is_free_fall(force, rule: Rule):
     return force < rule.threshold
 
 
+class HookHeightEstimate:
+    """The hooks' world heights (up to one constant), from what the robot measures: the
+    IMU's orientation and specific force, and the hooks' positions in the torso frame from
+    forward kinematics on the encoders. One :meth:`update` per sample, ``n`` robots.
+
+    Nothing on the robot measures the torso's height, so the torso's vertical velocity
+    ``v`` is integrated from the accelerometer: ``a_z = (R f)_z - g``. Integration alone
+    drifts (the start's velocity, a bias), so each sample pulls ``v`` towards the velocity
+    the kinematics give if the hook that moves least holds its bar (that hook's world speed
+    towards zero), with time constant ``tau``: a hanging or swinging robot always has a
+    hook on a bar, and that hook's world speed is near zero. In a fall no hook holds: the
+    accelerometer says the torso falls while the kinematics say no hook is fixed, and the
+    slower hook's estimated speed falls towards ``-g tau`` (``-g t`` for ``t << tau``).
+
+    Each hook's height is the torso's (integrated ``v``) plus ``(R r_h)_z``, its height
+    above the torso. The ``support_lost`` rule (:class:`SupportLostWindow`) reads them."""
+
+    def __init__(self, n: int, tau: float):
+        if not tau > 0:
+            raise ValueError(f"HookHeightEstimate: tau must be positive, got {tau!r}")
+        self.tau = float(tau)
+        self.v = np.zeros(n)  # (N,) the torso's estimated vertical velocity, m/s
+        self.z = np.zeros(n)  # (N,) the torso's estimated height change since the start, m
+        self.rel_z: np.ndarray | None = None  # (N, 2) the hooks' heights above the torso
+        self.a_z: np.ndarray | None = None  # (N,) the last sample's vertical acceleration
+
+    def update(self, dt: float, quat, accel, hooks_torso) -> np.ndarray:
+        """The (N, 2) hook heights after a sample taken ``dt`` s after the last one:
+        ``quat`` (N, 4) w-x-y-z the torso's orientation, ``accel`` (N, 3) the specific force
+        in the torso frame (m/s^2; +g upward at rest), ``hooks_torso`` (N, 2, 3) the hooks'
+        points in the torso frame (m)."""
+        R = quat_to_rot(np.asarray(quat, dtype=float))  # (N, 3, 3)
+        rel_z = np.einsum("nj,nhj->nh", R[:, 2, :], np.asarray(hooks_torso, dtype=float))
+        a_z = np.einsum("nj,nj->n", R[:, 2, :], np.asarray(accel, dtype=float)) - GRAVITY
+        if self.rel_z is None or dt <= 0:
+            self.rel_z, self.a_z = rel_z, a_z
+            return self.z[:, None] + rel_z
+        # the trapezoid over the interval, as the finite difference of rel_z spans it
+        self.v = self.v + 0.5 * (self.a_z + a_z) * dt
+        self.a_z = a_z
+        hook_v = self.v[:, None] + (rel_z - self.rel_z) / dt  # (N, 2) each hook's speed
+        slower = np.take_along_axis(hook_v, np.abs(hook_v).argmin(axis=1)[:, None], 1)[:, 0]
+        self.v = self.v - min(1.0, dt / self.tau) * slower
+        self.z = self.z + self.v * dt
+        self.rel_z = rel_z
+        return self.z[:, None] + rel_z
+
+
+class SupportLostWindow:
+    """The ``support_lost`` rule on a stream of hook heights: both hooks lower than
+    ``window_s`` ago by more than the threshold (neither holds a bar: a swing moves the
+    support hook a few cm about its bar). Samples are stamped, so any rate works."""
+
+    def __init__(self, rule: Rule):
+        self.rule = rule
+        self.samples: list[tuple[float, np.ndarray]] = []  # (t, (N, 2) heights), oldest first
+        self.drop: np.ndarray | None = None  # (N,) the last sample's drop of the higher hook
+
+    def update(self, t: float, hook_z) -> np.ndarray:
+        """Feed the heights at time ``t`` (s); the (N,) bool: the rule broken now."""
+        self.samples.append((float(t), np.asarray(hook_z, dtype=float)))
+        # keep the newest sample at least window_s old, and everything after it
+        while len(self.samples) > 1 and self.samples[1][0] <= t - self.rule.window_s + 1e-9:
+            self.samples.pop(0)
+        self.drop = (self.samples[0][1] - self.samples[-1][1]).min(axis=-1)
+        return self.drop > self.rule.threshold
+
+
 class EnvelopeMonitor:
     """The envelope's rules on ``n`` robots, one :meth:`update` per sample.
 
@@ -146,28 +224,31 @@ class EnvelopeMonitor:
         self.velocity_limit = np.asarray(velocity_limit, dtype=float)
         self.lower, self.upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
         self.force = np.full(n, GRAVITY)  # the low-passed specific force, m/s^2
-        self.hook_z: list[np.ndarray] = []  # (N, 2) the hooks' heights, newest last
+        sl = envelope["support_lost"]
+        self.hooks = HookHeightEstimate(n, sl.estimator_tau_s)
+        self.support = SupportLostWindow(sl)
+        self.t = 0.0  # s since the first sample
 
-    def update(self, dt: float, quat, ang_vel, q, qd, accel=None,
+    def update(self, dt: float, quat, ang_vel, q, qd, accel=None, hooks_torso=None,
                hook_z=None) -> dict[str, np.ndarray]:
         """Each rule's (N,) bool: broken at this sample. ``quat`` (N, 4) w-x-y-z,
-        ``ang_vel`` (N, 3) rad/s (torso frame), ``q``/``qd`` (N, J), ``accel`` (N, 3) the
-        accelerometer's specific force (m/s^2), ``hook_z`` (N, 2) the hooks' heights (m);
-        without ``accel`` the free-fall rule, without ``hook_z`` the support rule cannot
-        fire."""
+        ``ang_vel`` (N, 3) rad/s, ``accel`` (N, 3) the accelerometer's specific force
+        (m/s^2), both in the torso frame; ``q``/``qd`` (N, J); ``hooks_torso`` (N, 2, 3)
+        the hooks' points in the torso frame (forward kinematics). ``support_lost`` reads
+        :class:`HookHeightEstimate`'s heights from ``accel`` and ``hooks_torso``, as deploy
+        does; ``hook_z`` (N, 2), the hooks' true heights (a simulator's), replaces that
+        estimate for analysis. Without ``accel`` the free-fall rule cannot fire; without
+        ``hooks_torso`` or ``accel`` (and no ``hook_z``) the support rule cannot."""
         e = self.env
         quat = np.asarray(quat, dtype=float)
+        self.t += dt
         out = {}
-        sl = e["support_lost"]
+        if hook_z is None and hooks_torso is not None and accel is not None:
+            hook_z = self.hooks.update(dt, quat, accel, hooks_torso)
         if hook_z is None:
             out["support_lost"] = np.zeros(len(quat), dtype=bool)
         else:
-            # both hooks lower than ``window_s`` ago by more than the threshold: neither
-            # holds a bar (a swing moves the support hook a few cm about its bar)
-            self.hook_z.append(np.asarray(hook_z, dtype=float))
-            del self.hook_z[:-(max(1, round(sl.window_s / dt)) + 1)]
-            drop = (self.hook_z[0] - self.hook_z[-1]).min(axis=-1)
-            out["support_lost"] = drop > sl.threshold
+            out["support_lost"] = self.support.update(self.t, hook_z)
         ff = e["free_fall"]
         if accel is None:
             out["free_fall"] = np.zeros(len(quat), dtype=bool)
@@ -207,5 +288,6 @@ def check_imu_values(envelope: Envelope, quat, ang_vel, accel=None) -> str | Non
     return None
 
 
-__all__ = ["Envelope", "EnvelopeMonitor", "Rule", "RULES", "load_envelope", "envelope_path",
-           "check_imu_values", "low_pass_specific_force", "is_free_fall"]
+__all__ = ["Envelope", "EnvelopeMonitor", "HookHeightEstimate", "Rule", "RULES",
+           "SupportLostWindow", "load_envelope", "envelope_path", "check_imu_values",
+           "low_pass_specific_force", "is_free_fall"]

@@ -161,7 +161,9 @@ def test_preflight_refuses_a_pose_far_from_hanging(robot, tmp_path):
     sim.place(pose.base_pos, pose.base_quat, q)
     sim.start()
     try:
-        code, loop, records = deploy(robot, sim, tmp_path)
+        # no listen before the first frame: in its 0.1 s the unpowered shoulder roll
+        # sags from 0.59 to 0.535 rad, inside the limit's margin again
+        code, loop, records = deploy(robot, sim, tmp_path, cfg=replace(FAST, listen_s=0.0))
     finally:
         sim.stop()
     assert code == EXIT_SAFETY_STOP

@@ -108,14 +108,10 @@ def test_one_late_reply_is_counted_late_not_used_and_not_a_fault(robot, hil, inj
     assert all(r["q"][ELBOW] != pytest.approx(-1.0, abs=1e-3) for r in cycles(records))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "after two silent rounds the bus no longer waits for the motor before sending to it, "
-    "so its next reply cannot be told from a late one; it is counted late, the motor owed "
-    "again, and 'late replies' stops the run. Waiting for every owed motor fixes it but "
-    "slows the damping of a motor whose replies are all late (docs/deploy.md)"))
 def test_a_motor_silent_for_two_cycles_recovers(robot, hil, tmp_path):
-    """Two lost replies in a row (under the 3-cycle missing rule): the first reply after
-    them cannot be told from a late one and is not used, the next one is the state again."""
+    """Two lost replies in a row (under the 3-cycle missing rule): before each round the
+    bus waits one more window for the reply the motor owes, writes it off when none
+    comes, and the motor's answer to the next round is its state again."""
     motor = robot.joints[ELBOW].can_id
 
     def silence(loop):

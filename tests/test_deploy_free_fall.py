@@ -24,6 +24,7 @@ from brachia_cli.deploy.safety import (
     EXIT_SAFETY_STOP,
     FreeFallCheck,
     SafetyFault,
+    SupportCheck,
 )
 from brachia_cli.deploy.setup import HIL_FAULTS, DeploySettings, open_deployment
 from brachia_cli.envelope import GRAVITY, EnvelopeMonitor, load_envelope
@@ -31,6 +32,7 @@ from brachia_cli.robot.rotations import quat_to_rot
 
 ENVELOPE = load_envelope()
 FREE_FALL = ENVELOPE["free_fall"]
+SUPPORT_LOST = ENVELOPE["support_lost"]
 DROP_LIMIT_M = 0.3  # the torso must not have fallen further when the rule fires
 
 
@@ -165,10 +167,22 @@ def test_the_soft_start_and_the_hold_stay_near_g_and_every_cycle_logs_it(robot, 
 
 
 # ------------------------------------------------------------------ the drop
-def test_a_drop_stops_by_free_fall_before_the_torso_has_fallen_03_m(tmp_path, monkeypatch):
+#: per stopping rule: the console's words, and when it fires after the bars let go (s)
+DROP_STOPS = {
+    # the filter's time from rest, 0.15 ln(9.81 / 2.5)
+    "free fall": ("free fall: low-passed |specific force|", 0.21),
+    # both hooks' estimated drop passes 0.10 m over 0.1 s: g/2 (0.2 t - 0.01) = 0.10 at
+    # t = 0.15 s for a free fall, a little later with the estimate's pull towards support
+    "support lost": ("support lost: both hooks at least", 0.16),
+}
+
+
+@pytest.mark.parametrize("rule", ["support lost", "free fall"])
+def test_a_drop_stops_before_the_torso_has_fallen_03_m(tmp_path, monkeypatch, rule):
     """``brachia deploy --hil --fault drop``: 1 s into policy control (no policy: the
-    default pose held) the bars let go; the rule fires 0.21 s later, the torso 0.21 m
-    lower, and the robot is damped and disabled."""
+    default pose held) the bars let go. The support rule fires first (the hooks' estimated
+    heights drop); with it switched off, the free-fall rule fires 0.21 s after the release.
+    Either way the torso is less than 0.3 m lower and the robot is damped and disabled."""
     assert "drop" in HIL_FAULTS
     seen = {}
     switches = deploy_setup.fault_switches
@@ -184,36 +198,40 @@ def test_a_drop_stops_by_free_fall_before_the_torso_has_fallen_03_m(tmp_path, mo
                 seen["highest_z"] = max(seen.get("highest_z", -math.inf), sim.torso_height)
         return hook
 
-    check = FreeFallCheck.check
-
-    def watched_check(self, imu, t):
-        try:
-            check(self, imu, t)
-        except SafetyFault:
-            seen["stop_z"] = seen["sim"].torso_height
-            raise
+    def watched(check):
+        def wrapper(self, *args):
+            try:
+                check(self, *args)
+            except SafetyFault:
+                seen["stop_z"] = seen["sim"].torso_height
+                raise
+        return wrapper
 
     monkeypatch.setattr(deploy_setup, "fault_switches", watched_switches)
-    monkeypatch.setattr(FreeFallCheck, "check", watched_check)
+    monkeypatch.setattr(FreeFallCheck, "check", watched(FreeFallCheck.check))
+    if rule == "free fall":
+        monkeypatch.setattr(SupportCheck, "check", lambda self, imu, q, t: None)
+    else:
+        monkeypatch.setattr(SupportCheck, "check", watched(SupportCheck.check))
     log = tmp_path / "drop.jsonl"
     r = CliRunner().invoke(cli, ["deploy", "--hil", "--yes", "--duration", "3", "--fault",
                                  "drop", "--log", str(log)])
     assert r.exit_code == EXIT_SAFETY_STOP, r.output
+    words, expected_s = DROP_STOPS[rule]
     line = next(x for x in r.output.splitlines() if x.startswith("safety stop:"))
-    assert "free fall: low-passed |specific force|" in line and "below 2.5" in line
-    assert "disable confirmed by every motor" in line
+    assert words in line and "disable confirmed by every motor" in line, line
     records = [json.loads(x) for x in log.read_text().splitlines()]
     safety = events(records, "safety")
-    assert len(safety) == 1 and safety[0]["rule"] == "free fall"
+    assert len(safety) == 1 and safety[0]["rule"] == rule
     drop = seen["highest_z"] - seen["stop_z"]
     after = (safety[0]["cycle"] - seen["armed_cycle"]) / 200  # 200 Hz cycles
-    print(f"free fall {after:.3f} s after the bars let go, the torso {drop:.3f} m lower")
+    print(f"{rule} {after:.3f} s after the bars let go, the torso {drop:.3f} m lower")
     assert 0.05 < drop < DROP_LIMIT_M, drop
-    assert after == pytest.approx(0.21, abs=0.02)  # the filter's time from rest
+    assert after == pytest.approx(expected_s, abs=0.02)
     damping = [x for x in records if x.get("stage") == "damping"]
     assert damping and all(x["kp"] == [0.0] * 10 and x["kd"] == [1.0] * 10 for x in damping)
     last = records[-1]
-    assert last["event"] == "stopped" and last["rule"] == "free fall"
+    assert last["event"] == "stopped" and last["rule"] == rule
     assert last["exit_code"] == EXIT_SAFETY_STOP and last["disable_confirmed"] is True
     assert not seen["sim"].enabled.any()
 
@@ -239,21 +257,27 @@ def run_default(tmp_path, faults=()):
         return code, dep.loop, heights
 
 
-def test_the_default_policy_on_hw4_does_not_stop_on_free_fall(tmp_path):
+def test_the_default_policy_on_hw4_stops_on_neither_free_fall_nor_support_lost(tmp_path):
     code, loop, _ = run_default(tmp_path)
     assert code == EXIT_OK and loop.fault is None, loop.fault
     assert loop.free_fall.applies and loop.free_fall.samples > 2000  # every cycle's sample
-    # the margin (docs/deploy.md): 6.98 m/s^2 at its lowest, the threshold 2.5
-    print(f"lowest low-passed |specific force|: {loop.free_fall.lowest:.2f} m/s^2")
+    assert loop.support.applies and loop.support.samples == loop.free_fall.samples
+    # the margins (docs/deploy.md): 6.98 m/s^2 at its lowest, the threshold 2.5; the
+    # higher hook's estimated drop over 0.1 s at most 0.018 m, the threshold 0.10
+    print(f"lowest low-passed |specific force|: {loop.free_fall.lowest:.2f} m/s^2; largest "
+          f"estimated support drop: {loop.support.largest_drop:.4f} m")
     assert loop.free_fall.lowest > FREE_FALL.threshold + 2.0
+    assert loop.support.largest_drop < 0.5 * SUPPORT_LOST.threshold
 
 
-@pytest.mark.xfail(strict=True, reason="the default's moving arms keep the torso's specific "
-                   "force at a median 2.8 m/s^2 in the fall (low-passed 3.19 at its lowest): "
-                   "free_fall does not fire before the floor, 1.1 m down (docs/deploy.md)")
-def test_a_drop_under_the_default_policy_stops_by_free_fall_before_03_m(tmp_path):
+def test_a_drop_under_the_default_policy_stops_by_support_lost_before_03_m(tmp_path):
+    """The bars let go while the default policy swings: its moving arms keep the torso's
+    specific force at a median 2.8 m/s^2, so free fall does not fire before the floor; the
+    hooks' estimated heights (IMU and encoders) fall, and support lost fires."""
     code, loop, heights = run_default(tmp_path, faults=("drop",))
-    assert loop.fault is not None and loop.fault.rule == "free fall", loop.fault
+    assert loop.fault is not None and loop.fault.rule == "support lost", loop.fault
     armed = deploy_setup._fault_cycle(loop.cfg)
-    drop = max(z for c, z in heights.items() if c >= armed) - heights[loop.cycle]
-    assert code == EXIT_SAFETY_STOP and drop < DROP_LIMIT_M
+    drop = max(z for c, z in heights.items() if c >= armed) - heights[max(heights)]
+    print(f"support lost {(max(heights) - armed) / 200:.3f} s after the bars let go, the "
+          f"torso {drop:.3f} m lower")
+    assert code == EXIT_SAFETY_STOP and 0.05 < drop < DROP_LIMIT_M

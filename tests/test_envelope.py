@@ -18,6 +18,8 @@ from brachia_cli.envelope import (
     GRAVITY,
     RULES,
     EnvelopeMonitor,
+    HookHeightEstimate,
+    SupportLostWindow,
     envelope_path,
     load_envelope,
 )
@@ -182,6 +184,80 @@ def test_the_envelope_term_ends_training_episodes_on_the_same_thresholds(robot, 
     qd[2, 2] = qd[1, 2]  # but its episode is younger than settle_s
     assert envelope_term(env, settle_s=0.2).tolist() == [True, True, False]
     assert envelope_term(env, rules=("joint_speed",), settle_s=0.2).tolist() == [False, True, False]
+
+
+def pendulum(t, amplitude=1.2, omega=4.0, arm=0.6):
+    """A torso swung as a rigid pendulum below a hook fixed at the origin, about the
+    world y axis: angle ``amplitude sin(omega t)``. Its quaternion, its accelerometer's
+    specific force (torso frame) and the fixed hook's point in the torso frame."""
+    th = amplitude * np.sin(omega * t)
+    thd = amplitude * omega * np.cos(omega * t)
+    thdd = -amplitude * omega**2 * np.sin(omega * t)
+    # p = -arm (sin th, 0, cos th): the torso hangs ``arm`` below the hook
+    acc = -arm * np.array([np.cos(th) * thdd - np.sin(th) * thd**2, 0.0,
+                           -np.sin(th) * thdd - np.cos(th) * thd**2])
+    c, s = np.cos(th), np.sin(th)
+    R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    quat = np.array([np.cos(th / 2), 0.0, np.sin(th / 2), 0.0])
+    return quat, R.T @ (acc + [0.0, 0.0, GRAVITY]), np.array([0.0, 0.0, arm])
+
+
+def test_the_hook_estimate_holds_a_swinging_robots_support_hook_still(envelope):
+    """A torso swinging +-69 deg below its hook at 200 Hz, the other hook waving about:
+    over any window the higher hook's estimated drop stays under a twentieth of the
+    threshold; an accelerometer bias of -0.2 m/s^2 (the estimate drifting down) keeps it
+    under a tenth (the pull towards the support hook bounds the drift to bias x tau)."""
+    rule, dt = envelope["support_lost"], 0.005
+    for bias, bound in ((0.0, 0.05), (-0.2, 0.1)):
+        est, window = HookHeightEstimate(1, rule.estimator_tau_s), SupportLostWindow(rule)
+        drops = []
+        for k in range(int(20 / dt)):
+            t = k * dt
+            quat, force, support = pendulum(t)
+            free = support + [0.3 * np.sin(7 * t), 0.0, -0.5 + 0.2 * np.cos(9 * t)]
+            z = est.update(dt if k else 0.0, quat[None], (force + [0, 0, bias])[None],
+                           np.stack([support, free])[None])
+            assert not window.update(t, z)[0]
+            drops.append(window.drop[0])
+        assert max(drops) < bound * rule.threshold, (bias, max(drops))
+
+
+def test_the_hook_estimate_fires_support_lost_in_a_free_fall_before_03_m(envelope):
+    """Released from a still hang: the accelerometer reads 0 and the hooks do not move
+    relative to the torso. The rule fires once both estimated hooks have dropped 0.10 m
+    in 0.1 s, the torso then less than 0.3 m lower."""
+    rule, dt = envelope["support_lost"], 0.005
+    est, window = HookHeightEstimate(1, rule.estimator_tau_s), SupportLostWindow(rule)
+    hooks = np.array([[[0.0, 0.2, 0.6], [0.0, -0.2, 0.6]]])
+    for k in range(int(0.5 / dt)):  # 0.5 s hanging still, then the release
+        z = est.update(dt if k else 0.0, UPRIGHT, [[0.0, 0.0, GRAVITY]], hooks)
+        assert not window.update(k * dt, z)[0]
+    t = 0.0
+    while True:
+        t += dt
+        z = est.update(dt, UPRIGHT, [[0.0, 0.0, 0.0]], hooks)
+        if window.update(0.5 + t, z)[0]:
+            break
+        assert t < 0.5
+    print(f"support lost {t:.3f} s after the release, the torso {GRAVITY * t**2 / 2:.3f} "
+          "m lower")
+    assert 0.14 < t < 0.2 and GRAVITY * t**2 / 2 < 0.3
+
+
+def test_support_lost_window_reads_stamps_not_sample_counts(envelope):
+    """Irregular samples: the drop is measured against the newest sample at least the
+    window old, not a fixed number of samples back."""
+    rule = envelope["support_lost"]
+    w = SupportLostWindow(rule)
+    assert not w.update(0.0, [[1.0, 1.0]])[0]
+    assert not w.update(0.01, [[0.98, 0.98]])[0]  # one sample soon after
+    assert not w.update(0.05, [[0.95, 0.95]])[0]
+    fired = w.update(0.101, [[0.88, 0.88]])[0]  # 0.101 s after 1.0: a drop of 0.12
+    assert fired and w.drop[0] == pytest.approx(0.12)
+    w = SupportLostWindow(rule)
+    for t, z in ((0.0, 1.0), (0.06, 0.97), (0.12, 0.91)):  # 0.12 - 0.06: the window's
+        fired = w.update(t, [[z, z]])[0]
+    assert not fired and w.drop[0] == pytest.approx(0.09)  # from 1.0 would be 0.09 too
 
 
 def test_support_lost_fires_when_both_hooks_drop_within_its_window(envelope, robot):

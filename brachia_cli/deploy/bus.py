@@ -15,12 +15,18 @@ Every frame read is sorted, none is dropped unseen:
   motor that missed its previous round's window is ``"late"``. All of them go to
   ``replies`` for the safety rules to check; only a ``"reply"`` is the motor's state;
 * a reply belongs to the round it answers. MIT replies carry no sequence number, so a
-  motor that missed its window is *owed* one reply: before the next round's frames go
-  out the bus waits one more reply window for it (a reply that comes then is late), and
-  a motor owed a reply after two silent rounds has its next reply counted late too, as
-  it cannot be told from the late answer to the round before. A late reply is never the
-  motor's state, and its round counts as missing (``late_streak`` says which were late):
-  a motor whose every reply comes after its window is a fault, not a stale state;
+  motor that missed its window is *owed* one reply, and a reply read while it is owed is
+  late: the answer to the round before, never the motor's state. Before the next round's
+  frame goes out to it, the bus waits one more reply window for the owed reply; a motor
+  still silent then is written off (its reply was lost), so that its answer to the new
+  round, which it sends only after that frame, is its state again. The wait ends when
+  the owed reply comes, so a late motor costs only its lateness. It is skipped for a
+  motor that has missed ``missing_limit`` rounds in a row, the loop's missing-replies
+  rule (the run is stopping, and the wait would slow every motor's damping): such a
+  motor stays owed and its next reply counts late. A late reply's round counts as
+  missing (``late_streak`` says which were late): a motor whose every reply comes after
+  its window is a fault, not a stale state. A reply more than two windows late (16 ms)
+  is taken for a lost one: without a sequence number that is the bound;
 * a frame with another arbitration id, an extended id or a remote request is
   ``foreign``; one of the wrong length ``malformed``; a reply-shaped frame whose id byte
   names no motor of that port ``wrong_id``; error frames and send/receive errors are
@@ -99,6 +105,10 @@ class MotorBus:
         self.firmware = motor_firmware(robot)
         self.motors = motor_specs(robot, self.firmware)
         self.reply_timeout = reply_timeout
+        #: consecutive missed rounds at which the loop stops the run (its
+        #: ``DeployConfig.max_missing_replies``; the loop sets it): below it the bus waits
+        #: for a motor's owed reply before sending to it, at it no longer. None: always.
+        self.missing_limit: int | None = None
         self.clock = clock or RealClock()
         wanted = {m.port for m in self.motors}
         missing = sorted(wanted - set(ports))
@@ -254,20 +264,23 @@ class MotorBus:
         return self.states
 
     def _wait_for_stragglers(self) -> None:
-        """One more reply window for the motors that missed only their last one, before
-        anything new is sent to them: a reply that comes now is late, not this round's.
-        A motor still silent after it is written off (its reply was lost) and may answer
-        the next frame; after two silent rounds nothing is waited for (a silent motor
-        must not slow every round), and its next reply counts late."""
-        first_miss = {key for key in self._owed
-                      if self.stats.missing[self._by_port_id[key].index] == 1}
-        if not first_miss:
+        """One more reply window for the motors that owe a reply, before anything new is
+        sent to them: a reply that comes now is late, not this round's. A motor still
+        silent after it is written off (its reply was lost), so its answer to this round
+        is its state. A motor at ``missing_limit`` is not waited for and stays owed."""
+        waited = {key for key in self._owed if self._may_recover(key)}
+        if not waited:
             return
         deadline = self.clock.now() + self.reply_timeout
-        while first_miss & self._owed and self.clock.now() < deadline:
+        while waited & self._owed and self.clock.now() < deadline:
             if not self._read_available(None):
                 self.clock.wait(deadline)
-        self._owed -= first_miss
+        self._owed -= waited
+
+    def _may_recover(self, key: tuple[str, int]) -> bool:
+        """Whether the motor has missed fewer rounds in a row than the loop allows."""
+        limit = self.missing_limit
+        return limit is None or self.stats.missing[self._by_port_id[key].index] < limit
 
     def listen(self, seconds: float) -> list[str]:
         """Read the bus for ``seconds`` (the bus's clock) without sending anything; each

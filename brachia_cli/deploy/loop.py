@@ -1,6 +1,7 @@
 """The deploy loop: the policy at 50 Hz, MIT commands at 200 Hz, every safety rule.
 
-Order of events (docs/deploy.md): confirmation -> clear command -> enable (zero gains)
+Order of events (docs/deploy.md): confirmation -> listen (any frame on the bus from
+another node refuses the start, nothing sent) -> clear command -> enable (zero gains)
 -> pre-flight (every motor answers in the firmware's layout, temperatures plausible,
 positions inside the limits, pose near the hanging pose, a fresh IMU) -> soft start
 (gains ramp over >= 3 s toward the default pose) -> policy control. Any rule that fires,
@@ -55,9 +56,11 @@ from brachia_cli.deploy.safety import (
     OperatorStop,
     ReplyCheck,
     SafetyFault,
+    SupportCheck,
     check_imu,
 )
 from brachia_cli.envelope import envelope_path, load_envelope
+from brachia_cli.errors import BrachiaError
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.observations import ACTOR_DIM, actor_observation
 from brachia_cli.task.targets import bound_target_step, max_target_step
@@ -70,6 +73,10 @@ class DeployConfig:
     motor_hz: float = 200.0
     decimation: int = 4  # motor cycles per policy step (50 Hz policy)
     soft_start_s: float = 3.0
+    # Before its first frame the loop listens this long and refuses to start if anything
+    # speaks: the motors answer only when spoken to, so a frame is another node's. 0.1 s
+    # is 20 cycles of a 200 Hz controller.
+    listen_s: float = 0.1
     damping_kd: float = 1.0
     damping_s: float = 0.5
     temperature_min_c: float = 0.0
@@ -130,6 +137,9 @@ class DeployLoop:
         self.envelope = load_envelope(envelope_path(robot))
         #: the envelope's free-fall rule on the IMU's accelerometer
         self.free_fall = FreeFallCheck(self.envelope)
+        #: the envelope's support rule on the hooks' heights as the IMU and encoders
+        #: estimate them
+        self.support = SupportCheck(robot, self.envelope)
         self._free_fall_said = False  # whether the first sample was checked for it
         self.console = console or Console()
         self.cfg = cfg or DeployConfig()
@@ -166,6 +176,8 @@ class DeployLoop:
         self._imu_reading = None
         self._timer = time.perf_counter  # the wall clock, for infer_ms (in any clock)
         if bus is not None:
+            # the bus waits for a motor's owed reply only while the motor may recover
+            bus.missing_limit = self.cfg.max_missing_replies
             self.replies = ReplyCheck(robot, bus.motors, bus.firmware, self.cfg)
             self.frames = FrameWatch(robot, self.cfg)
 
@@ -207,6 +219,8 @@ class DeployLoop:
             "imu_accel": None if imu is None or imu.accel is None else imu.accel.tolist(),
             # the free-fall rule's low-passed |specific force| (None: no accelerometer)
             "free_fall_force": self.free_fall.force if self.free_fall.applies else None,
+            # the support rule's estimated drop of the higher hook over its window (m)
+            "support_drop": self.support.drop,
         }
         if st is not None:
             # this round's replies: a stamp only for a motor that answered it
@@ -224,19 +238,21 @@ class DeployLoop:
         self.frames.check(self.bus.stats)
         self.replies.check(self.bus.replies, self.period, command)
 
-    def _check_imu(self, imu) -> None:
-        """The IMU's rules (:func:`check_imu`), then its sample into the free-fall rule;
-        at the first sample, an IMU without an accelerometer is said once (log, console):
-        the free-fall rule cannot fire."""
+    def _check_imu(self, imu, states) -> None:
+        """The IMU's rules (:func:`check_imu`), then its sample into the free-fall rule
+        and, with the motors' newest ``states``, into the support rule; at the first
+        sample, an IMU without an accelerometer is said once (log, console): neither rule
+        can fire."""
         check_imu(imu, self.clock.now(), self.cfg, self.envelope)
         self.free_fall.check(imu, self._t())
+        self.support.check(imu, None if states is None else states.q, self._t())
         if self._free_fall_said:
             return
         self._free_fall_said = True
         if not self.free_fall.applies:
             name = self.imu.describe() if hasattr(self.imu, "describe") else "the IMU"
-            reason = (f"IMU {name} gives no acceleration: the envelope's free_fall rule "
-                      "cannot stop a drop in this run")
+            reason = (f"IMU {name} gives no acceleration: the envelope's free_fall and "
+                      "support_lost rules cannot stop a drop in this run")
             self._write({"event": "free fall not applied", "t": self._t(), "reason": reason},
                         sync=True)
             self.console.print(f"[bold yellow]free fall not applied:[/] {escape(reason)}",
@@ -290,7 +306,7 @@ class DeployLoop:
             raise SafetyFault("pre-flight: not in the hanging pose",
                               f"{r.joint_names[i]} {off[i]:.2f} rad from it "
                               f"(tolerance {c.pose_tolerance})")
-        self._check_imu(imu)
+        self._check_imu(imu, states)
 
     # --------------------------------------------------------------- policy
     def _observation(self, states, imu) -> torch.Tensor:
@@ -335,8 +351,12 @@ class DeployLoop:
     def run(self) -> int:
         """The exit code (``brachia_cli.deploy.safety.EXIT_*``): 0 stopped normally,
         1 a safety rule fired, 3 an operator stop, 4 an exception; 5 if a motor never
-        confirmed its disable. ``fault``, ``exception`` and the log say more."""
+        confirmed its disable. ``fault``, ``exception`` and the log say more. Raises
+        :class:`~brachia_cli.errors.BrachiaError` (nothing sent, no log written) if
+        another node speaks on the bus while the loop listens before enabling."""
         r = self.robot
+        if not self.dry_run and self.bus is not None:
+            self._listen_first()
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 
         def on_signal(signum, frame):
@@ -404,6 +424,16 @@ class DeployLoop:
                      "exception": None if exc is None else
                      "".join(traceback.format_exception(exc)).rstrip()}, sync=True)
 
+    def _listen_first(self) -> None:
+        """Refuse to start if the bus is not silent for ``listen_s`` before the first
+        frame: every path that enables the motors comes through here."""
+        seen = self.bus.listen(self.cfg.listen_s)
+        if seen:
+            raise BrachiaError(
+                f"refusing to enable: {len(seen)} frame(s) from another node on the bus in "
+                f"{self.cfg.listen_s * 1000:.0f} ms before deploy sent anything (first: "
+                f"{seen[0]}); is another controller running? Nothing was sent")
+
     def _start_motors(self) -> None:
         """Clear command, enable, zero commands until every motor answered, pre-flight."""
         bus = self.bus
@@ -436,7 +466,7 @@ class DeployLoop:
         # the observation pairs the motors' replies with the IMU sample read as they came
         # in, so every field of it is from one instant, as in training (the HIL parity test)
         imu = self._read_imu()
-        self._check_imu(imu)
+        self._check_imu(imu, states)
         while True:
             cycle_start = clock.now()
             self._doing = "a test hook"
@@ -472,7 +502,7 @@ class DeployLoop:
             sent_t = self._t()
             states = self.bus.command(target, zeros, self.kp_cmd, self.kd_cmd, zeros)
             imu = self._read_imu()
-            self._check_imu(imu)
+            self._check_imu(imu, states)
             elapsed = clock.now() - cycle_start
             self._log_cycle(self._stage, states, imu, cycle_ms=elapsed * 1000, sent_t=sent_t,
                             **policy_ran)
@@ -590,7 +620,7 @@ class DeployLoop:
         for _ in range(self.cfg.decimation * 10):
             self._check_keys_and_signals()
             imu = self._read_imu()
-            self._check_imu(imu)
+            self._check_imu(imu, states)
             self.q_target = self._policy_targets(states, imu)
             self._log_cycle("dry run", states, imu)
             self.cycle += 1

@@ -14,7 +14,9 @@ zeroes and disables the motors (docs/deploy.md). The rules read the loop's confi
 * :func:`check_imu` — a stale or missing IMU sample; a reading that is not finite or out of
   the sensor's range; the envelope's torso angular rate (:mod:`brachia_cli.envelope`);
 * :class:`FreeFallCheck` — the envelope's ``free_fall`` rule on the IMU's accelerometer,
-  through the envelope's own filter.
+  through the envelope's own filter;
+* :class:`SupportCheck` — the envelope's ``support_lost`` rule on the hooks' heights as
+  the IMU and the encoders estimate them (the envelope's own estimate and window).
 """
 
 from __future__ import annotations
@@ -27,11 +29,14 @@ import numpy as np
 from brachia_cli.deploy.mit import T_BITS, step
 from brachia_cli.envelope import (
     GRAVITY,
+    HookHeightEstimate,
+    SupportLostWindow,
     check_imu_values,
     is_free_fall,
     load_envelope,
     low_pass_specific_force,
 )
+from brachia_cli.robot.kinematics import hook_points
 
 # Exit codes of `brachia deploy` (docs/deploy.md). 2 is the CLI's setup error
 # (BrachiaError): raised before any motor is enabled.
@@ -304,3 +309,53 @@ class FreeFallCheck:
             raise SafetyFault("free fall", f"low-passed |specific force| {self.force:.2f} "
                               f"m/s^2 below {self.rule.threshold:g} (tau "
                               f"{self.rule.window_s:g} s, the envelope's) at t = {t:.3f} s")
+
+
+class SupportCheck:
+    """The envelope's ``support_lost`` rule, as eval applies it, on what the robot
+    measures: each new IMU sample (a stamp not seen before), with the motors' newest
+    positions, feeds :class:`~brachia_cli.envelope.HookHeightEstimate` (the IMU's
+    orientation and specific force, the hooks' points from forward kinematics on the
+    encoders) and the rule's window (:class:`~brachia_cli.envelope.SupportLostWindow`).
+    Both hooks lower than the window ago by more than the threshold is a fault.
+
+    The estimate starts at rest, as deploy does (the robot hangs still when it starts).
+    Without an accelerometer the rule cannot run (``applies`` stays False; deploy says so
+    with the free-fall rule, which needs the same sensor)."""
+
+    def __init__(self, robot, envelope):
+        self.robot = robot
+        self.rule = envelope["support_lost"]
+        self.estimate = HookHeightEstimate(1, self.rule.estimator_tau_s)
+        self.window = SupportLostWindow(self.rule)
+        self.stamp: float | None = None  # of the last sample fed
+        self.samples = 0
+        self.largest_drop = 0.0  # the largest drop of the higher hook so far: the margin
+
+    @property
+    def applies(self) -> bool:
+        return self.stamp is not None
+
+    @property
+    def drop(self) -> float | None:
+        """The last sample's drop of the higher hook over the window (m)."""
+        return None if self.window.drop is None else float(self.window.drop[0])
+
+    def check(self, imu, q, t: float) -> None:
+        """Feed ``imu``'s sample (once per stamp) with joint positions ``q`` (J,);
+        ``t`` is the log's time, for the message."""
+        if imu is None or imu.accel is None or imu.stamp == self.stamp or q is None:
+            return
+        dt = 0.0 if self.stamp is None else imu.stamp - self.stamp
+        self.stamp = imu.stamp
+        self.samples += 1
+        hooks = hook_points(self.robot, np.asarray(q, dtype=float))[None]  # (1, 2, 3)
+        z = self.estimate.update(dt, np.asarray(imu.quat, dtype=float)[None],
+                                 np.asarray(imu.accel, dtype=float)[None], hooks)
+        fired = bool(self.window.update(imu.stamp, z)[0])
+        self.largest_drop = max(self.largest_drop, self.drop)
+        if fired:
+            raise SafetyFault("support lost", f"both hooks at least {self.drop:.3f} m lower "
+                              f"than {self.rule.window_s:g} s before (more than "
+                              f"{self.rule.threshold:g} m, the envelope's), estimated from "
+                              f"the IMU and the encoders, at t = {t:.3f} s")

@@ -30,10 +30,17 @@ WIRE_FAULTS = ("bad-position", "motor-error", "malformed-frame", "foreign-frame"
                "duplicate-reply")
 FAULT_DELAY_S = 1.0  # after the soft start
 FAULT_JOINT = 3  # l_elbow_pitch: the joint whose motor the faults break
-# Before its first frame deploy listens this long (the bus's clock: lock-step on the HIL)
-# and refuses to start if anything speaks: the motors answer only when spoken to, so a
-# frame is another node's. 0.1 s is 20 cycles of a 200 Hz controller.
-LISTEN_S = 0.1
+
+
+def __getattr__(name: str):
+    """``LISTEN_S``: how long deploy listens before its first frame. The number is
+    ``DeployConfig.listen_s`` (the loop listens, on every path that enables); read
+    lazily, as this module imports no numpy or torch."""
+    if name == "LISTEN_S":
+        from brachia_cli.deploy.loop import DeployConfig
+
+        return DeployConfig.listen_s
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -121,21 +128,10 @@ class Deployment:
     def run(self) -> int:
         """The loop's exit code (``brachia_cli.deploy.safety.EXIT_*``). Raises
         :class:`BrachiaError`, with nothing sent, if another node speaks on the bus while
-        deploy listens before its first frame (:data:`LISTEN_S`)."""
+        the loop listens before its first frame (``DeployConfig.listen_s``)."""
         if self.injector is not None:
             self.injector.start()
-        if not self.settings.dry_run:
-            self.listen_first()
         return self.loop.run()
-
-    def listen_first(self) -> None:
-        """Refuse to start (nothing sent) if the bus is not silent for LISTEN_S."""
-        seen = self.bus.listen(LISTEN_S)
-        if seen:
-            raise BrachiaError(
-                f"refusing to enable: {len(seen)} frame(s) from another node on the bus in "
-                f"{LISTEN_S * 1000:.0f} ms before deploy sent anything (first: {seen[0]}); "
-                "is another controller running? Nothing was sent")
 
     def close(self) -> None:
         """Close whatever was opened, innermost first."""

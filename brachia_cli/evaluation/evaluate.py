@@ -49,9 +49,17 @@ import torch
 
 from brachia_cli.course.io import dump_course_text
 from brachia_cli.course.model import Course
-from brachia_cli.envelope import GRAVITY, RULES, EnvelopeMonitor, envelope_path, load_envelope
+from brachia_cli.envelope import (
+    GRAVITY,
+    RULES,
+    EnvelopeMonitor,
+    SupportLostWindow,
+    envelope_path,
+    load_envelope,
+)
 from brachia_cli.errors import BrachiaError
 from brachia_cli.robot.kinematics import solve_hanging
+from brachia_cli.robot.rotations import quat_to_rot
 from brachia_cli.task.config import TaskConfig
 from brachia_cli.task.rewards import load_reward_config
 from brachia_cli.threads import plan_evaluation
@@ -103,6 +111,9 @@ class EpisodeMetrics:
     envelope_angular_rate_s: float | None = None
     envelope_joint_speed_s: float | None = None
     envelope_joint_position_s: float | None = None
+    #: support_lost on the simulator's true hook heights, where the envelope (as deploy)
+    #: reads the robot's estimate: what the estimate gains or misses
+    support_lost_truth_s: float | None = None
 
 
 def _rate(successes: int, attempts: int) -> float | None:
@@ -239,8 +250,10 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
     tilt_step = torch.full((n,), -1, dtype=torch.long)
     energy_errors: list[np.ndarray] = []  # per step: (n,) e - e_ref, NaN once finished
     robot = env.robot
-    monitor = EnvelopeMonitor(envelope or load_envelope(envelope_path(robot)), n,
-                              robot.velocity_limit, robot.lower, robot.upper)
+    envelope = envelope or load_envelope(envelope_path(robot))
+    monitor = EnvelopeMonitor(envelope, n, robot.velocity_limit, robot.lower, robot.upper)
+    truth = SupportLostWindow(envelope["support_lost"])  # on the true hook heights
+    truth_step = np.full(n, -1)
     rule_step = np.full((n, len(RULES)), -1)  # (N, rules) the step each rule first fired
     stop_depth = np.full(n, np.nan)
     last_vel = None
@@ -289,16 +302,23 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         tilt_step = torch.where(first, steps, tilt_step)
         error = (env.torso_energy - env.energy_reference).numpy().astype(float)
         energy_errors.append(np.where(live.numpy(), error, np.nan))
-        # the envelope: the IMU's specific force is the torso's acceleration less gravity
-        # (none at the first step: no velocity before); the hooks' heights are the
-        # simulator's, noise-free, where the robot would need an estimate (it has none
-        # yet, so deploy cannot apply support_lost: docs/deploy.md)
+        # the envelope, on what the robot would measure: the IMU's specific force (the
+        # torso's acceleration less gravity, in the torso frame; none at the first step: no
+        # velocity before) and the hooks' points in the torso frame (forward kinematics)
+        quat = env.base_quat.numpy().astype(float)
+        R_t = np.swapaxes(quat_to_rot(quat), -1, -2)  # world -> torso
         vel = env.base_lin_vel.numpy().astype(float)
-        accel = None if last_vel is None else (vel - last_vel) / env.dt + [0.0, 0.0, GRAVITY]
+        accel = None if last_vel is None else np.einsum(
+            "nij,nj->ni", R_t, (vel - last_vel) / env.dt + [0.0, 0.0, GRAVITY])
         last_vel = vel
-        fired = monitor.update(env.dt, env.base_quat.numpy(), env.ang_vel_b.numpy(),
-                               env.q.numpy(), env.qd_peak.numpy(), accel,
-                               env.hook_pos[:, :, 2].numpy())
+        hook_world = env.hook_pos.numpy().astype(float)
+        hooks_torso = np.einsum("nij,nhj->nhi", R_t,
+                                hook_world - env.base_pos.numpy().astype(float)[:, None])
+        fired = monitor.update(env.dt, quat, env.ang_vel_b.numpy(), env.q.numpy(),
+                               env.qd_peak.numpy(), accel,
+                               hooks_torso if accel is not None else None)
+        lost = truth.update(monitor.t, hook_world[:, :, 2])
+        truth_step[live.numpy() & (truth_step < 0) & lost] = int(step)
         alive = live.numpy()
         stopped = (rule_step >= 0).any(axis=1)
         for r, name in enumerate(RULES):
@@ -355,6 +375,8 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
             tilt_s=round((int(tilt_step[e]) + 1) * dt, 6) if tilt_step[e] >= 0 else None,
             **_energy_error(errors[e]),
             **_envelope_metrics(rule_step[e], float(stop_depth[e]), dt),
+            support_lost_truth_s=(round((int(truth_step[e]) + 1) * dt, 6)
+                                  if truth_step[e] >= 0 else None),
         ))
     out = {"episodes": episodes, "energy_errors": errors[np.isfinite(errors)]}
     if traces:

@@ -9,13 +9,24 @@ RULE_SETS = {
     "all five rules (the file as shipped)": None,
     "without joint speed": ("support_lost", "free_fall", "angular_rate", "joint_position"),
     "joint speed alone": ("joint_speed",),
+    # support_lost on the simulator's true hook heights (eval's support_lost_truth_s, in
+    # reports from when the rule reads the IMU-and-encoder estimate) in place of the
+    # estimate's
+    "without joint speed, support lost on the true heights": (
+        "support_lost_truth", "free_fall", "angular_rate", "joint_position"),
 }
+
+
+def rule_time(e, rule):
+    """When ``rule`` fired in trial ``e`` (None: never, or not in this report)."""
+    key = "support_lost_truth_s" if rule == "support_lost_truth" else f"envelope_{rule}_s"
+    return e.get(key)
 
 
 def stop(e, rules):
     if rules is None:
         return e["envelope_stop_s"]
-    times = [e[f"envelope_{r}_s"] for r in rules if e[f"envelope_{r}_s"] is not None]
+    times = [rule_time(e, r) for r in rules if rule_time(e, r) is not None]
     return min(times) if times else None
 
 

@@ -1,18 +1,17 @@
 # The safety envelope of mevita_dual_arm: the rules deploy stops on, eval reports and
 # training may end episodes on (brachia_cli/envelope.py reads this file). Each rule reads
-# only what the robot has (torso IMU; motor encoders; the hooks' heights from forward
-# kinematics, the IMU's orientation and its accelerometer). Deploy applies every rule but
-# support_lost: the robot has no estimate of its hooks' world height (forward kinematics
-# gives them relative to the torso, and nothing measures the torso's height), so that
-# rule fires in eval only. free_fall reads the IMU's accelerometer in deploy. The
-# measurements named below are in lab/envelope/ (README.md there: dates, commands,
-# figures).
+# only what the robot has: the torso IMU and the motor encoders. support_lost reads the
+# hooks' heights as the robot estimates them (HookHeightEstimate: the accelerometer
+# integrated, pulled towards the kinematics of the hook that holds; forward kinematics
+# for the hooks above the torso), in eval and in deploy alike. The measurements named
+# below are in lab/envelope/ (README.md there and in estimate/: dates, commands, figures).
 format: brachia-envelope
 version: 1
 rules:
   support_lost:
     threshold: 0.10         # both hooks lower than window_s ago by more than this
     window_s: 0.10
+    estimator_tau_s: 0.30   # the hook-height estimate's pull towards the support hook
     unit: m
     source: >-
       the distribution of successful simulated trials with a 23 % margin: over any 0.1 s,
@@ -20,7 +19,13 @@ rules:
       (seeds 0-3; median of the trials' largest 0.043 m); every one of 6 simulated falls
       (flat400 seed 2, incline10 seeds 0 and 2) passes 0.10 m 0.12-0.22 s before it ends,
       the torso 0.70-1.04 m below its bar, and so do 6 more held out (0.12-0.36 s;
-      lab/envelope/README.md)
+      lab/envelope/README.md). On the robot's estimate (tau 0.3 s: free fall's drop
+      passes the threshold 0.15-0.18 s after a release; a bias of 0.2 m/s^2 drifts a hook
+      0.006 m per window) the 12 falls are caught 0.10-0.36 s before they end and the
+      non-falling trials stopped are the same 1 of 288; one good incline10 trial, whose
+      true drop reaches 0.099 m, trips it (lab/envelope/estimate/README.md). In the HIL
+      the default on hw4 reads at most 0.018 m, and a drop under it trips the rule 0.175
+      s after the bars let go, the torso 0.171 m lower
     fault: loss of support (the support hook slipping off its bar, a missed catch)
   free_fall:
     threshold: 2.5          # the low-passed |specific force| below this
