@@ -470,6 +470,52 @@ def _vector_series(rows: list[dict], key: str, path: Path) -> np.ndarray:
     return np.array(table, dtype=float)
 
 
+def plot_course_levels(run_dir: str | Path, out_png: str | Path) -> Path:
+    """The training courses' curriculum (:mod:`brachia_cli.task.course_curriculum`): each
+    level's share of the envs vs iteration, stacked (top), and the mean level (bottom).
+    The iterations that logged no levels (a stage before the curriculum, or none) are
+    left out; a run that never logged them is a one-line error."""
+    run_dir, out_png = Path(run_dir), Path(out_png)
+    _check_suffix(out_png)
+    path = run_dir / METRICS_FILE
+    by_iteration = {row["iteration"]: row for row in load_metrics(run_dir)
+                    if row.get("course_levels") is not None}
+    if not by_iteration:
+        raise BrachiaError(f"{path}: no 'course_levels' in any iteration: the run did not "
+                           "train with the course curriculum (task field course_curriculum)")
+    rows = [by_iteration[i] for i in sorted(by_iteration)]
+    iterations = np.array(sorted(by_iteration))
+    shares = _vector_series(rows, "course_levels", path)  # (T, L)
+    mean = np.array([float(row.get("course_level_mean", math.nan)) for row in rows])
+    fig = Figure(figsize=(9, 6.5), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    share_ax, mean_ax = fig.subplots(2, 1, sharex=True, height_ratios=(2, 1))
+    levels = shares.shape[1]
+    colors = [_level_colour(k / max(levels - 1, 1)) for k in range(levels)]
+    share_ax.stackplot(iterations, shares.T, colors=colors,
+                       labels=[f"level {k}" for k in range(levels)])
+    share_ax.set_ylim(0.0, 1.0)
+    share_ax.set_ylabel("share of the envs")
+    share_ax.set_title("each level's share (level 0: straight, SPEC noise; the top: the "
+                       "config's bounds)", fontsize=10)
+    share_ax.legend(fontsize=8, ncol=min(levels, 6), loc="upper left")
+    mean_ax.plot(iterations, mean, color="C0", lw=1.2)
+    mean_ax.set_ylim(-0.1, levels - 0.9)
+    mean_ax.set_ylabel("mean level")
+    mean_ax.set_xlabel("iteration")
+    for ax in (share_ax, mean_ax):
+        ax.grid(True, lw=0.3)
+    fig.suptitle(f"course curriculum: {run_dir.name}")
+    return _save(fig, out_png, "course-levels figure")
+
+
+def _level_colour(x: float):
+    """A colour from viridis for ``x`` in [0, 1] (low levels dark, the top bright)."""
+    from matplotlib import colormaps
+
+    return colormaps["viridis"](x)
+
+
 def plot_curriculum(run_dir: str | Path, out_png: str | Path) -> Path:
     """Waypoint pass rates (top) and thresholds ℓ̃_th (bottom) vs iteration, one line per
     waypoint: the WGRL curriculum, where a threshold grows while more environments have passed

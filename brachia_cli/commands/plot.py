@@ -113,6 +113,19 @@ def curriculum(run: str, output: Path) -> None:
     console.print(f"[green]wrote[/] {path}", soft_wrap=True, highlight=False)
 
 
+@plot.command("course-levels")
+@click.argument("run", metavar="RUN")
+@click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)
+def course_levels(run: str, output: Path) -> None:
+    """The training courses' curriculum levels vs iteration for one run (a run trained with
+    the task field course_curriculum)."""
+    from brachia_cli.analysis.curves import plot_course_levels
+    from brachia_cli.policy.runs import resolve_run
+
+    path = plot_course_levels(resolve_run(run), output)
+    console.print(f"[green]wrote[/] {path}", soft_wrap=True, highlight=False)
+
+
 @plot.command("start-eval")
 @click.argument("runs", nargs=-1, required=True, metavar="RUN...")
 @click.option("-o", "--output", type=_OUTPUT, required=True, help=_OUTPUT_HELP)

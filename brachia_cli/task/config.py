@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass, field
 
 from brachia_cli import plugins
 from brachia_cli.errors import BrachiaError, read_yaml
+from brachia_cli.task.course_curriculum import CourseCurriculumConfig, check_course_curriculum
 
 #: the r_pos variants of the paper's Table II (a to d), as --reward names (their field
 #: functions, for the figures: builtin.rewards.R_POS_FIELDS)
@@ -274,6 +275,9 @@ class TaskConfig:
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     motors: MotorConfig = field(default_factory=MotorConfig)
+    #: training courses drawn per env and per reset at a curriculum level
+    #: (:mod:`brachia_cli.task.course_curriculum`); off (``levels: 0``) by default
+    course_curriculum: CourseCurriculumConfig = field(default_factory=CourseCurriculumConfig)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -305,6 +309,7 @@ class TaskConfig:
         rnd = RandomizationConfig(**rnd_data)
         noise = NoiseConfig(**data.pop("noise", {}))
         motors = MotorConfig(**data.pop("motors", {}))
+        courses = CourseCurriculumConfig.from_dict(data.pop("course_curriculum", {}))
         if data.get("fixed_start") is not None:
             data["fixed_start"] = tuple(data["fixed_start"])
         if data and "mid_reach_prob" not in data:
@@ -317,7 +322,8 @@ class TaskConfig:
             data["mid_reach_speed"] = tuple(data["mid_reach_speed"])
         if "terminations" in data:
             data["terminations"] = parse_terminations(data["terminations"])
-        return cls(waypoints=wp, randomization=rnd, noise=noise, motors=motors, **data)
+        return cls(waypoints=wp, randomization=rnd, noise=noise, motors=motors,
+                   course_curriculum=courses, **data)
 
 
 #: the most command delay a task may ask for (EngineConfig.max_command_delay's default)
@@ -397,6 +403,7 @@ def load_task_config(path) -> TaskConfig:
             raise BrachiaError(f"{path}: field '{name}': {value!r} must be a number >= 0")
     check_joint_speed(cfg.joint_speed, f"{path}: field 'joint_speed':")
     check_motors(cfg, f"{path}: field")
+    check_course_curriculum(cfg.course_curriculum, f"{path}: field")
     known = plugins.available("terminations")
     for term in cfg.terminations:
         if term.name not in known:

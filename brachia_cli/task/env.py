@@ -23,6 +23,7 @@ from brachia_cli.robot.kinematics import arm_ik, hook_points
 from brachia_cli.robot.model import RobotModel
 from brachia_cli.robot.rotations import quat_to_rot as np_quat_to_rot
 from brachia_cli.task.config import TaskConfig, check_joint_speed, check_motors
+from brachia_cli.task.course_curriculum import CourseCurriculum, check_course_curriculum
 from brachia_cli.task.observations import (
     IMU_HISTORY,
     NEAREST_BARS,
@@ -94,6 +95,14 @@ class BrachiationEnv(VecEnv):
         self.training = True
         self.auto_reset = True  # evaluation turns it off to read finished episodes
         self.rng = np.random.default_rng(cfg.seed)
+        #: training courses redrawn at every hanging reset, at each env's level (only for
+        #: the env's own training courses: courses passed in are kept)
+        self.course_curriculum: CourseCurriculum | None = None
+        if courses is None and cfg.course_curriculum.levels > 0:
+            check_course_curriculum(cfg.course_curriculum, "task config: field")
+            self.course_curriculum = CourseCurriculum(
+                cfg.course_curriculum, num_envs, cfg.num_bars, cfg.bar_spacing, cfg.seed)
+            courses = self.course_curriculum.draw(range(num_envs))
         if courses is None:
             courses = training_courses(cfg, num_envs)
         elif isinstance(courses, Course):
@@ -125,24 +134,14 @@ class BrachiationEnv(VecEnv):
         self.qd_limit, self.tau_limit = t(robot.velocity_limit), t(robot.torque_limit)
         step = max_target_step(cfg.target_speed_ratio, robot.velocity_limit, self.dt)
         self.max_target_step = None if step is None else t(step)  # (J,) rad, or off
-        # padded per-env course tables (N, B, ...); padded bars are marked invalid
-        e = self.engine
-        self.bar_centre = t(e.bar_centre)
-        self.bar_axis = t(e.bar_axis)
-        self.bar_forward = torch.stack([self.bar_axis[..., 1], -self.bar_axis[..., 0],
-                                        torch.zeros_like(self.bar_axis[..., 0])], -1)
-        self.bar_yaw = torch.atan2(self.bar_forward[..., 1], self.bar_forward[..., 0])
-        self.bar_length = t(2 * e.bar_half_length)
-        self.bar_diameter = t(2 * e.bar_radius)
-        self.num_bars = torch.tensor([len(c.bars) for c in courses])
-        nb = self.bar_centre.shape[1]
-        self.bar_valid = torch.arange(nb)[None, :] < self.num_bars[:, None]
+        self._course_tables()
 
         n = num_envs
         self.actions = torch.zeros(n, 10)
         self.last_actions = torch.zeros(n, 10)
         self.q_target = self.default_pose.repeat(n, 1)
         self.phase = torch.zeros(n, dtype=torch.long)
+        self.start_bar = torch.zeros(n, dtype=torch.long)  # the support bar at the reset
         self.support_bar = torch.zeros(n, dtype=torch.long)
         self.target_bar = torch.ones(n, dtype=torch.long)
         self.reach_bar = torch.zeros(n, dtype=torch.long)
@@ -235,6 +234,8 @@ class BrachiationEnv(VecEnv):
         done_ids = dones.nonzero(as_tuple=True)[0]
         if len(done_ids) and self.auto_reset:
             with timer.section("resets"):
+                if self.course_curriculum is not None and self.training:
+                    self._move_course_levels(done_ids)
                 extras["log"].update(self._episode_log(done_ids))
                 # a fall or time-out ends the phase with what it passed; an env that
                 # reached this step already recorded that phase (and its new one is 0
@@ -245,6 +246,39 @@ class BrachiationEnv(VecEnv):
         with timer.section("observations"):
             obs = self.get_observations()
         return obs, rewards, dones, extras
+
+    # ------------------------------------------------------------------ courses
+    def _course_tables(self) -> None:
+        """The padded per-env course tables (N, B, ...) from the engine's; padded bars
+        are marked invalid."""
+        t = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)  # noqa: E731
+        e = self.engine
+        self.bar_centre = t(e.bar_centre)
+        self.bar_axis = t(e.bar_axis)
+        self.bar_forward = torch.stack([self.bar_axis[..., 1], -self.bar_axis[..., 0],
+                                        torch.zeros_like(self.bar_axis[..., 0])], -1)
+        self.bar_yaw = torch.atan2(self.bar_forward[..., 1], self.bar_forward[..., 0])
+        self.bar_length = t(2 * e.bar_half_length)
+        self.bar_diameter = t(2 * e.bar_radius)
+        self.num_bars = torch.tensor([len(c.bars) for c in e.courses])
+        nb = self.bar_centre.shape[1]
+        self.bar_valid = torch.arange(nb)[None, :] < self.num_bars[:, None]
+
+    def _redraw_courses(self, env_ids: torch.Tensor) -> None:
+        """New courses for ``env_ids`` at their curriculum levels, in the engine and the
+        task's tables; their reach snapshots were taken on the old bars and are dropped."""
+        ids = env_ids.tolist()
+        self.engine.set_courses(ids, self.course_curriculum.draw(ids))
+        self._course_tables()
+        self.snapshot_valid[env_ids] = False
+
+    def _move_course_levels(self, done_ids: torch.Tensor) -> None:
+        """The curriculum's verdict on the episodes that just ended (before their reset):
+        the bars reached against the bars ahead of the start, and whether it failed."""
+        ahead = self.num_bars[done_ids] - 1 - self.start_bar[done_ids]
+        failed = self.terminated[done_ids] & ~self.time_out[done_ids]
+        self.course_curriculum.update(done_ids.numpy(), self.bars_reached[done_ids].numpy(),
+                                      ahead.numpy(), failed.numpy())
 
     # ------------------------------------------------------------------ resets
     def reset_idx(self, env_ids: torch.Tensor) -> None:
@@ -262,11 +296,14 @@ class BrachiationEnv(VecEnv):
             restart = draw & self.snapshot_valid[env_ids]
         q = torch.zeros(k, 10)
         start_index = torch.zeros(k, dtype=torch.long)
+        if self.course_curriculum is not None and self.training and (~restart).any():
+            self._redraw_courses(env_ids[~restart])
         if (~restart).any():
             q[~restart], start_index[~restart] = self._reset_hanging(env_ids[~restart])
         if restart.any():
             q[restart] = self._restart(env_ids[restart])
         self.restarted[env_ids] = restart
+        self.start_bar[env_ids] = self.support_bar[env_ids]
         self.episode_length_buf[env_ids] = 0
         self.bars_reached[env_ids] = 0.0
         self.hold_steps[env_ids] = 0
@@ -645,6 +682,8 @@ class BrachiationEnv(VecEnv):
         if self.task_cfg.restart_prob > 0:  # the ended episodes that began at a reach
             log["Episode/restarts"] = float(self.restarted[ids].float().mean())
         log["Episode/length_s"] = float(self.episode_length_buf[ids].float().mean() * self.dt)
+        if self.course_curriculum is not None:  # the ended episodes' mean course level
+            log["Episode/course_level"] = float(self.course_curriculum.levels[ids.numpy()].mean())
         return log
 
     # ------------------------------------------------------------ randomisation
@@ -664,15 +703,21 @@ class BrachiationEnv(VecEnv):
 
     # ------------------------------------------------------------ persistence
     def state_dict(self) -> dict:
-        return {"waypoints": self.waypoints.state_dict(), "stage": self.reward_manager.stage,
-                "common_step_counter": self.common_step_counter,
-                "rng": self.rng.bit_generator.state}
+        state = {"waypoints": self.waypoints.state_dict(), "stage": self.reward_manager.stage,
+                 "common_step_counter": self.common_step_counter,
+                 "rng": self.rng.bit_generator.state}
+        if self.course_curriculum is not None:
+            state["course_curriculum"] = self.course_curriculum.state_dict()
+        return state
 
     def load_state_dict(self, state: dict) -> None:
         self.waypoints.load_state_dict(state["waypoints"])
         self.set_stage(int(state["stage"]))
         self.common_step_counter = int(state["common_step_counter"])
         self.rng.bit_generator.state = state["rng"]
+        if self.course_curriculum is not None and "course_curriculum" in state:
+            # the levels resume; the courses in play are redrawn at the next resets
+            self.course_curriculum.load_state_dict(state["course_curriculum"])
 
     def close(self) -> None:
         self.engine.close()

@@ -964,6 +964,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             # the episodes that ended this iteration, as tensorboard's Episode/* scalars
             "episode": episode,
         }
+        if getattr(env, "course_curriculum", None) is not None:  # the courses' levels
+            record.update(env.course_curriculum.record())
         return record
 
     if writes and evaluated_courses:
