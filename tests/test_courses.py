@@ -312,7 +312,11 @@ def test_named_course_file_is_what_its_generator_makes(name):
     remade = generate_course(course.generator["name"], course.generator["params"])
     assert remade == course
     assert (COURSES_DIR / f"{name}.yaml").read_text(encoding="utf-8") == dump_course_text(remade)
-    assert all((bar.length, bar.diameter) == (1.2, 0.03) for bar in course.bars)
+    assert all(bar.length == 1.2 for bar in course.bars)
+    if name.startswith("heldout-"):  # robustness courses: bars 25-40 mm (courses/README.md)
+        assert all(0.025 <= bar.diameter <= 0.040 for bar in course.bars)
+    else:  # the paper's: 30 mm bars
+        assert all(bar.diameter == 0.03 for bar in course.bars)
 
 
 def test_flat400():
