@@ -83,9 +83,10 @@ def assert_safe_stop(code, loop, records, sim, rule, exit_code=EXIT_SAFETY_STOP,
         assert damping and all(r["kd"] == [FAST.damping_kd] * 10 and r["kp"] == [0.0] * 10
                                for r in damping)
         # 0.1 s of damping: 20 cycles at 200 Hz, fewer when a silent motor's replies
-        # are waited for (8 ms each)
+        # are waited for (8 ms each); a cycle is logged after its round, so the last one
+        # begun before the end may log up to one reply window (8 ms) after it
         span = damping[-1]["t"] - damping[0]["t"]
-        assert FAST.damping_s - 0.01 <= span <= FAST.damping_s
+        assert FAST.damping_s - 0.01 <= span <= FAST.damping_s + 0.008
         assert len(damping) >= 12
     stages = [r["stage"] for r in cycles(records)]
     assert stages[-1] == "zero"

@@ -96,6 +96,30 @@ def test_a_motor_whose_replies_all_come_late_stops_and_none_is_its_state(
     assert_stopped_on_the_wire(injector)
 
 
+@pytest.mark.parametrize("late_ms", [17, 20])
+def test_replies_more_than_two_windows_late_stop_as_intermittent_within_six_cycles(
+        robot, hil, injector, tmp_path, late_ms):
+    """Every elbow reply 17 or 20 ms late, its position live (the motor's own, marked by
+    a 55 degC temperature): past two 8 ms windows a late reply cannot be told from a fresh
+    one (MIT replies carry no sequence number), so some are taken for the elbow's state.
+    The motor misses one round in two or three, never three in a row; the intermittent
+    rule stops it within 6 cycles, so a late reply is the state in at most 5."""
+    sweeping_elbow.step = 0
+    late = elbow_replies_from_injector(hil, injector,
+                                       injector.echo(ELBOW, temperature_c=55.0),
+                                       delay=late_ms / 1000, every_round=True)
+    code, loop, records = deploy(robot, hil, tmp_path,
+                                 hooks={"before_cycle": late, "policy": sweeping_elbow})
+    assert_safe_stop(code, loop, records, hil, "intermittent replies")
+    assert loop.fault.detail.startswith("l_elbow_pitch: no reply within its window in 3 of")
+    tripped = events(records, "safety")[0]["cycle"]
+    assert tripped - FAULT_CYCLE <= 6
+    used = [r for r in cycles(records) if r["stage"] in ("policy", "soft start")
+            and r["temperature"][ELBOW] == 55.0]
+    assert len(used) <= 5
+    assert_stopped_on_the_wire(injector)
+
+
 def test_one_late_reply_is_counted_late_not_used_and_not_a_fault(robot, hil, injector,
                                                                   tmp_path):
     """One reply 10 ms late: the next round waits for it first (it is late), then the

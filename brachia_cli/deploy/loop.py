@@ -97,6 +97,9 @@ class DeployConfig:
     imu_timeout_s: float = 0.1
     max_angular_rate: float = MAX_ANGULAR_RATE  # rad/s, the envelope's (envelope.yaml)
     max_missing_replies: int = 3  # consecutive cycles without a reply from one motor
+    #: cycles without a reply from one motor within the last bad_frame_window, not in a
+    #: row: replies more than two windows late look like fresh ones after a miss
+    max_intermittent_replies: int = 3
     max_bus_errors: int = 3  # in one cycle
     max_bad_frames: int = 3  # wrong-id, duplicate, malformed or foreign frames (each kind)
     bad_frame_window: int = 20  # ... within this many cycles

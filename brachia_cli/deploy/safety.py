@@ -225,6 +225,8 @@ class FrameWatch:
     def __init__(self, robot, cfg):
         self.robot, self.cfg = robot, cfg
         self.window = {k: deque(maxlen=cfg.bad_frame_window) for k in FRAME_RULES}
+        #: per round, which motors gave no reply in their window (lost or late)
+        self.missed = deque(maxlen=cfg.bad_frame_window)
 
     def check(self, stats) -> None:
         c = self.cfg
@@ -246,6 +248,17 @@ class FrameWatch:
                                   f"{late} of them late")
             raise SafetyFault("missing replies", f"{self.robot.joint_names[worst]} silent for "
                               f"{stats.missing[worst]} cycles")
+        # the same motor missing rounds on and off: a reply more than two windows late
+        # cannot be told from a fresh one (no sequence number), so a motor that misses
+        # one round in two or three is stopped here, not trusted
+        self.missed.append(np.asarray(stats.missing) > 0)
+        counts = np.sum(self.missed, axis=0)
+        worst = int(counts.argmax())
+        if counts[worst] >= c.max_intermittent_replies:
+            raise SafetyFault("intermittent replies", f"{self.robot.joint_names[worst]}: no "
+                              f"reply within its window in {counts[worst]} of the last "
+                              f"{len(self.missed)} cycles (at most "
+                              f"{c.max_intermittent_replies - 1})")
 
 
 def check_imu(imu, now: float, cfg, envelope=None) -> None:
