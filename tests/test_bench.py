@@ -148,3 +148,21 @@ def test_bench_refuses_cuda_without_a_gpu(monkeypatch):
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     result = CliRunner().invoke(cli, ["bench", "--engine", "mujoco", "--device", "cuda"])
     assert result.exit_code == 2 and "sees no CUDA device" in result.output
+
+
+def test_bench_measures_with_and_without_the_motor_line(tmp_path):
+    """`--motor-model on --motor-model off`: one case each, the engine built as asked,
+    the table naming the one without the line."""
+    out_json, out_md = tmp_path / "bench.json", tmp_path / "bench.md"
+    result = CliRunner().invoke(cli, [
+        "bench", "--case", "mujoco:4", "--motor-model", "on", "--motor-model", "off",
+        "--steps", "2", "--iterations", "1", "--threads", "1", "--json", str(out_json),
+        "--out", str(out_md)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    on, off = json.loads(out_json.read_text())["results"]
+    assert (on["case"]["motor_model"], on["motor_model"]) == (True, True)
+    assert (off["case"]["motor_model"], off["motor_model"]) == (False, False)
+    md = out_md.read_text()
+    assert "| mujoco | 4 |" in md and "| mujoco (no motor line) | 4 |" in md
+    result = CliRunner().invoke(cli, ["bench", "--motor-model", "maybe"])
+    assert result.exit_code == 2 and "--motor-model" in result.output

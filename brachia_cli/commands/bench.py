@@ -41,6 +41,10 @@ COLUMNS = (("engine", "engine"), ("envs", "envs"), ("w/l", "w/l"), ("bare", "bar
 @click.option("--learn-threads", "learn_threads", multiple=True, type=click.IntRange(0),
               default=(0,), show_default=True,
               help="torch threads in the PPO update (repeatable); 0 = the default plan")
+@click.option("--motor-model", "motor_models", multiple=True, type=click.Choice(["on", "off"]),
+              default=("on",), show_default=True,
+              help="the motors' torque-speed line on every physics step (repeatable: both "
+                   "measures its cost); off: the constant peak-torque clip")
 @click.option("--steps", type=click.IntRange(1), default=100, show_default=True,
               help="policy steps timed for the bare and task rates")
 @click.option("--iterations", type=click.IntRange(1), default=3, show_default=True,
@@ -55,8 +59,8 @@ COLUMNS = (("engine", "engine"), ("envs", "envs"), ("w/l", "w/l"), ("bare", "bar
               help="torch device of the policy and the PPO update, and where a GPU engine "
                    "(mjx) keeps its worlds: cpu, cuda, cuda:1; CPU engines (mujoco, "
                    "pybullet) and the task's tensors stay on the CPU")
-def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iterations,
-          json_path, md_path, timeout, device) -> None:
+def bench(engines, num_envs, workers, specs, threads, learn_threads, motor_models, steps,
+          iterations, json_path, md_path, timeout, device) -> None:
     """Measure, per engine and env count: the bare engine's ceiling, the task's
     env-steps/s with random actions, training samples/s with PPO updates, their ratios,
     peak memory and where the time goes. Each case runs in a fresh process."""
@@ -71,7 +75,9 @@ def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iter
     if specs:
         from brachia_cli import plugins
 
-        cases = [lib.parse_case(spec, threads, steps, iterations, device) for spec in specs]
+        models = [m == "on" for m in dict.fromkeys(motor_models)]
+        cases = [lib.parse_case(spec, threads, steps, iterations, device, mm)
+                 for spec in specs for mm in models]
         available = plugins.available("engines")
         for case in cases:
             if case.engine not in available:
@@ -79,7 +85,8 @@ def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iter
                                    f"{', '.join(available)}")
     else:
         cases = lib.expand(engines, num_envs, workers, threads, steps, iterations,
-                           learn_threads, device)
+                           learn_threads, device,
+                           [m == "on" for m in dict.fromkeys(motor_models)])
     report = {
         "command": "brachia bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1
         else "brachia bench",
@@ -102,7 +109,7 @@ def bench(engines, num_envs, workers, specs, threads, learn_threads, steps, iter
                 console.print(f"[red]{exc}[/]", highlight=False)
                 continue
             report["results"].append(r)
-            table.add_row(case.engine, str(case.num_envs),
+            table.add_row(case.engine_text, str(case.num_envs),
                           f"{r['plan']['workers']}/{r['plan']['torch_learn']}",
                           f"{r['bare']['env_steps_per_s']:.0f}",
                           f"{r['task']['env_steps_per_s']:.0f}",

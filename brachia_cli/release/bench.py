@@ -22,7 +22,7 @@ import json
 import subprocess
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from brachia_cli.errors import BrachiaError
@@ -83,12 +83,22 @@ class BenchCase:
     #: its worlds; the CPU engines step on the CPU whatever it is, and the task's tensors
     #: stay on the CPU (as in train)
     device: str = "cpu"
+    #: the motors' torque-speed line on every physics step (the task's default since
+    #: 2026-12-24, docs/motors.md); False: the constant peak-torque clip, as benchmarks
+    #: before that date ran
+    motor_model: bool = True
 
     @property
     def label(self) -> str:
         return (f"{self.engine} n={self.num_envs} w={self.workers} t={self.threads} "
                 f"learn={self.learn_threads}"
-                + ("" if self.device == "cpu" else f" {self.device}"))
+                + ("" if self.device == "cpu" else f" {self.device}")
+                + ("" if self.motor_model else " no-motor-line"))
+
+    @property
+    def engine_text(self) -> str:
+        """The engine, and the motor model when it is off (the table's first column)."""
+        return self.engine + ("" if self.motor_model else " (no motor line)")
 
 
 def _rss_mb(pid: int | str = "self", key: str = "VmRSS") -> float:
@@ -135,15 +145,19 @@ def run_case(case: BenchCase) -> dict:
     import numpy as np
     import torch
 
+    from brachia_cli.task.config import TaskConfig
     from brachia_cli.train.run import TrainConfig, build_env, envs_per_client, runner_config
 
     plan = plan_threads(case.engine, case.num_envs, case.threads, case.workers,
                         case.learn_threads)
     torch.set_num_threads(plan.torch_collect)
     torch.manual_seed(case.seed)
+    task = TaskConfig()
+    task = replace(task, motors=replace(task.motors, torque_speed=case.motor_model))
     cfg = TrainConfig(engine=case.engine, num_envs=case.num_envs, seed=case.seed,
                       threads=case.threads, workers=plan.workers,
-                      learn_threads=plan.torch_learn, run_name="bench", device=case.device)
+                      learn_threads=plan.torch_learn, run_name="bench", device=case.device,
+                      task=task)
     rss0 = _tree_rss_mb()
     t0 = time.perf_counter()
     env, _ = build_env(cfg)
@@ -158,6 +172,8 @@ def run_case(case: BenchCase) -> dict:
     record: dict = {"case": asdict(case), "plan": {**plan.to_dict(),
                                                    "envs_per_client": envs_per_client(cfg)},
                     "build_s": build_s,
+                    # what the engine was built with (the case asks; this is what ran)
+                    "motor_model": bool(engine.config.motor_model),
                     "env_memory_mb": rss_env, "memory_per_env_mb": rss_env / n}
 
     # (a) bare engine: targets held where the robots hang
@@ -305,7 +321,7 @@ def markdown(report: dict) -> str:
             continue
         c, p = r["case"], r["plan"]
         lines.append(
-            f"| {c['engine']} | {c['num_envs']} | {p['workers']} | "
+            f"| {BenchCase(**c).engine_text} | {c['num_envs']} | {p['workers']} | "
             f"{p['physics_threads']}/{p['torch_learn']} | "
             f"{p['envs_per_client'] if c['engine'] == 'pybullet' else '-'} | "
             f"{r['bare']['env_steps_per_s']:.0f} | "
@@ -343,7 +359,7 @@ def markdown(report: dict) -> str:
 
 
 def parse_case(spec: str, threads: int, steps: int, iterations: int,
-               device: str = "cpu") -> BenchCase:
+               device: str = "cpu", motor_model: bool = True) -> BenchCase:
     """``ENGINE:ENVS[:WORKERS[:LEARN_THREADS]]``, e.g. ``pybullet:1024:2``."""
     parts = spec.split(":")
     try:
@@ -357,15 +373,18 @@ def parse_case(spec: str, threads: int, steps: int, iterations: int,
                            "with ENVS >= 1, e.g. mujoco:256 or pybullet:1024:2") from None
     return BenchCase(engine=parts[0], num_envs=numbers[0], workers=numbers[1],
                      learn_threads=numbers[2], threads=threads, steps=steps,
-                     iterations=iterations, device=device)
+                     iterations=iterations, device=device, motor_model=motor_model)
 
 
 def expand(engines, num_envs, workers, threads, steps, iterations,
-           learn_threads=(0,), device: str = "cpu") -> list[BenchCase]:
-    """Every combination, engines outermost."""
+           learn_threads=(0,), device: str = "cpu",
+           motor_models=(True,)) -> list[BenchCase]:
+    """Every combination, engines outermost, the motor model innermost."""
     return [BenchCase(engine=engine, num_envs=n, workers=w, threads=threads,
-                      learn_threads=lt, steps=steps, iterations=iterations, device=device)
-            for engine in engines for n in num_envs for w in workers for lt in learn_threads]
+                      learn_threads=lt, steps=steps, iterations=iterations, device=device,
+                      motor_model=mm)
+            for engine in engines for n in num_envs for w in workers for lt in learn_threads
+            for mm in motor_models]
 
 
 def _main() -> None:  # the isolated child: one case in, one JSON line out
