@@ -232,7 +232,8 @@ def _recipe_config(ctx: click.Context, recipe_arg: str, values: dict):
         threads=values["threads"], workers=values["workers"],
         device=values["device"] or "cpu", distributed=values["distributed"],
         eval_every=values["eval_every"], eval_course=values["eval_course"],
-        eval_episodes=values["eval_episodes"], eval_seconds=values["eval_seconds"])
+        eval_episodes=values["eval_episodes"], eval_seconds=values["eval_seconds"],
+        branch_from=values["branch_from"])
     # the first stage's task and reward file at the top of the config, as the run has them
     return replace(cfg, task=recipe.stages[0].task), recipe
 
@@ -258,6 +259,10 @@ def _quick(ctx: click.Context) -> dict:
               help="train a recipe's stages in one run: a bundled recipe (brachia info "
                    "recipes: default, paper) or a recipe file; without --recipe and without "
                    "a reward-file, task, length or PPO option, the default recipe runs")
+@click.option("--branch-from", "branch_from", default=None, metavar="RUN",
+              help="with --recipe: start where RUN (a recipe run with the same settings) "
+                   "ended the first stages it shares with this recipe, from its checkpoint "
+                   "there, and train the rest (docs/training.md, Recipes)")
 @click.option("--reward", default="wgrl-d", show_default=True,
               help=f"r_pos variant: {', '.join(R_POS_VARIANTS)}")
 @_REWARD_CONFIG
@@ -329,7 +334,7 @@ def train(ctx, recipe, reward, reward_config, task_config, ablation, engine, num
           runs_dir, resume, symmetry, save_interval, threshold_start, log_every, init_from,
           init_optimizer, reset_std, init_std, entropy_coef, learning_rate,
           lr_schedule, eval_every, eval_course, eval_episodes, eval_seconds,
-          bound_loss, bound_margin, quick) -> None:
+          bound_loss, bound_margin, quick, branch_from) -> None:
     """Train a brachiation policy: a recipe's stages (`--recipe`; `brachia info recipes`),
     or WGRL stage 1 then stage 2 (paper Sec. III-E) over the options' reward and task.
     Without --recipe and without a reward-file, task, length or PPO option, the `default`
@@ -350,6 +355,9 @@ def train(ctx, recipe, reward, reward_config, task_config, ablation, engine, num
     if recipe and resume:
         raise BrachiaError("--recipe starts a new run; --resume continues RUN with its own "
                            "recipe: give one of them")
+    if branch_from and not recipe:
+        raise BrachiaError("--branch-from starts a recipe's later stages from another run: "
+                           "give --recipe too")
     chosen = recipe is not None
     if not quick and not resume and not chosen \
             and not any(_given(ctx, name) for name in ONE_CONFIG_OPTIONS):
@@ -362,7 +370,12 @@ def train(ctx, recipe, reward, reward_config, task_config, ablation, engine, num
             "threads": threads, "workers": workers, "device": device,
             "distributed": distributed, "eval_every": eval_every, "eval_course": eval_course,
             "eval_episodes": eval_episodes, "eval_seconds": eval_seconds,
-            "bound_loss": bound_loss, "bound_margin": bound_margin})
+            "bound_loss": bound_loss, "bound_margin": bound_margin,
+            "branch_from": branch_from})
+        if branch_from:  # said before anything else: a branch that cannot go on
+            from brachia_cli.train.run import branch_point, stage_plan
+
+            branch_point(cfg, stage_plan(cfg)[0])
         if not distributed or os.environ.get("RANK", "0") == "0":
             console.print(_describe_recipe(resolved, cfg, chosen), highlight=False,
                           soft_wrap=True)

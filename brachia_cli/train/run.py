@@ -136,6 +136,11 @@ class TrainConfig:
     eval_engines: list[str] | None = None
     ppo: PPOConfig = field(default_factory=PPOConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
+    #: a recipe run only: the run (a folder) whose stages this recipe begins with. The new
+    #: run starts where that run ended the stages they share, from its checkpoint there
+    #: (:func:`branch_point`); it then trains as a run of the whole recipe from scratch
+    #: with the same settings would, and records where it branched
+    branch_from: str | None = None
     #: the recipe the run trains, resolved (recipe.Recipe.to_dict: every stage's task and
     #: reward config written out); None: the paper's two stages over ``task`` and
     #: ``reward_config``. With a recipe, ``task``, ``ppo``'s stage settings and
@@ -654,6 +659,107 @@ class _StageEnd(Exception):
     last stage ends."""
 
 
+#: the settings a branch must share with the run it branches from: they decide what the
+#: shared stages trained (the recipe's stages are compared on their own)
+BRANCH_SAME = ("reward", "ablation", "engine", "num_envs", "seed", "symmetry",
+               "random_episode_start", "envs_per_client", "distributed")
+
+
+def _stage_content(stage: Stage) -> dict:
+    """What a stage trains: its record without the names and places of its files."""
+    return {k: v for k, v in stage.to_dict().items()
+            if k not in ("task_file", "rewards_file", "rewards_path")}
+
+
+def _source_metrics(run: Path) -> list[str]:
+    """The metrics lines of ``run`` (``metrics.jsonl``, or the notebook's gzipped copy)."""
+    import gzip
+
+    plain, packed = run / runs.METRICS_FILE, run / (runs.METRICS_FILE + ".gz")
+    if plain.is_file():
+        return plain.read_text().splitlines()
+    if packed.is_file():
+        with gzip.open(packed, "rt") as f:
+            return f.read().splitlines()
+    return []
+
+
+def branch_point(cfg: TrainConfig, stages: list[Stage]) -> dict:
+    """Where a run of ``cfg`` (a recipe, ``cfg.branch_from`` a run) starts: the run it
+    branches from must have trained the same first stages with the same settings
+    (:data:`BRANCH_SAME`) and have ended the last of them; the branch enters the next one
+    from that run's checkpoint at the boundary, as a run of the whole recipe would.
+
+    Returns ``loaded`` (that checkpoint), ``progress`` (the branch's, at the boundary),
+    ``shared`` (how many stages), ``iteration`` (the boundary's) and ``source`` (the run),
+    or raises a one-line BrachiaError naming what differs."""
+    where = f"--branch-from {cfg.branch_from}"
+    if not cfg.recipe:
+        raise BrachiaError(f"{where}: a branch trains a recipe's later stages; give --recipe")
+    source = runs.resolve_run(cfg.branch_from, cfg.runs_dir)
+    try:
+        data = yaml.safe_load((source / runs.CONFIG_FILE).read_text())
+        theirs = TrainConfig.from_dict({k: v for k, v in data.items() if k != "resolved"})
+    except (OSError, yaml.YAMLError, TypeError, AttributeError) as exc:
+        raise BrachiaError(f"{where}: {source / runs.CONFIG_FILE} is not a brachia run's "
+                           f"config ({exc})") from exc
+    if not theirs.recipe:
+        raise BrachiaError(f"{where}: that run did not train a recipe")
+    for name in BRANCH_SAME:
+        if getattr(theirs, name) != getattr(cfg, name):
+            raise BrachiaError(f"{where}: that run trained with {name} "
+                               f"{getattr(theirs, name)!r}, this run {getattr(cfg, name)!r}; "
+                               "a branch goes on from the same settings")
+    def run_ppo(c: TrainConfig) -> dict:  # what no stage sets: the networks, the bound loss
+        return {k: v for k, v in asdict(c.ppo).items() if k not in STAGE_PPO_FIELDS}
+
+    if run_ppo(cfg) != run_ppo(theirs):
+        raise BrachiaError(f"{where}: that run trained with other PPO settings "
+                           "(the bound loss, the networks)")
+    their_stages = list(Recipe.from_dict(theirs.recipe).stages)
+    shared = 0
+    while (shared < min(len(stages), len(their_stages))
+           and _stage_content(stages[shared]) == _stage_content(their_stages[shared])):
+        shared += 1
+    if shared == 0:
+        raise BrachiaError(f"{where}: that run's first stage ({their_stages[0].name}) is "
+                           f"not this recipe's ({stages[0].name}): they share no stage")
+    latest = _load_latest(runs.latest_checkpoint(source))
+    done = saved_progress(latest, their_stages)
+    # the boundary after the last shared stage the source ended: its recorded start of
+    # the next stage, or its latest checkpoint if it stopped right at that boundary
+    while shared > 0:
+        if done["index"] >= shared:
+            boundary = done["starts"][shared] - 1
+            path = runs.iteration_checkpoint(source, boundary)
+            break
+        if done["index"] == shared - 1 and stage_ended(their_stages, done, int(latest["iter"])):
+            boundary, path = int(latest["iter"]), runs.latest_checkpoint(source)
+            break
+        shared -= 1
+    else:
+        raise BrachiaError(f"{where}: that run has not ended its stage 1 "
+                           f"({their_stages[0].name}) yet: at iteration {latest['iter']}")
+    if shared == len(stages):
+        raise BrachiaError(f"{where}: this recipe's {len(stages)} stages are all stages "
+                           "that run has trained: nothing is left to branch into")
+    if in_place(cfg, stages[shared - 1], stages[shared]):
+        raise BrachiaError(f"{where}: stage {shared + 1} ({stages[shared].name}) goes on in "
+                           f"place from stage {shared} (the reward column alone changes), "
+                           "and a checkpoint does not hold a running environment; branch "
+                           "at a stage built anew")
+    loaded = latest if path == runs.latest_checkpoint(source) else _load_latest(path)
+    if int(loaded["iter"]) != boundary:
+        raise BrachiaError(f"{where}: {path} holds iteration {loaded['iter']}, not the "
+                           f"boundary {boundary}")
+    progress = {"index": shared, "starts": list(done["starts"][:shared]) + [boundary + 1],
+                "window": []}
+    return {"loaded": loaded, "progress": progress, "shared": shared,
+            "iteration": boundary, "source": source, "checkpoint": path,
+            "metrics": [line for line in _source_metrics(source) if line.strip()
+                        and json.loads(line).get("iteration", -1) <= boundary]}
+
+
 def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None,
           quiet: bool = False, log_every: int = 10) -> dict:
     """Run (or resume) a training run; returns a summary dict.
@@ -707,6 +813,11 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             k = progress["index"]
             advance(progress, start_it)
             mode = "resume" if in_place(cfg, stages[k], stages[k + 1]) else "enter"
+    branch = None
+    if not resume and cfg.branch_from:  # a new run from another run's stage boundary
+        branch = branch_point(cfg, stages)
+        loaded, progress, mode = branch["loaded"], branch["progress"], "enter"
+        start_it = branch["iteration"] + 1
     evaluated_courses = {c.eval_course for c in (stage_config(cfg, st) for st in stages)
                          if c.eval_every}
     if writes and evaluated_courses:
@@ -716,15 +827,29 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             start_eval.check_course(course)
     if writes:
         ckpt_dir.mkdir(parents=True, exist_ok=True)
+    if writes and branch is not None:
+        # the shared stages' record: their metrics lines, and the boundary's checkpoint
+        # (the start of the stage this run enters, as its config.yaml names it)
+        _atomic_text(out / runs.METRICS_FILE, "".join(x + "\n" for x in branch["metrics"]))
+        _atomic_torch_save(loaded, runs.iteration_checkpoint(out, branch["iteration"]))
 
     # the stage being trained: its config, environment, runner and bound loss; "live"
     # while they can be saved (not while a stage is being built)
     now: dict = {"live": False}
     # "pending": the metrics line of the last completed iteration until it is written
     state = {"completed": start_it - 1, "start": time.time(),
-             "saved": start_it - 1 if resume else None, "best": None, "pending": None,
-             "boundary": None, "recipe_done": False}
+             "saved": start_it - 1 if resume or branch else None, "best": None,
+             "pending": None, "boundary": None, "recipe_done": False}
     total = planned_iterations(stages, progress, cap)
+    # a branched run's record of where it came from (kept on its resumes too)
+    branch_record = None
+    if branch is not None:
+        branch_record = {"from": str(branch["source"]), "stages": branch["shared"],
+                         "iteration": branch["iteration"],
+                         "checkpoint": str(branch["checkpoint"])}
+    elif cfg.branch_from and (out / runs.CONFIG_FILE).is_file():
+        kept = yaml.safe_load((out / runs.CONFIG_FILE).read_text()) or {}
+        branch_record = (kept.get("resolved") or {}).get("branched")
 
     def write_config() -> None:
         if writes:
@@ -842,6 +967,8 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             "versions": bench_versions(), "cpu": bench_machine()["cpu"],
         }
         record["stages"] = stages_record(stages, progress)
+        if cfg.branch_from:  # the stages it shares came from that run
+            record["resolved"]["branched"] = branch_record
         return record
 
     def open_stage(mode: str) -> None:
