@@ -34,6 +34,16 @@ class ContactConfig:
     mujoco_solimp: tuple[float, ...] = (0.95, 0.99, 0.001, 0.5, 2.0)
     pybullet_erp: float = 0.2
     pybullet_solver_iterations: int = 50
+    #: N/m: PyBullet's hook contact stiffness at softness 1 (``set_contact_softness``),
+    #: measured so that the static two-hook hang sinks as deep as with MuJoCo's nominal
+    #: contact above (0.18 mm; docs/physics.md). Without a softness PyBullet's contact is
+    #: its ERP-only one, about 13 times stiffer.
+    pybullet_stiffness: float = 5.4e5
+
+
+#: the contact softness scales an engine accepts (``Engine.set_contact_softness``): where
+#: the engines' static sinks agree within 16 % (docs/physics.md, "Contact softness")
+CONTACT_SOFTNESS_RANGE = (0.25, 4.0)
 
 
 @dataclass(frozen=True)
@@ -165,6 +175,9 @@ class Engine(ABC):
         self.supply_scale = np.ones(n)
         #: (N,) physics steps between a target's issue and its reaching the motors
         self.command_delay = np.zeros(n)
+        #: (N,) the hook-bar contact's softness (``set_contact_softness``); NaN: the
+        #: engine's own contact, never set
+        self.contact_softness = np.full(n, np.nan)
         if self.config.motor_model:
             robot.check_motor_model()
         # targets of the last periods, newest first: a delayed command reads an older one
@@ -245,6 +258,13 @@ class Engine(ABC):
         afterwards. An adapter that cannot move bars after its build leaves this."""
         raise BrachiaError(f"engine {self.name!r} cannot change an env's course after it is "
                            "built (set_courses)")
+
+    def _write_contact_softness(self, env_ids: np.ndarray, scale: np.ndarray) -> None:
+        """Make the hook-bar contact of ``env_ids`` ``scale`` (k,) times as compliant as
+        the nominal one (already checked by :meth:`set_contact_softness`). An adapter
+        that cannot leaves this."""
+        raise BrachiaError(f"engine {self.name!r} cannot change the contact softness "
+                           "(set_contact_softness)")
 
     def set_link_inertials(self, env_ids, masses=None, coms=None) -> None:
         """Masses and centres of mass together (one rebuild where an engine needs one)."""
@@ -380,6 +400,25 @@ class Engine(ABC):
         """Per-env PD gains (e.g. deploy's soft start, or randomisation)."""
         self.kp[env_ids] = kp
         self.kd[env_ids] = kd
+
+    def set_contact_softness(self, env_ids, scale) -> None:
+        """Per-env softness of the hook-bar contact: the static sink of a hook under load
+        is about ``scale`` times that of MuJoCo's nominal contact (ContactConfig), in
+        every engine (measured: docs/physics.md, "Contact softness"). 1 is MuJoCo's own
+        contact; PyBullet's own, never set, sinks about 13 times less. ``scale`` is one
+        number for all ``env_ids`` or one each, within :data:`CONTACT_SOFTNESS_RANGE`."""
+        env_ids = np.atleast_1d(np.asarray(env_ids, dtype=int))
+        scale = np.broadcast_to(np.asarray(scale, dtype=np.float64), env_ids.shape).copy()
+        low, high = CONTACT_SOFTNESS_RANGE
+        if not np.all(np.isfinite(scale)) or np.any((scale < low) | (scale > high)):
+            raise BrachiaError(f"contact softness must be within {low:g}-{high:g}, got "
+                               f"{scale.tolist()}")
+        if np.any((env_ids < 0) | (env_ids >= self.num_envs)):
+            raise BrachiaError(f"set_contact_softness: env ids {env_ids.tolist()} outside "
+                               f"0-{self.num_envs - 1}")
+        self._write_contact_softness(env_ids, scale)
+        self.contact_softness[env_ids] = scale
+        self._state = None
 
     def set_courses(self, env_ids, courses) -> None:
         """Give the envs ``env_ids`` new courses (one :class:`Course` for all of them, or
@@ -547,5 +586,5 @@ def torso_energy(robot: RobotModel, state: EngineState, bar_height) -> np.ndarra
     return ke + pe
 
 
-__all__ = ["Engine", "EngineConfig", "EngineState", "ContactConfig", "Contact", "pd_torque",
-           "torso_energy"]
+__all__ = ["CONTACT_SOFTNESS_RANGE", "Engine", "EngineConfig", "EngineState", "ContactConfig",
+           "Contact", "pd_torque", "torso_energy"]

@@ -340,6 +340,11 @@ class MjxEngine(Engine):
                            "(set_courses is not supported); build it with those courses, "
                            "or use --engine mujoco")
 
+    def _write_contact_softness(self, env_ids, scale) -> None:
+        raise BrachiaError("engine mjx cannot change the contact softness "
+                           "(set_contact_softness is not supported; task field "
+                           "'randomization.contact_softness'); use --engine mujoco")
+
     def set_fixture(self, env_ids, enabled):
         ids_np = np.atleast_1d(np.asarray(env_ids, dtype=int))
         ids = self._jax.device_put(ids_np, self.device)

@@ -707,6 +707,25 @@ class MujocoEngine(Engine):
             m.geom_friction[self._hook_geoms, 0] = mu
             m.geom_friction[self._bar_geoms, 0] = mu
 
+    def _write_contact_softness(self, env_ids, scale) -> None:
+        """A softness s scales the hook geoms' impedance softness (1 - d, of solimp's
+        d0 and dmax) and the soft layer's width by s; solref stays at its time constant
+        (0.01 s, 2 x sim_dt: MuJoCo raises a shorter one to that, so a stiffer contact
+        cannot come from solref). The hook geoms take contact priority, so that a hook's
+        contact with a bar uses the hook's parameters alone (at equal priority MuJoCo
+        averages the two geoms' solimp); its friction is the same either way (hooks and
+        bars carry the same coefficient), only a hook on the floor then gets the hook's
+        friction instead of the floor's. s = 1 gives the nominal contact exactly."""
+        d0, dmax, width, *shape = self.config.contact.mujoco_solimp
+        if np.any(1.0 - scale * (1.0 - d0) <= 0.0):
+            raise BrachiaError(f"engine mujoco: contact softness {scale.max():g} leaves no "
+                               f"impedance with solimp d0 {d0:g} (ContactConfig)")
+        for e, s in zip(env_ids, scale, strict=True):
+            m = self.models[e]
+            m.geom_solimp[self._hook_geoms] = [1.0 - s * (1.0 - d0), 1.0 - s * (1.0 - dmax),
+                                               s * width, *shape]
+            m.geom_priority[self._hook_geoms] = 1
+
     def set_link_masses(self, env_ids, masses):
         for e, row in zip(np.atleast_1d(env_ids), np.atleast_2d(masses), strict=True):
             m = self.models[e]

@@ -188,6 +188,7 @@ class PyBulletEngine(Engine):
         self._masses = np.tile([link.mass for link in self.robot.links], (n, 1))
         self._coms = np.tile(np.stack([link.com for link in self.robot.links]), (n, 1, 1))
         self._friction = np.full(n, self.config.contact.friction)
+        self._softness = np.full(n, np.nan)  # (N,) set_contact_softness; NaN: never set
         self._fixtures: dict[int, int] = {}
         bar_of_body: list[dict[int, int]] = []  # per client: body id -> bar index
         for e, course in enumerate(self.courses):
@@ -319,6 +320,9 @@ class PyBulletEngine(Engine):
                 # this env's bars and the floor only, never another env's robot or bars
                 c.setCollisionFilterGroupMask(body, link, self._group[e], self._group[e])
         c.setJointMotorControlArray(body, list(range(n)), pb.VELOCITY_CONTROL, forces=[0.0] * n)
+        if np.isfinite(self._softness[e]):  # set before this reload (set_link_inertials)
+            for link in self._hand_idx:
+                c.changeDynamics(body, link, **self._contact_dynamics(self._softness[e]))
 
     # ------------------------------------------------------------------ hooks
     def _read_joints(self):
@@ -518,6 +522,29 @@ class PyBulletEngine(Engine):
             c, body = self.clients[e], self.robots[e]
             for link in range(-1, c.getNumJoints(body)):
                 c.changeDynamics(body, link, lateralFriction=float(mu))
+
+    def _contact_dynamics(self, scale: float) -> dict[str, float]:
+        """A hand link's contact stiffness and damping at softness ``scale``: the
+        stiffness is ``ContactConfig.pybullet_stiffness / scale``, the damping chosen so
+        that the contact's ERP stays ``pybullet_erp`` (Bullet makes a contact with
+        stiffness k and damping c a constraint of ERP dt k / (dt k + c) and CFM
+        1 / (dt k + c)), so a softness scales the CFM alone."""
+        contact, dt = self.config.contact, self.config.sim_dt
+        k = contact.pybullet_stiffness / float(scale)
+        return {"contactStiffness": k,
+                "contactDamping": k * dt * (1.0 / contact.pybullet_erp - 1.0)}
+
+    def _write_contact_softness(self, env_ids, scale) -> None:
+        """Each hand link (the hooks: their only collisions) gets the stiffness and
+        damping of :meth:`_contact_dynamics`; a bar keeps Bullet's default (stiffness
+        infinite, damping 0.1 N s/m, added), so the pair is the hand's. PyBullet cannot
+        take the setting back: from the first call on the env's contact is this one
+        (kept when its robot is reloaded)."""
+        for e, s in zip(env_ids, scale, strict=True):
+            self._softness[e] = s
+            c, body = self.clients[e], self.robots[e]
+            for link in self._hand_idx:
+                c.changeDynamics(body, link, **self._contact_dynamics(s))
 
     def set_link_masses(self, env_ids, masses):
         self.set_link_inertials(env_ids, masses=masses)

@@ -9,8 +9,8 @@ Per policy step nothing is pickled: the targets and gains live in shared memory 
 workers' engines use *as* their ``q_target``, ``kp`` and ``kd``; each worker writes every
 field of its :class:`EngineState` into shared arrays after every command; the parent
 sends a one-byte "step" to each worker and waits for a one-byte answer. The rare
-operations (reset, courses, friction, inertials, fixture, close) go through the same
-pipe, pickled.
+operations (reset, courses, friction, contact softness, gains, inertials, fixture, close)
+go through the same pipe, pickled.
 
 Start method: ``spawn``. The training process has imported torch (OpenMP and intra-op
 thread pools, possibly a CUDA context); a ``fork`` copies a process whose other threads
@@ -388,6 +388,17 @@ class WorkerEngine(Engine):
         env_ids = np.atleast_1d(np.asarray(env_ids, dtype=int))
         friction = np.broadcast_to(np.asarray(friction, dtype=np.float64), env_ids.shape)
         self._scatter("set_friction", env_ids, friction)
+
+    def set_gains(self, env_ids, kp, kd) -> None:
+        """The gains are shared arrays, and each worker's engine also takes them through
+        its own ``set_gains``: an adapter that keeps gains in its model as well (MuJoCo's
+        PD actuators) must write them there."""
+        super().set_gains(env_ids, kp, kd)
+        env_ids = np.atleast_1d(np.asarray(env_ids, dtype=int))
+        self._scatter("set_gains", env_ids, self.kp[env_ids].copy(), self.kd[env_ids].copy())
+
+    def _write_contact_softness(self, env_ids, scale) -> None:
+        self._scatter("set_contact_softness", env_ids, scale)
 
     def set_link_masses(self, env_ids, masses) -> None:
         self.set_link_inertials(env_ids, masses=masses)

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
 from brachia_cli import plugins
+from brachia_cli.engines.base import CONTACT_SOFTNESS_RANGE
 from brachia_cli.errors import BrachiaError, read_yaml
 from brachia_cli.task.course_curriculum import CourseCurriculumConfig, check_course_curriculum
 
@@ -100,6 +102,16 @@ class RandomizationConfig:
     #: (the HIL's measured range, docs/motors.md); None: the nominal
     #: ``motors.command_delay`` in every episode
     command_delay: tuple[int, int] | None = (0, 2)
+    #: the hook-bar contact's softness, uniform per episode (``Engine.
+    #: set_contact_softness``: 1 sinks a hook under load as MuJoCo's nominal contact, s
+    #: about s times as deep, in both engines; docs/physics.md); None (the default): each
+    #: engine's own contact, nothing drawn
+    contact_softness: tuple[float, float] | None = None
+    #: every joint's PD gains kp and kd (robot.yaml) times a scale uniform per episode
+    #: and env, one for kp and one for kd; (1, 1) (the default): the robot's gains,
+    #: nothing drawn
+    kp_scale: tuple[float, float] = (1.0, 1.0)
+    kd_scale: tuple[float, float] = (1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -331,7 +343,8 @@ MAX_COMMAND_DELAY = 8
 
 
 def check_motors(cfg: TaskConfig, where: str = "task config: field") -> None:
-    """The motor and delay fields are in range: a one-line error naming the field."""
+    """The motor and delay fields are in range, and the ranges :func:`check_randomization`
+    checks: a one-line error naming the field."""
     delay = cfg.motors.command_delay
     if not isinstance(delay, int) or isinstance(delay, bool) or delay < 0:
         raise BrachiaError(f"{where} 'motors.command_delay': {delay!r} must be a whole "
@@ -357,6 +370,30 @@ def check_motors(cfg: TaskConfig, where: str = "task config: field") -> None:
         raise BrachiaError(f"{where} 'randomization.command_delay': {span!r} must be "
                            f"[low, high] whole physics steps, 0 <= low <= high <= "
                            f"{MAX_COMMAND_DELAY}")
+    check_randomization(cfg, where)
+
+
+def check_randomization(cfg: TaskConfig, where: str = "task config: field") -> None:
+    """The ranges of the per-episode contact softness and PD gain scales are valid: a
+    one-line error naming the field."""
+    r = cfg.randomization
+
+    def span(value) -> bool:
+        return (isinstance(value, (list, tuple)) and len(value) == 2
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                        and math.isfinite(v) for v in value) and value[0] <= value[1])
+
+    for name in ("kp_scale", "kd_scale"):
+        value = getattr(r, name)
+        if not span(value) or value[0] <= 0:
+            raise BrachiaError(f"{where} 'randomization.{name}': {value!r} must be "
+                               "[low, high] with 0 < low <= high")
+    low, high = CONTACT_SOFTNESS_RANGE
+    soft = r.contact_softness
+    if soft is not None and (not span(soft) or soft[0] < low or soft[1] > high):
+        raise BrachiaError(f"{where} 'randomization.contact_softness': {soft!r} must be "
+                           f"null (each engine's own contact) or [low, high] within "
+                           f"{low:g}-{high:g}")
 
 
 def load_task_config(path) -> TaskConfig:

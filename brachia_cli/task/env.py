@@ -153,6 +153,10 @@ class BrachiationEnv(VecEnv):
         self.terminated = torch.zeros(n, dtype=torch.bool)
         self.time_out = torch.zeros(n, dtype=torch.bool)
         self.friction = torch.full((n,), self.engine.config.contact.friction)
+        #: the episode's contact softness (NaN: the engine's own contact) and scales of
+        #: the PD gains kp, kd (N, 2), as drawn under ``randomization``
+        self.contact_softness = torch.full((n,), math.nan)
+        self.gain_scale = torch.ones(n, 2)
         self.q_history = torch.zeros(n, Q_HISTORY, 10)
         self.qd_history = torch.zeros(n, Q_HISTORY, 10)
         self.err_history = torch.zeros(n, Q_HISTORY, 10)
@@ -398,6 +402,10 @@ class BrachiationEnv(VecEnv):
             mu = self.rng.uniform(*cfg.randomization.friction, k)
             self.engine.set_friction(ids, mu)
             self.friction[env_ids] = torch.as_tensor(mu, dtype=torch.float32)
+        if cfg.domain_randomization and cfg.randomization.contact_softness is not None:
+            softness = self.rng.uniform(*cfg.randomization.contact_softness, k)
+            self.engine.set_contact_softness(ids, softness)
+            self.contact_softness[env_ids] = torch.as_tensor(softness, dtype=torch.float32)
         self._reset_motors(ids)
         phase = torch.as_tensor(phase_np).long()
         self.phase[env_ids] = phase
@@ -415,8 +423,10 @@ class BrachiationEnv(VecEnv):
         return torch.as_tensor(q, dtype=torch.float32), start_index
 
     def _reset_motors(self, ids: np.ndarray) -> None:
-        """The episode's supply voltage and command delay: nominal, or drawn per episode
-        under domain randomisation (``randomization.supply_voltage`` / ``command_delay``)."""
+        """The episode's supply voltage, command delay and PD gains: nominal, or drawn per
+        episode under domain randomisation (``randomization.supply_voltage`` /
+        ``command_delay`` / ``kp_scale`` and ``kd_scale``; the gains only where their
+        range is not (1, 1), so that configs without them draw what they always drew)."""
         cfg, k = self.task_cfg, len(ids)
         scale = np.ones(k)
         delay = np.full(k, cfg.motors.command_delay)
@@ -430,6 +440,14 @@ class BrachiationEnv(VecEnv):
             self.engine.set_supply_voltage(ids, scale)
         if delay.any() or self.engine.command_delay[ids].any():
             self.engine.set_command_delay(ids, delay)
+        r = cfg.randomization
+        if cfg.domain_randomization and (tuple(r.kp_scale) != (1, 1)
+                                         or tuple(r.kd_scale) != (1, 1)):
+            gains = np.stack([self.rng.uniform(*r.kp_scale, k),
+                              self.rng.uniform(*r.kd_scale, k)], 1)  # (k, 2): kp, kd
+            self.engine.set_gains(ids, self.robot.kp * gains[:, :1],
+                                  self.robot.kd * gains[:, 1:])
+            self.gain_scale[ids] = torch.as_tensor(gains, dtype=torch.float32)
 
     def _mid_reach(self, ids, left_bar, right_bar, phase, poses, q, mid):
         """Mid-reach starts for a fraction of resets (``TaskConfig.mid_reach_prob``): the
