@@ -30,8 +30,9 @@ def sink(eng):
 
 def hang(name, scale, pd="engine", seconds=2.0):
     eng = make_engine(name, robot, course, num_envs=1, config=EngineConfig(pd=pd))
-    if scale is not None:
-        eng.set_contact_softness([0], scale)
+    if scale is not None:  # the adapter directly: the product's range is 0.25-4, and
+        # this measures past it, where the two engines part
+        eng._write_contact_softness(np.array([0]), np.array([float(scale)]))
     eng.reset_hanging([0], 0, 0)
     steps = int(round(seconds / eng.config.policy_dt))
     out, z = [], []
@@ -45,7 +46,7 @@ def hang(name, scale, pd="engine", seconds=2.0):
     return out[:, 0].mean(), out[:, 1].mean(), np.ptp(z[steps // 2:]), bool(st.hook_engaged.all())
 
 if __name__ == "__main__":
-    scales = [None, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 10.0]
+    scales = [None, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0]
     for name, pd in (("mujoco", "engine"), ("mujoco", "python"), ("pybullet", "engine")):
         for s in scales:
             mean, n, zp, eng_ok = hang(name, s, pd)
