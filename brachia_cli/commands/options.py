@@ -7,12 +7,40 @@ import click
 from brachia_cli import plugins
 
 
+class EngineOrMix(click.ParamType):
+    """An engine plugin's name, or a mix of them (``mujoco=3+pybullet=1``:
+    :mod:`brachia_cli.engines.mixed`); a bad one is a usage error naming it."""
+
+    name = "engine"
+
+    def get_metavar(self, param, ctx=None) -> str:
+        return "[" + "|".join(plugins.available("engines")) + "|A=3+B=1]"
+
+    def convert(self, value, param, ctx):
+        from brachia_cli.engines.mixed import is_mix, parse_mix
+        from brachia_cli.errors import BrachiaError
+
+        if is_mix(value):
+            try:
+                parse_mix(value)
+            except BrachiaError as exc:
+                self.fail(str(exc), param, ctx)
+            return value
+        choices = plugins.available("engines")
+        if value not in choices:
+            self.fail(f"{value!r} is not one of {', '.join(choices)}, nor a mix of them "
+                      "(e.g. mujoco=3+pybullet=1)", param, ctx)
+        return value
+
+
 def engine_option(default, help: str = "physics engine plugin", multiple: bool = False,
-                  dest: str = "engine"):
+                  dest: str = "engine", mix: bool = False):
     """``--engine`` with the installed engine plugins as its choices (shown in --help);
-    ``multiple`` makes it repeatable, ``default`` then a tuple."""
-    return click.option("--engine", dest, type=click.Choice(plugins.available("engines")),
-                        default=default, show_default=True, help=help, multiple=multiple)
+    ``multiple`` makes it repeatable, ``default`` then a tuple; ``mix`` also takes a mix
+    of engines (training)."""
+    kind = EngineOrMix() if mix else click.Choice(plugins.available("engines"))
+    return click.option("--engine", dest, type=kind, default=default, show_default=True,
+                        help=help, multiple=multiple)
 
 
 def threads_option(what: str = "the physics"):

@@ -46,6 +46,11 @@ RECIPE_SETS = ("reward_config", "task_config", "stage1_iterations", "init_from",
 def _check_choices(reward: str, engine: str) -> None:
     if reward not in R_POS_VARIANTS:
         raise BrachiaError(f"unknown --reward {reward!r}; choices: {', '.join(R_POS_VARIANTS)}")
+    from brachia_cli.engines.mixed import is_mix, parse_mix
+
+    if is_mix(engine):
+        parse_mix(engine)
+        return
     engines = plugins.available("engines")
     if engine not in engines:
         raise BrachiaError(f"unknown --engine {engine!r}; choices: {', '.join(engines)}")
@@ -269,7 +274,9 @@ def _quick(ctx: click.Context) -> dict:
 @_TASK_CONFIG
 @click.option("--ablation", default=None,
               help="keep only these WGRL terms: '+'-joined subset of pos, prog, succ; or none")
-@engine_option("pybullet")
+@engine_option("pybullet", "physics engine plugin, or a mix of them: mujoco=3+pybullet=1 "
+               "trains 3/4 of the envs in MuJoCo and 1/4 in PyBullet, one worker process "
+               "each (docs/training.md)", mix=True)
 @click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True,
               help="envs per process: with --distributed, each rank (GPU) runs this many")
 @click.option("--threads", type=click.IntRange(0), default=0, show_default=True,
@@ -449,7 +456,9 @@ ABLATIONS = {
 @click.option("--seeds", type=click.IntRange(1), default=3, show_default=True)
 @click.option("--iterations", type=click.IntRange(1), default=8000, show_default=True)
 @click.option("--num-envs", type=click.IntRange(1), default=64, show_default=True)
-@engine_option("pybullet")
+@engine_option("pybullet", "physics engine plugin, or a mix of them: mujoco=3+pybullet=1 "
+               "trains 3/4 of the envs in MuJoCo and 1/4 in PyBullet, one worker process "
+               "each (docs/training.md)", mix=True)
 @click.option("--runs-dir", default=None,
               help="where runs are written (default: $BRACHIA_RUNS, else ./runs)")
 @_REWARD_CONFIG

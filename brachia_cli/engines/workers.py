@@ -197,13 +197,27 @@ def _shutdown(procs, conns) -> None:
 class WorkerEngine(Engine):
     """The envs of ``engine_cls`` split over ``config.workers`` processes."""
 
-    def __init__(self, engine_cls: type[Engine], robot: RobotModel,
+    def __init__(self, engine_cls: type[Engine] | None, robot: RobotModel,
                  courses: Course | list[Course], num_envs: int = 1,
-                 config: EngineConfig | None = None):
+                 config: EngineConfig | None = None, mix: str | None = None):
+        """``engine_cls``'s envs over ``config.workers`` processes; or, with ``mix`` (an
+        engine mix, :mod:`brachia_cli.engines.mixed`; ``engine_cls`` None), one worker per
+        engine of the mix, each with its share of the envs."""
+        from brachia_cli.engines.mixed import engine_classes, mix_counts, parse_mix
+
         self._engine_cls = engine_cls
-        self.name = engine_cls.name
-        self.implicit_motor_slope = engine_cls.implicit_motor_slope
-        self.caps_at_no_load_speed = engine_cls.caps_at_no_load_speed
+        self._mix = None
+        if mix is not None:
+            parts = parse_mix(mix)
+            self._mix = list(zip(engine_classes(parts), mix_counts(parts, num_envs),
+                                 strict=True))
+            self.name = mix
+            # per engine; the mix has neither as a whole (physics_checks reads them)
+            self.implicit_motor_slope = self.caps_at_no_load_speed = False
+        else:
+            self.name = engine_cls.name
+            self.implicit_motor_slope = engine_cls.implicit_motor_slope
+            self.caps_at_no_load_speed = engine_cls.caps_at_no_load_speed
         self._raw_command = None
         self._commands: dict[str, np.ndarray] = {}
         self._procs: list = []
@@ -234,12 +248,18 @@ class WorkerEngine(Engine):
 
     def _build(self) -> None:
         n, nj = self.num_envs, len(self.robot.joints)
-        workers = int(self.config.workers)
-        if workers < 1:
-            raise BrachiaError(f"EngineConfig.workers must be at least 1, got {workers}")
-        workers = min(workers, n)
-        bounds = np.linspace(0, n, workers + 1).round().astype(int)
+        if self._mix is not None:  # one worker per engine of the mix, in its order
+            bounds = np.concatenate([[0], np.cumsum([count for _, count in self._mix])])
+            classes = [cls for cls, _ in self._mix]
+        else:
+            workers = int(self.config.workers)
+            if workers < 1:
+                raise BrachiaError(f"EngineConfig.workers must be at least 1, got {workers}")
+            workers = min(workers, n)
+            bounds = np.linspace(0, n, workers + 1).round().astype(int)
+            classes = [self._engine_cls] * workers
         self._slices = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+        self._classes = classes
         self._raw_state = _allocate(_state_layout(nj), n)
         self._raw_command = _allocate(_command_layout(nj), n)
         self._shared = _views(self._raw_state, _state_layout(nj), n)
@@ -253,8 +273,9 @@ class WorkerEngine(Engine):
         for w, (lo, hi) in enumerate(self._slices):
             parent_end, child_end = ctx.Pipe(duplex=True)
             proc = ctx.Process(
-                target=_worker_main, name=f"brachia-{self.name}-worker-{w}", daemon=True,
-                args=(self._engine_cls, self.robot, self.courses[lo:hi], inner, lo, hi,
+                target=_worker_main, name=f"brachia-{classes[w].name}-worker-{w}",
+                daemon=True,
+                args=(classes[w], self.robot, self.courses[lo:hi], inner, lo, hi,
                       self._raw_state, self._raw_command, child_end, os.getpid(), pdeathsig))
             proc.start()
             child_end.close()
@@ -270,7 +291,15 @@ class WorkerEngine(Engine):
     # ------------------------------------------------------------------ transport
     def _describe(self, w: int) -> str:
         lo, hi = self._slices[w]
-        return f"{self.name} worker {w} (envs {lo}-{hi - 1}, pid {self._procs[w].pid})"
+        return (f"{self._classes[w].name} worker {w} (envs {lo}-{hi - 1}, "
+                f"pid {self._procs[w].pid})")
+
+    def engine_of(self, env: int) -> str:
+        """The name of the engine that steps env ``env``."""
+        for (lo, hi), cls in zip(self._slices, self._classes, strict=True):
+            if lo <= env < hi:
+                return cls.name
+        raise BrachiaError(f"env {env} outside 0-{self.num_envs - 1}")
 
     def _receive(self, w: int, what: str) -> bytes:
         conn, proc = self._conns[w], self._procs[w]

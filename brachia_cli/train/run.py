@@ -32,6 +32,7 @@ import yaml
 from rich.console import Console
 
 from brachia_cli import plugins
+from brachia_cli.engines.mixed import is_mix
 from brachia_cli.errors import BrachiaError, read_yaml
 from brachia_cli.policy import runs
 from brachia_cli.progress import report_progress
@@ -341,7 +342,8 @@ def build_env(cfg: TrainConfig, robot=None, ranks: Ranks | None = None, rewards=
     plan = thread_plan(cfg)
     engine_config = EngineConfig(threads=plan.physics_threads, workers=plan.workers,
                                  pybullet_envs_per_client=envs_per_client(cfg),
-                                 device="cpu" if cfg.engine in CPU_ENGINES else device)
+                                 device="cpu" if cfg.engine in CPU_ENGINES
+                                 or is_mix(cfg.engine) else device)
     # the task's tensors stay on the CPU whatever the device: they are built from the
     # engines' numpy read-back (a GPU engine's included, one copy per policy step), and
     # rsl-rl moves observations, rewards and dones to the policy's device and the
