@@ -7,6 +7,7 @@ iterations each, one thread (a run repeats bit for bit under one thread plan).""
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 import json
 import os
 import signal
@@ -90,10 +91,9 @@ def test_the_bundled_recipes_load_and_the_paper_is_table_iii_as_printed():
     assert all(s.task == TaskConfig() for s in paper.stages)  # thresholds from 0.03
     assert paper.stages[0].task.waypoints.threshold_start == 0.03
     assert paper.stages[1].carry == recipes.CARRY and paper.most_iterations == 13000
-    # the motors' line and the delay come with the task defaults, in every recipe
-    for name in recipes.bundled_recipes():
-        for stage in recipes.resolve_recipe(name).stages:
-            assert stage.task.motors.torque_speed and stage.task.motors.command_delay == 1
+    # the paper's stages train with the motors' line and the delay (the task defaults)
+    for stage in paper.stages:
+        assert stage.task.motors.torque_speed and stage.task.motors.command_delay == 1
 
 
 def test_the_default_recipe_is_the_shipped_defaults_seven_runs_then_the_papers_stage_2():
@@ -110,6 +110,15 @@ def test_the_default_recipe_is_the_shipped_defaults_seven_runs_then_the_papers_s
     assert {k: v for k, v in refine.items() if k != "mechanical_energy"} == \
         {k: v for k, v in seven.items() if k != "mechanical_energy"}
     assert refine["mechanical_energy"]["weight"] == seven["mechanical_energy"]["weight"]
+    # stages 1-7: the runs' motors (no line, no delay); stage 8: the motors on, its task
+    # otherwise stage 7's
+    for stage in default.stages[:7]:
+        assert not stage.task.motors.torque_speed and stage.task.motors.command_delay == 0
+        assert stage.task.randomization.command_delay is None
+    assert last.task.motors.torque_speed and last.task.motors.command_delay == 1
+    assert last.task.randomization.command_delay == (0, 2)
+    assert replace(last.task, motors=default.stages[6].task.motors,
+                   randomization=default.stages[6].task.randomization) == default.stages[6].task
     lineage = ["wgrl14-scratch-s0", "wgrl14-ft-s0", "wgrl15-swap-s3", "wgrl15-vel5lr-s0",
                "wgrl16-bound05-s0", "wgrl17-lr2e4-s1", "wgrl17-stop-s3"]
     if CHECKOUT is None or not (CHECKOUT / "lab" / "runs" / lineage[0]).is_dir():
@@ -118,14 +127,10 @@ def test_the_default_recipe_is_the_shipped_defaults_seven_runs_then_the_papers_s
 
     for stage, name in zip(default.stages, lineage, strict=False):
         ran = yaml.safe_load((CHECKOUT / "lab" / "runs" / name / "config.yaml").read_text())
+        # the runs predate the motor model: read back with the motors they had (no
+        # line, no delay), and stages 1-7 train the same task, their motors included
         trained = TaskConfig.from_dict(ran["task"]).to_dict()
-        task = stage.task.to_dict()
-        # the runs predate the motor model: everything else is as they trained
-        for d in (task, trained):
-            d.pop("motors")
-            for key in ("supply_voltage", "command_delay"):
-                d["randomization"].pop(key)
-        assert task == trained, name
+        assert stage.task.to_dict() == trained, name
         assert parse_reward_config(stage.rewards, name).to_dict() == ran["rewards"], name
         scfg = run_module.stage_config(
             run_module.TrainConfig(recipe=default.to_dict()), stage)

@@ -9,10 +9,13 @@
 # What differs from the seven runs:
 # - Runs 1 and 2 were stopped by hand at 849 and 2649; here they are counts (850, 2 650).
 # - The runs used seeds 0, 0, 3, 0, 0, 1 and 3; a recipe runs on the one --seed.
-# - The runs trained without the motors' torque-speed line and without the command delay
-#   (they predate both). The task files here take the task defaults for them, on since
-#   2026-12-24 (docs/motors.md): the shipped default, evaluated with both, gave 19.28
-#   bars per 60 s flat400 trial against 24.93 without (policies/default/README.md).
+# - Stages 1-7 train with the runs' motors: no torque-speed line, no command delay (the
+#   runs predate both). From scratch with both on, seeds 0 and 1 never learned w4-w5 in
+#   stage 1 and made no bar by iteration 1 840 (lab/motors_scratch/README.md). Stage 8
+#   trains with them (default/task_refine.yaml), as the stage-2 candidates were measured:
+#   fine-tunes of the shipped default with the motors on (lab/stage2/README.md). The
+#   shipped default, evaluated with both, gave 19.28 bars per 60 s flat400 trial against
+#   24.93 without (policies/default/README.md).
 # - Stage 8 is new. It trains the second column of stages 4-7's reward file with the
 #   energy term's scale at 30 J (default/rewards_refine.yaml). Chosen by
 #   fine-tuning the shipped default for 300 iterations each way with the motors' line
@@ -106,7 +109,7 @@ stages:
     carry: [networks, normalizers, optimizer, curriculum]
   # the paper's stage 2 (9 000 iterations): stages 4-7's second column, energy at 30 J
   - name: refine
-    task: default/task_stop.yaml            # the deploy rules stay; paper: the task defaults
+    task: default/task_refine.yaml          # stage 7's, the motors on; paper: the task defaults
     rewards: default/rewards_refine.yaml     # paper: Table III's second column (wgrl.yaml); see above
     reward_stage: 2
     iterations: 9000
