@@ -30,7 +30,6 @@ from pathlib import Path
 import numpy as np
 
 from brachia_cli.errors import BrachiaError, read_yaml
-from brachia_cli.robot.rotations import quat_to_rot
 
 GRAVITY = 9.81  # m/s^2
 
@@ -165,6 +164,9 @@ class HookHeightEstimate:
     def __init__(self, n: int, tau: float):
         if not tau > 0:
             raise ValueError(f"HookHeightEstimate: tau must be positive, got {tau!r}")
+        from brachia_cli.robot.rotations import quat_to_rot  # the robot package is heavy
+
+        self._rotation = quat_to_rot
         self.tau = float(tau)
         self.v = np.zeros(n)  # (N,) the torso's estimated vertical velocity, m/s
         self.z = np.zeros(n)  # (N,) the torso's estimated height change since the start, m
@@ -176,7 +178,7 @@ class HookHeightEstimate:
         ``quat`` (N, 4) w-x-y-z the torso's orientation, ``accel`` (N, 3) the specific force
         in the torso frame (m/s^2; +g upward at rest), ``hooks_torso`` (N, 2, 3) the hooks'
         points in the torso frame (m)."""
-        R = quat_to_rot(np.asarray(quat, dtype=float))  # (N, 3, 3)
+        R = self._rotation(np.asarray(quat, dtype=float))  # (N, 3, 3)
         rel_z = np.einsum("nj,nhj->nh", R[:, 2, :], np.asarray(hooks_torso, dtype=float))
         a_z = np.einsum("nj,nj->n", R[:, 2, :], np.asarray(accel, dtype=float)) - GRAVITY
         if self.rel_z is None or dt <= 0:

@@ -14,7 +14,7 @@ class EngineOrMix(click.ParamType):
     name = "engine"
 
     def get_metavar(self, param, ctx=None) -> str:
-        return "[" + "|".join(plugins.available("engines")) + "|A=3+B=1]"
+        return "[" + "|".join(plugins.available("engines")) + "]"
 
     def convert(self, value, param, ctx):
         from brachia_cli.engines.mixed import is_mix, parse_mix
@@ -28,8 +28,8 @@ class EngineOrMix(click.ParamType):
             return value
         choices = plugins.available("engines")
         if value not in choices:
-            self.fail(f"{value!r} is not one of {', '.join(choices)}, nor a mix of them "
-                      "(e.g. mujoco=3+pybullet=1)", param, ctx)
+            self.fail(f"{value!r} is not one of {', '.join(map(repr, choices))}, nor a mix of "
+                      "them (e.g. mujoco=3+pybullet=1)", param, ctx)
         return value
 
 

@@ -36,7 +36,6 @@ from brachia_cli.envelope import (
     load_envelope,
     low_pass_specific_force,
 )
-from brachia_cli.robot.kinematics import hook_points
 
 # Exit codes of `brachia deploy` (docs/deploy.md). 2 is the CLI's setup error
 # (BrachiaError): raised before any motor is enabled.
@@ -337,6 +336,9 @@ class SupportCheck:
     with the free-fall rule, which needs the same sensor)."""
 
     def __init__(self, robot, envelope):
+        from brachia_cli.robot.kinematics import hook_points  # the robot package is heavy
+
+        self._hook_points = hook_points
         self.robot = robot
         self.rule = envelope["support_lost"]
         self.estimate = HookHeightEstimate(1, self.rule.estimator_tau_s)
@@ -362,7 +364,7 @@ class SupportCheck:
         dt = 0.0 if self.stamp is None else imu.stamp - self.stamp
         self.stamp = imu.stamp
         self.samples += 1
-        hooks = hook_points(self.robot, np.asarray(q, dtype=float))[None]  # (1, 2, 3)
+        hooks = self._hook_points(self.robot, np.asarray(q, dtype=float))[None]  # (1, 2, 3)
         z = self.estimate.update(dt, np.asarray(imu.quat, dtype=float)[None],
                                  np.asarray(imu.accel, dtype=float)[None], hooks)
         fired = bool(self.window.update(imu.stamp, z)[0])

@@ -10,8 +10,8 @@ observations, rewards, terminations and waypoints, whatever engine steps an env
 courses, contact softness) goes to the worker that holds the env, and an engine that
 cannot do one (MJX's refusals, PyBullet's fixed bar sizes) says so for its envs.
 
-Why: the policy then meets both engines' contact and joint dynamics in training, one of
-the options issue 31 lists for a policy that must hold in both. An engine trained in is
+Why: the policy then meets both engines' contact and joint dynamics in training, for a
+policy that must hold in both. An engine trained in is
 no longer a held-out sim-to-sim test, so a mixed run is judged on both engines and on
 courses it never saw.
 """

@@ -6,7 +6,6 @@ import math
 from dataclasses import asdict, dataclass, field
 
 from brachia_cli import plugins
-from brachia_cli.engines.base import CONTACT_SOFTNESS_RANGE
 from brachia_cli.errors import BrachiaError, read_yaml
 from brachia_cli.task.course_curriculum import CourseCurriculumConfig, check_course_curriculum
 
@@ -376,6 +375,8 @@ def check_motors(cfg: TaskConfig, where: str = "task config: field") -> None:
 def check_randomization(cfg: TaskConfig, where: str = "task config: field") -> None:
     """The ranges of the per-episode contact softness and PD gain scales are valid: a
     one-line error naming the field."""
+    from brachia_cli.engines.base import CONTACT_SOFTNESS_RANGE  # heavy: not at start-up
+
     r = cfg.randomization
 
     def span(value) -> bool:
