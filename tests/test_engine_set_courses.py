@@ -222,6 +222,7 @@ def test_pybullet_refuses_a_bar_of_another_size_before_moving_anything(robot):
 
 
 @pytest.mark.skipif(importlib.util.find_spec("jax") is None, reason="jax is not installed")
+@pytest.mark.slow  # building the MJX model compiles JAX: about 20 s
 def test_mjx_refuses_set_courses(robot):
     eng = make_engine("mjx", robot, resolve_course("hw4"), num_envs=2)
     with pytest.raises(BrachiaError, match="engine mjx cannot change an env's course"):
