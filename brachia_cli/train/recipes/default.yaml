@@ -33,8 +33,9 @@
 format: brachia-recipe
 version: 1
 description: >-
-  The shipped default's seven runs as stages from scratch (11 266 iterations), then the
-  paper's stage 2 (9 000): stages 4-7's reward file, its energy term at 30 J.
+  The shipped default's seven runs as stages from scratch (11 266 iterations), with their
+  ideal motors, then the paper's stage 2 (9 000) with the motor model: stages 4-7's
+  reward file, its energy term at 30 J.
 defaults:
   engine: mujoco         # paper: Isaac Gym; the seven runs' engine
   num_envs: 256          # paper: 4096; the seven runs'
