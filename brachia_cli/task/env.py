@@ -103,6 +103,8 @@ class BrachiationEnv(VecEnv):
             self.course_curriculum = CourseCurriculum(
                 cfg.course_curriculum, num_envs, cfg.num_bars, cfg.bar_spacing, cfg.seed)
             courses = self.course_curriculum.draw(range(num_envs))
+        #: envs whose course was drawn and not yet trained on: their first reset keeps it
+        self._course_unused = np.full(num_envs, self.course_curriculum is not None)
         if courses is None:
             courses = training_courses(cfg, num_envs)
         elif isinstance(courses, Course):
@@ -270,8 +272,12 @@ class BrachiationEnv(VecEnv):
 
     def _redraw_courses(self, env_ids: torch.Tensor) -> None:
         """New courses for ``env_ids`` at their curriculum levels, in the engine and the
-        task's tables; their reach snapshots were taken on the old bars and are dropped."""
-        ids = env_ids.tolist()
+        task's tables; their reach snapshots were taken on the old bars and are dropped.
+        An env's first reset keeps the course it was built with (drawn at its level)."""
+        ids = [e for e in env_ids.tolist() if not self._course_unused[e]]
+        self._course_unused[env_ids.numpy()] = False
+        if not ids:  # the courses the engine was built with, not trained on yet
+            return
         self.engine.set_courses(ids, self.course_curriculum.draw(ids))
         self._course_tables()
         self.snapshot_valid[env_ids] = False
