@@ -7,10 +7,10 @@ iterations each, one thread (a run repeats bit for bit under one thread plan).""
 from __future__ import annotations
 
 import copy
-from dataclasses import replace
 import json
 import os
 import signal
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
