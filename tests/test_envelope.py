@@ -151,6 +151,7 @@ def test_eval_reports_when_and_by_which_rule_the_envelope_stops_a_trial(robot, e
     for e in out["episodes"]:
         assert e.envelope_stop_s is None and e.envelope_stop_rule is None
         assert all(getattr(e, f"envelope_{name}_s") is None for name in RULES)
+        assert e.bars_before_stop == e.bars_reached  # never stopped: the trial's bars
     total = summarize(out["episodes"])
     assert total["envelope_stopped"] == 0 and total["envelope_non_falling"] == 2
     rules = {**envelope.rules, "angular_rate": replace(envelope["angular_rate"], threshold=1e-4)}
@@ -163,6 +164,7 @@ def test_eval_reports_when_and_by_which_rule_the_envelope_stops_a_trial(robot, e
         assert e.envelope_stop_rule == "angular_rate"
         assert e.envelope_stop_s == e.envelope_angular_rate_s
         assert 0 < e.envelope_stop_s <= 0.4 and e.envelope_stop_depth_m > 0
+        assert e.bars_before_stop == 0  # stopped at the start, before any bar
     total = summarize(out["episodes"])
     assert total["envelope_stopped"] == total["envelope_stopped_by_angular_rate"] == 2
     assert total["envelope_non_falling_stopped"] == 2
@@ -274,3 +276,24 @@ def test_support_lost_fires_when_both_hooks_drop_within_its_window(envelope, rob
             fired.append(m.update(dt, **still(robot), hook_z=z.copy())["support_lost"][0])
             z[0, list(falling)] -= speed * dt
         assert bool(fired[-1]) == expected and not any(fired[:-1])
+
+
+def test_bars_before_stop_count_each_trial_until_the_envelope_stops_it():
+    """The totals' bars as deploy would run the trials: a stopped trial counts the bars it
+    had when the envelope fired, one never stopped all of its bars."""
+    from brachia_cli.evaluation.evaluate import EpisodeMetrics
+
+    def trial(bars, before):
+        stopped = before is not None
+        return EpisodeMetrics(episode=0, bars_reached=bars, reach_attempts=bars,
+                              reach_successes=bars, reach_success_rate=1.0, misses=0,
+                              regrasps=0, fell=False, distance_m=0.4 * bars,
+                              duration_s=60.0, time_per_bar_s=None,
+                              envelope_stop_s=10.0 if stopped else None,
+                              envelope_stop_rule="joint_speed" if stopped else None,
+                              bars_before_stop=bars if before is None else before)
+
+    total = summarize([trial(20, 4), trial(24, None), trial(18, 18)])
+    assert total["bars_reached_mean"] == pytest.approx(62 / 3)
+    assert total["bars_before_stop_mean"] == pytest.approx((4 + 24 + 18) / 3)
+    assert total["envelope_stopped"] == 2 and total["envelope_non_falling_stopped"] == 2

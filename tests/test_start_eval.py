@@ -39,7 +39,8 @@ def test_every_evaluation_is_logged_and_the_best_checkpoint_kept(tmp_path):
     assert f"best from the hardware start: iteration {best['iteration']}" in result.output
 
     # resume reads the best so far: a planted better one is not displaced
-    planted = {**best, "iteration": 1, "bars_reached_mean": 99.0}
+    planted = {**best, "iteration": 1, "bars_reached_mean": 99.0,
+               "bars_before_stop_mean": 99.0}
     (out / "checkpoints" / "best.json").write_text(json.dumps(planted))
     result = run("train", "--resume", "e", "--runs-dir", str(tmp_path), "--iterations", "4")
     assert result.exit_code == 0, result.output
@@ -79,6 +80,9 @@ def test_the_evaluation_is_brachia_evals(tmp_path):
     for key in ("overspeeds", "overspeeds_peak"):
         assert ours[key] == theirs["total"][key]
     assert ours["bars_reached_mean"] == pytest.approx(theirs["total"]["bars_reached_mean"])
+    assert ours["bars_before_stop_mean"] == pytest.approx(
+        theirs["total"]["bars_before_stop_mean"])
+    assert ours["envelope_stopped"] == theirs["total"]["envelope_stopped"]
 
 
 def result_of(bars, falls=0):
@@ -107,6 +111,24 @@ def test_best_is_more_bars_then_fewer_trials_without_one_then_fewer_falls(tmp_pa
     assert best["bars_reached"] == [5, 0] and (tmp_path / "best.pt").read_bytes() == b"third"
     (tmp_path / "best.json").write_text("{not json")
     assert start_eval.read_best(tmp_path) is None
+
+
+def test_bars_the_envelope_would_have_stopped_do_not_count(tmp_path):
+    """A checkpoint whose trials deploy would stop early loses to one with fewer bars in
+    all that deploy lets it make; a record from before the envelope counted its bars."""
+    checkpoint = tmp_path / "model.pt"
+    checkpoint.write_bytes(b"fast")
+    fast = dict(result_of([30, 30]), bars_before_stop_mean=6.0)
+    best = start_eval.keep_if_best(fast, checkpoint, tmp_path, None)
+    checkpoint.write_bytes(b"kept")
+    kept = dict(result_of([22, 22]), bars_before_stop_mean=22.0)
+    best = start_eval.keep_if_best(kept, checkpoint, tmp_path, best)
+    assert best == kept and (tmp_path / "best.pt").read_bytes() == b"kept"
+    old = result_of([25, 25])  # written before the field: 25 bars
+    assert start_eval.score(old) > start_eval.score(kept)
+    line = start_eval.describe(dict(fast, course="flat400", episodes=2, seconds=60.0), kept)
+    assert "30.00 bars per trial" in line and "6.00 before the envelope's stop" in line
+    assert "(best: iteration 2, 22.00)" in line
 
 
 def test_a_stop_during_an_evaluation_still_logs_and_saves_the_iteration(tmp_path,

@@ -106,6 +106,9 @@ class EpisodeMetrics:
     envelope_stop_s: float | None = None
     envelope_stop_rule: str | None = None
     envelope_stop_depth_m: float | None = None
+    #: the bars reached when the envelope stopped the trial (deploy would have stopped the
+    #: robot there); the trial's ``bars_reached`` where it never fired
+    bars_before_stop: int | None = None
     envelope_support_lost_s: float | None = None
     envelope_free_fall_s: float | None = None
     envelope_angular_rate_s: float | None = None
@@ -256,6 +259,7 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
     truth_step = np.full(n, -1)
     rule_step = np.full((n, len(RULES)), -1)  # (N, rules) the step each rule first fired
     stop_depth = np.full(n, np.nan)
+    stop_bars = np.full(n, -1)
     last_vel = None
     record: list[dict] = []
     obs = env.get_observations()
@@ -327,6 +331,7 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
         now = alive & ~stopped & (rule_step >= 0).any(axis=1)
         bar_z = env.bar_centre[rows, env.support_bar, 2]
         stop_depth[now] = (bar_z - env.base_pos[:, 2]).numpy()[now]
+        stop_bars[now] = env.bars_reached.numpy()[now]
         steps += live.long()
         final_bar = torch.where(live, env.support_bar, final_bar)
         if traces:
@@ -375,6 +380,7 @@ def run_episodes(env, policy, course: Course, max_steps: int | None = None,
             tilt_s=round((int(tilt_step[e]) + 1) * dt, 6) if tilt_step[e] >= 0 else None,
             **_energy_error(errors[e]),
             **_envelope_metrics(rule_step[e], float(stop_depth[e]), dt),
+            bars_before_stop=int(stop_bars[e]) if stop_bars[e] >= 0 else bars,
             support_lost_truth_s=(round((int(truth_step[e]) + 1) * dt, 6)
                                   if truth_step[e] >= 0 else None),
         ))
@@ -407,8 +413,12 @@ def envelope_totals(episodes: list[EpisodeMetrics]) -> dict:
               and e.envelope_stop_s < e.duration_s]
     good = [e for e in episodes if not e.fell]
     good_stopped = [e for e in good if e.envelope_stop_s is not None]
+    before = [e.bars_reached if e.bars_before_stop is None else e.bars_before_stop
+              for e in episodes]
     return {
         "envelope_stopped": len(stopped),
+        # bars per trial as deploy would run it: each trial's bars until the envelope's stop
+        "bars_before_stop_mean": float(np.mean(before)) if before else None,
         "envelope_falls": len(falls),
         "envelope_falls_stopped_before_drop": len(caught),
         "envelope_non_falling": len(good),

@@ -8,7 +8,10 @@ would (the hardware start, noise off, the same thread plan), writes the result i
 iteration's ``metrics.jsonl`` line as ``start_eval``, and keeps the best checkpoint so
 far as ``checkpoints/best.pt``, with ``best.json`` beside it saying which and why.
 
-"Best": more bars per trial, then fewer trials with no bar, then fewer falls. A few
+"Best": more bars per trial as deploy would run it (each trial's bars until the robot's
+safety envelope would have stopped it: ``bars_before_stop_mean``), then fewer trials with
+no bar, then fewer falls. A checkpoint whose trials deploy would stop early is not the
+better one for the bars it made after the stop. A few
 trials are a noisy measure and the best of many such draws flatters the checkpoint it
 picks; confirm it with a longer ``brachia eval`` (and another seed) before shipping it.
 """
@@ -63,9 +66,11 @@ def combined(results: dict[str, dict]) -> dict:
     return {"engine": "+".join(results), "episodes": first["episodes"],
             "seconds": first["seconds"], "seed": first["seed"],
             "bars_reached_mean": min(r["bars_reached_mean"] for r in results.values()),
+            "bars_before_stop_mean": min(_before_stop(r) for r in results.values()),
             "bars_reached": [b for r in results.values() for b in r["bars_reached"]],
-            **{key: sum(r[key] for r in results.values())
-               for key in ("no_bar", "falls", "overspeeds", "overspeeds_peak")},
+            **{key: sum(r.get(key, 0) for r in results.values())
+               for key in ("no_bar", "falls", "overspeeds", "overspeeds_peak",
+                           "envelope_stopped")},
             "engines": results}
 
 
@@ -85,6 +90,8 @@ def evaluate_policy(policy, robot, course, engine: str, episodes: int, seconds: 
     total = report["total"]
     return {"engine": engine, "episodes": episodes, "seconds": seconds, "seed": seed,
             "bars_reached_mean": total["bars_reached_mean"],
+            "bars_before_stop_mean": total["bars_before_stop_mean"],
+            "envelope_stopped": total["envelope_stopped"],
             "bars_reached": bars, "no_bar": sum(b == 0 for b in bars),
             "falls": total["falls"],
             # trials in which a joint passed its motor's limit: at the policy steps, and at
@@ -93,8 +100,11 @@ def evaluate_policy(policy, robot, course, engine: str, episodes: int, seconds: 
 
 
 def score(result: dict) -> tuple:
-    """The order of "best": more bars per trial, fewer with no bar, fewer falls."""
-    return (result["bars_reached_mean"], -result["no_bar"], -result["falls"])
+    """The order of "best": more bars per trial before the envelope's stop, fewer with no
+    bar, fewer falls. A record written before the envelope counted (no
+    ``bars_before_stop_mean``) scores by its bars."""
+    bars = result.get("bars_before_stop_mean", result["bars_reached_mean"])
+    return (bars, -result["no_bar"], -result["falls"])
 
 
 def read_best(ckpt_dir: Path) -> dict | None:
@@ -130,6 +140,11 @@ def describe(result: dict, best: dict) -> str:
     worse = " (the worse engine's)" if several else ""
     return (f"iteration {result['iteration']}: {result['course']} {result['episodes']} x "
             f"{result['seconds']:g} s from the hardware start{where}: "
-            f"{result['bars_reached_mean']:.2f} bars per trial{worse}, {result['no_bar']} with "
+            f"{result['bars_reached_mean']:.2f} bars per trial{worse}, "
+            f"{_before_stop(result):.2f} before the envelope's stop, {result['no_bar']} with "
             f"none, {result['falls']} falls (best: iteration {best['iteration']}, "
-            f"{best['bars_reached_mean']:.2f})")
+            f"{_before_stop(best):.2f})")
+
+
+def _before_stop(result: dict) -> float:
+    return result.get("bars_before_stop_mean", result["bars_reached_mean"])
