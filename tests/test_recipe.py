@@ -199,6 +199,9 @@ BAD_STAGES = [
     ({1: {"keep_best": {"every": 5, "engines": ["mujoco", "gazebo"]}}},
      "field 'keep_best.engines'"),
     ({1: {"keep_best": {"every": 5, "engines": "mujoco"}}}, "field 'keep_best.engines'"),
+    ({1: {"engine": "gazebo"}}, "field 'engine': unknown engine 'gazebo'"),
+    ({1: {"engine": "mujoco=3+mujoco=1"}}, "field 'engine': engine mix"),
+    ({1: {"engine": 3}}, "field 'engine': 3 must be an engine"),
 ]
 
 
@@ -389,6 +392,46 @@ def test_a_stage_that_keeps_its_best_evaluates_the_hardware_start_in_that_stage_
     assert again.same_training(recipes.load_recipe(recipe_file))
     written = recipes.load_recipe(recipes.write_recipe(tmp_path / "out", again))
     assert written.stages[1].keep_best == again.stages[1].keep_best
+
+
+def test_a_stage_trains_in_its_own_engine_and_the_stage_before_in_the_runs(tmp_path):
+    """A stage's ``engine`` (here a mix) builds that stage's environment in it, the run's
+    engine trains the stages without one, and the record, a written recipe and the
+    hardware-start evaluation (each engine of the mix) keep it."""
+    data = copy.deepcopy(TWO_STAGES)
+    data["stages"][1]["engine"] = "mujoco=1+pybullet=1"
+    data["stages"][1]["keep_best"] = {"every": 3, "episodes": 1, "seconds": 0.3,
+                                      "course": "hw4"}
+    recipe_file = write(tmp_path / "mixed.yaml", data)
+    loaded = recipes.load_recipe(recipe_file)
+    assert [s.engine for s in loaded.stages] == [None, "mujoco=1+pybullet=1"]
+    built = []
+    real = run_module.build_env
+
+    def recording(cfg, *args, **kwargs):
+        built.append(cfg.engine)
+        return real(cfg, *args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(run_module, "build_env", recording)
+        result = train(tmp_path, "mixed", recipe_file)
+    assert result.exit_code == 0, result.output
+    assert built == ["mujoco", "mujoco=1+pybullet=1"]
+    run = tmp_path / "runs" / "mixed"
+    (evaluated,) = [r["start_eval"] for r in metrics(run) if "start_eval" in r]
+    assert set(evaluated["engines"]) == {"mujoco", "pybullet"}
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    assert config["engine"] == "mujoco=1+pybullet=1"  # the top: the stage trained last
+    assert "engine" not in config["recipe"]["stages"][0]
+    again = recipes.Recipe.from_dict(config["recipe"])
+    assert again.stages[1].engine == "mujoco=1+pybullet=1"
+    written = recipes.load_recipe(recipes.write_recipe(tmp_path / "out", again))
+    assert [s.engine for s in written.stages] == [None, "mujoco=1+pybullet=1"]
+    # the same stages in place but for the engine are not in place
+    same = replace(loaded.stages[1], engine=None, carry=tuple(recipes.CARRY))
+    cfg = run_module.TrainConfig(recipe={"stages": []})
+    assert run_module.in_place(cfg, same, same)
+    assert not run_module.in_place(cfg, same, replace(same, engine="mujoco=1+pybullet=1"))
 
 
 def test_the_stage_boundary_carried_weights_and_curriculum_survive_a_stop_and_resume(

@@ -45,7 +45,7 @@ PPO_FIELDS = {"learning_rate": "learning_rate", "lr_schedule": "schedule",
 LR_SCHEDULES = ("adaptive", "fixed")
 RECIPE_FIELDS = ("format", "version", "description", "defaults", "stages")
 STAGE_FIELDS = ("name", "task", "rewards", "reward_stage", "iterations", "until",
-                "max_iterations", *PPO_FIELDS, "reset_std", "carry", "keep_best")
+                "max_iterations", *PPO_FIELDS, "reset_std", "carry", "keep_best", "engine")
 UNTIL_FIELDS = ("metric", "at_least", "over")
 #: a stage's ``keep_best``: evaluate the hardware start every ``every`` iterations
 #: (``episodes`` trials of ``seconds`` on ``course``) and keep the best checkpoint as
@@ -121,6 +121,9 @@ class Stage:
     #: evaluate the hardware start during the stage and keep the best checkpoint
     #: (KEEP_BEST_FIELDS, every one given); None: the run's --eval-every, if any
     keep_best: dict | None = None
+    #: the engine (or mix, ``mujoco=3+pybullet=1``) this stage trains in; None: the run's
+    #: (``--engine``, else the recipe's default)
+    engine: str | None = None
     task_file: str | None = None  # as the recipe names them; None: the defaults
     rewards_file: str | None = None
     #: where the reward file was found (a run's config.yaml names it as reward_config)
@@ -145,6 +148,8 @@ class Stage:
         out.update(ppo=dict(self.ppo), reset_std=self.reset_std, carry=list(self.carry))
         if self.keep_best is not None:  # absent otherwise: runs recorded before the field
             out["keep_best"] = dict(self.keep_best)
+        if self.engine is not None:  # the same
+            out["engine"] = self.engine
         return out
 
     @classmethod
@@ -160,6 +165,7 @@ class Stage:
                    reset_std=bool(data.get("reset_std", False)),
                    carry=tuple(data.get("carry") or ()),
                    keep_best=dict(data["keep_best"]) if data.get("keep_best") else None,
+                   engine=data.get("engine"),
                    task_file=data.get("task_file"),
                    rewards_file=data.get("rewards_file"),
                    rewards_path=data.get("rewards_path"))
@@ -411,12 +417,35 @@ def _parse_stage(spec, i: int, before: list[Stage], fail, folder: Path) -> Stage
                     len(set(engines)) != len(engines):
                 fail(f"{where}: field 'keep_best.engines': {engines!r} must be a list of "
                      f"engines, each once (choices: {', '.join(known)})")
+    engine = spec.get("engine")
+    if engine is not None:
+        engine = _engine(engine, f"{where}: field 'engine'", fail)
     return Stage(name=name, task=task, rewards=rewards, reward_stage=reward_stage,
                  iterations=iterations, until=until, max_iterations=most, ppo=ppo,
                  reset_std=reset_std, carry=tuple(c for c in CARRY if c in carry),
-                 keep_best=keep_best,
+                 keep_best=keep_best, engine=engine,
                  task_file=task_file, rewards_file=rewards_file,
                  rewards_path=str(rewards_path))
+
+
+def _engine(value, where: str, fail) -> str:
+    """A stage's engine: an engine plugin's name or a mix of them."""
+    from brachia_cli import plugins
+    from brachia_cli.engines.mixed import is_mix, parse_mix
+
+    known = plugins.available("engines")
+    if not isinstance(value, str) or not value:
+        fail(f"{where}: {value!r} must be an engine ({', '.join(known)}) or a mix "
+             "(e.g. mujoco=3+pybullet=1)")
+    if is_mix(value):
+        try:
+            parse_mix(value)
+        except BrachiaError as exc:
+            fail(f"{where}: {exc}")
+    elif value not in known:
+        fail(f"{where}: unknown engine {value!r}; choices: {', '.join(known)}, or a mix "
+             "(e.g. mujoco=3+pybullet=1)")
+    return value
 
 
 def _refuse_unknown(given: dict, allowed, prefix: str, fail) -> None:
@@ -483,6 +512,8 @@ def write_recipe(folder: Path, recipe: Recipe) -> Path:
             spec["carry"] = list(stage.carry)
         if stage.keep_best is not None:
             spec["keep_best"] = dict(stage.keep_best)
+        if stage.engine is not None:
+            spec["engine"] = stage.engine
         stages.append(spec)
     path = folder / "recipe.yaml"
     body = {"format": FORMAT, "version": VERSION, "description": recipe.description,

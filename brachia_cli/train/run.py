@@ -32,7 +32,7 @@ import yaml
 from rich.console import Console
 
 from brachia_cli import plugins
-from brachia_cli.engines.mixed import is_mix
+from brachia_cli.engines.mixed import is_mix, parse_mix
 from brachia_cli.errors import BrachiaError, read_yaml
 from brachia_cli.policy import runs
 from brachia_cli.progress import report_progress
@@ -323,6 +323,12 @@ def _runner_class():
     return Runner
 
 
+def eval_engines(engine: str) -> str | list[str]:
+    """The engines a run's hardware-start evaluation runs in when none are given: the
+    run's engine, or each engine of its mix."""
+    return [name for name, _ in parse_mix(engine)] if is_mix(engine) else engine
+
+
 def build_env(cfg: TrainConfig, robot=None, ranks: Ranks | None = None, rewards=None,
               seed: int | None = None):
     """The task on its engine for one rank (``ranks`` None: a single process);
@@ -509,7 +515,7 @@ def stage_config(cfg: TrainConfig, stage: Stage) -> TrainConfig:
     ppo = replace(cfg.ppo, **{name: getattr(defaults, name) for name in STAGE_PPO_FIELDS})
     ppo = replace(ppo, **{PPO_FIELDS[key]: value for key, value in stage.ppo.items()})
     scfg = replace(cfg, task=stage.task, ppo=ppo, reward_config=stage.rewards_path,
-                   stage1_iterations=None)
+                   stage1_iterations=None, engine=stage.engine or cfg.engine)
     if stage.keep_best is not None:  # the stage's own hardware-start evaluation
         best = stage.keep_best
         scfg = replace(scfg, eval_every=best["every"], eval_course=best["course"],
@@ -545,8 +551,9 @@ def in_place(cfg: TrainConfig, before: Stage, after: Stage) -> bool:
     environment and PPO then go on across the boundary (the paper's stage 1 to 2, and
     runs without a recipe); otherwise the next stage is built anew from the boundary's
     checkpoint (:func:`_enter_stage`)."""
+    first, then = stage_config(cfg, before), stage_config(cfg, after)
     return (before.task == after.task and before.rewards == after.rewards
-            and stage_config(cfg, before).ppo == stage_config(cfg, after).ppo
+            and first.ppo == then.ppo and first.engine == then.engine
             and set(after.carry) == set(CARRY) and not after.reset_std)
 
 
@@ -907,7 +914,7 @@ def train(cfg: TrainConfig, resume: bool = False, console: Console | None = None
             save()
         scfg = now["cfg"]  # the stage's settings (a recipe stage's keep_best)
         result = start_eval.evaluate_checkpoint(
-            runs.iteration_checkpoint(out, it), scfg.eval_engines or cfg.engine,
+            runs.iteration_checkpoint(out, it), scfg.eval_engines or eval_engines(scfg.engine),
             scfg.eval_course,
             scfg.eval_episodes, scfg.eval_seconds, threads=cfg.threads)
         state["best"] = start_eval.keep_if_best(result, runs.iteration_checkpoint(out, it),
