@@ -19,7 +19,10 @@ from brachia_cli.evaluation.evaluate import make_eval_env, run_episodes, summari
 
 #: pass/fail bounds (docs/sim2sim.md)
 BOUNDS = {
-    "torso_divergence_first_reach_m": 0.10,  # max torso position gap over the window
+    # max torso position gap over the window: the engines' own drift under the same
+    # actions (open loop) reaches 0.32 m over it, 10 starts on flat400 and perturbed with
+    # the default policy's recorded actions; 0.40 is that and 25 % (lab/sim2sim_drift/)
+    "torso_divergence_first_reach_m": 0.40,
     "bars_reached_mean_diff": 1.0,
     "reach_success_rate_diff": 0.25,
 }
