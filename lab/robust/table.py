@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 EVAL = Path(__file__).parent / "eval"
-COURSES = ("flat400", "circular36", "incline5")
+COURSES = ("flat400", "circular36", "incline5", "flat400-pybullet")
 
 
 def pct(x):
@@ -19,10 +19,12 @@ def row(name: str) -> str:
     for course in COURSES:
         path = EVAL / f"{name}_{course}.json"
         if not path.exists():
-            cells += ["–"] * (3 if course == "flat400" else 2)
+            cells += ["–"] * {"flat400": 3, "flat400-pybullet": 1}.get(course, 2)
             continue
         t = json.loads(path.read_text())["total"]
-        if course == "flat400":
+        if course == "flat400-pybullet":
+            cells.append(f"{t['bars_reached_mean']:.2f} ({t['bars_before_stop_mean']:.2f})")
+        elif course == "flat400":
             good = t["envelope_non_falling"]
             cells += [f"{t['bars_reached_mean']:.2f} ({t['bars_before_stop_mean']:.2f})",
                       str(t["falls"]),
@@ -37,7 +39,7 @@ def row(name: str) -> str:
 names = sys.argv[1:] or sorted({p.name.rsplit("_", 1)[0] for p in EVAL.glob("*.json")})
 print("| checkpoint | flat400 bars / 60 s (before the envelope's stop) | falls | "
       "envelope stops, good trials | circular36 reach success | left / right | "
-      "incline5 reach success | left / right |")
-print("|---|---|---|---|---|---|---|---|")
+      "incline5 reach success | left / right | PyBullet flat400 bars / 60 s (10) |")
+print("|---|---|---|---|---|---|---|---|---|")
 for name in names:
     print(row(name))
