@@ -12,7 +12,6 @@ import yaml
 from click.core import ParameterSource
 from rich.console import Console
 
-from brachia_cli import plugins
 from brachia_cli.commands.options import engine_option
 from brachia_cli.errors import BrachiaError
 from brachia_cli.resources import PACKAGE_DIR
@@ -46,14 +45,9 @@ RECIPE_SETS = ("reward_config", "task_config", "stage1_iterations", "init_from",
 def _check_choices(reward: str, engine: str) -> None:
     if reward not in R_POS_VARIANTS:
         raise BrachiaError(f"unknown --reward {reward!r}; choices: {', '.join(R_POS_VARIANTS)}")
-    from brachia_cli.engines.mixed import is_mix, parse_mix
+    from brachia_cli.engines.mixed import check_engine
 
-    if is_mix(engine):
-        parse_mix(engine)
-        return
-    engines = plugins.available("engines")
-    if engine not in engines:
-        raise BrachiaError(f"unknown --engine {engine!r}; choices: {', '.join(engines)}")
+    check_engine(engine)
 
 
 def _report(summary: dict) -> None:

@@ -56,6 +56,17 @@ def parse_mix(name: str) -> list[tuple[str, int]]:
     return parts
 
 
+def check_engine(name: str) -> None:
+    """A one-line error unless ``name`` is an engine plugin's name or a mix of them."""
+    if is_mix(name):
+        parse_mix(name)
+        return
+    available = plugins.available("engines")
+    if name not in available:
+        raise BrachiaError(f"unknown engine {name!r}; choices: {', '.join(available)}, or a "
+                           "mix of them (e.g. mujoco=3+pybullet=1)")
+
+
 def mix_counts(parts: list[tuple[str, int]], num_envs: int) -> list[int]:
     """Each part's number of envs: in proportion to the shares (the largest remainders
     rounded up), each at least one; they sum to ``num_envs``."""

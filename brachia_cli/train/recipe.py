@@ -430,21 +430,14 @@ def _parse_stage(spec, i: int, before: list[Stage], fail, folder: Path) -> Stage
 
 def _engine(value, where: str, fail) -> str:
     """A stage's engine: an engine plugin's name or a mix of them."""
-    from brachia_cli import plugins
-    from brachia_cli.engines.mixed import is_mix, parse_mix
+    from brachia_cli.engines.mixed import check_engine
 
-    known = plugins.available("engines")
     if not isinstance(value, str) or not value:
-        fail(f"{where}: {value!r} must be an engine ({', '.join(known)}) or a mix "
-             "(e.g. mujoco=3+pybullet=1)")
-    if is_mix(value):
-        try:
-            parse_mix(value)
-        except BrachiaError as exc:
-            fail(f"{where}: {exc}")
-    elif value not in known:
-        fail(f"{where}: unknown engine {value!r}; choices: {', '.join(known)}, or a mix "
-             "(e.g. mujoco=3+pybullet=1)")
+        fail(f"{where}: {value!r} must be an engine or a mix (e.g. mujoco=3+pybullet=1)")
+    try:
+        check_engine(value)
+    except BrachiaError as exc:
+        fail(f"{where}: {exc}")
     return value
 
 
